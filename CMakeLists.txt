@@ -1,0 +1,57 @@
+cmake_minimum_required(VERSION 3.20)
+project(kinrepair VERSION 0.1.0 LANGUAGES CXX)
+
+set(CMAKE_CXX_STANDARD 20)
+set(CMAKE_CXX_STANDARD_REQUIRED ON)
+set(CMAKE_CXX_EXTENSIONS OFF)
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(KINREPAIR_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(KINREPAIR_BUILD_BENCH "Build the Google Benchmark programs" ON)
+option(KINREPAIR_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
+option(KINREPAIR_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+# The one setting through which tests and benchmarks find the shared real data.
+set(KINREPAIR_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
+    "Folder with the real mocap data (see ../shared/data/SOURCES.md)")
+
+if(KINREPAIR_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=undefined)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+if(KINREPAIR_BUILD_FUZZERS)
+  add_compile_options(-fsanitize=fuzzer-no-link)
+endif()
+
+find_package(Eigen3 3.3 REQUIRED NO_MODULE)
+find_package(nlohmann_json 3.2 REQUIRED)
+find_package(CLI11 REQUIRED)
+find_package(fmt REQUIRED)
+find_package(Threads REQUIRED)
+
+# The library: every .cc under src/ (one folder per module, see README "Architecture").
+file(GLOB_RECURSE KINREPAIR_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
+add_library(kinrepair STATIC ${KINREPAIR_SOURCES})
+target_include_directories(kinrepair PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
+target_compile_options(kinrepair PRIVATE -Wall -Wextra -Wpedantic)
+target_compile_definitions(kinrepair PUBLIC KINREPAIR_VERSION="${PROJECT_VERSION}")
+
+# The command-line tool.
+file(GLOB KINREPAIR_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/kinrepair/*.cc)
+add_executable(kinrepair-cli ${KINREPAIR_APP_SOURCES})
+set_target_properties(kinrepair-cli PROPERTIES OUTPUT_NAME kinrepair)
+target_link_libraries(kinrepair-cli PRIVATE kinrepair CLI11::CLI11 nlohmann_json::nlohmann_json)
+target_compile_options(kinrepair-cli PRIVATE -Wall -Wextra)
+
+if(KINREPAIR_BUILD_TESTS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()
+if(KINREPAIR_BUILD_BENCH)
+  add_subdirectory(bench)
+endif()
+if(KINREPAIR_BUILD_FUZZERS)
+  add_subdirectory(fuzz)
+endif()

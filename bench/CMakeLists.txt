@@ -1,0 +1,8 @@
+find_package(benchmark REQUIRED)
+file(GLOB KINREPAIR_BENCH_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_bench.cc)
+foreach(src ${KINREPAIR_BENCH_SOURCES})
+  get_filename_component(name ${src} NAME_WE)
+  add_executable(${name} ${src})
+  target_link_libraries(${name} PRIVATE kinrepair benchmark::benchmark)
+  target_compile_definitions(${name} PRIVATE KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}")
+endforeach()

@@ -1,0 +1,13 @@
+find_package(GTest REQUIRED)
+include(GoogleTest)
+
+# One test binary for the whole suite: one link, fast to build; ctest still sees each test.
+file(GLOB_RECURSE KINREPAIR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
+add_executable(kinrepair_tests ${KINREPAIR_TEST_SOURCES} test_support.cc)
+target_include_directories(kinrepair_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(kinrepair_tests PRIVATE kinrepair GTest::gtest GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(kinrepair_tests PRIVATE
+  KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}"
+  KINREPAIR_CLI_PATH="$<TARGET_FILE:kinrepair-cli>")
+add_dependencies(kinrepair_tests kinrepair-cli)
+gtest_discover_tests(kinrepair_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
