@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Runs every libFuzzer target in BUILD_DIR for SECONDS each, seeded with small real files.
+# Usage: scripts/fuzz.sh BUILD_DIR SECONDS DATA_DIR
+set -euo pipefail
+build_dir=$1 seconds=$2 data_dir=$3
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+# Seed files per target: the data folder's files of that format, small ones only (fast fuzzing).
+seed_pattern() {
+  case $1 in
+    c3d_fuzz) echo '*.[cC]3[dD]' ;;
+    trc_fuzz) echo '*.trc' ;;
+    bvh_fuzz) echo '*.bvh' ;;
+    asf_fuzz) echo '*.asf' ;;
+    amc_fuzz) echo '*.amc' ;;
+    *) echo '' ;;
+  esac
+}
+
+status=0
+for fuzzer in "$build_dir"/fuzz/*_fuzz; do
+  [[ -x "$fuzzer" ]] || continue
+  name=$(basename "$fuzzer")
+  corpus="$work/$name"
+  mkdir -p "$corpus"
+  pattern=$(seed_pattern "$name")
+  if [[ -n "$pattern" && -d "$data_dir" ]]; then
+    find "$data_dir" -name "$pattern" -size -200k -print0 | head -z -n 40 | xargs -0 -r cp -t "$corpus" 2>/dev/null || true
+  fi
+  echo "-- $name: $(ls "$corpus" | wc -l) seeds, ${seconds} s"
+  if ! ASAN_OPTIONS=detect_leaks=1 "$fuzzer" "$corpus" -max_total_time="$seconds" -max_len=65536 \
+        -rss_limit_mb=2048 -timeout=10 -print_final_stats=0 -artifact_prefix="$work/" >"$work/$name.log" 2>&1; then
+    echo "FAILED: $name"; tail -n 40 "$work/$name.log"
+    mkdir -p fuzz-artifacts && cp "$work"/crash-* "$work"/leak-* "$work"/timeout-* "$work"/oom-* fuzz-artifacts/ 2>/dev/null || true
+    status=1
+  else
+    grep -E 'Done [0-9]+ runs' "$work/$name.log" | tail -n 1 || tail -n 1 "$work/$name.log"
+  fi
+done
+exit $status

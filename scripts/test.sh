@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Sets up and runs every test of kinrepair; this is the README's test command and what CI runs.
+#   1. Release build + the GoogleTest suite (ctest), real-data tests read ../shared/data;
+#   2. the same suite built with AddressSanitizer + UndefinedBehaviorSanitizer (clang);
+#   3. each libFuzzer target for a short while (FUZZ_SECONDS, default 20) on seeds from the data.
+# Usage: scripts/test.sh [--quick]   (--quick runs step 1 only)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+root=$(pwd)
+data_dir="${KINREPAIR_DATA_DIR:-$root/../shared/data}"
+jobs=$(nproc)
+
+quick=0
+[[ "${1:-}" == "--quick" ]] && quick=1
+
+if ((quick)); then scripts/install-deps.sh; else scripts/install-deps.sh --fuzz; fi
+
+echo "== 1/3 release build and tests"
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
+cmake --build build -j"$jobs"
+ctest --test-dir build --output-on-failure -j"$jobs"
+((quick)) && exit 0
+
+echo "== 2/3 sanitizer build (ASan + UBSan) and tests"
+CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DKINREPAIR_SANITIZE=ON -DKINREPAIR_BUILD_FUZZERS=ON -DKINREPAIR_BUILD_BENCH=OFF \
+  -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
+cmake --build build-asan -j"$jobs"
+ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
+  ctest --test-dir build-asan --output-on-failure -j"$jobs"
+
+echo "== 3/3 fuzzing (${FUZZ_SECONDS:-20} s per target)"
+scripts/fuzz.sh build-asan "${FUZZ_SECONDS:-20}" "$data_dir"
