@@ -34,7 +34,7 @@ find_package(Threads REQUIRED)
 file(GLOB_RECURSE KINREPAIR_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
 add_library(kinrepair STATIC ${KINREPAIR_SOURCES})
 target_include_directories(kinrepair PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads PRIVATE nlohmann_json::nlohmann_json)
+target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads nlohmann_json::nlohmann_json)
 target_compile_options(kinrepair PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(kinrepair PUBLIC KINREPAIR_VERSION="${PROJECT_VERSION}")
 
