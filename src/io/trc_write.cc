@@ -102,7 +102,9 @@ std::string serialize_named(const TrcFile& file, std::string_view file_name) {
     for (int m = 0; m < markers; ++m) {
       const Eigen::Vector3d p = take.position(f, m) / metres_per;
       if (take.valid(f, m) && p.allFinite()) {
-        fmt::format_to(sink, "\t{:.12g}\t{:.12g}\t{:.12g}", p.x(), p.y(), p.z());
+        append_coordinate(out, p.x());
+        append_coordinate(out, p.y());
+        append_coordinate(out, p.z());
       } else {
         out += "\t\t\t";
       }
@@ -110,6 +112,14 @@ std::string serialize_named(const TrcFile& file, std::string_view file_name) {
     out += eol;
   }
   return out;
+}
+
+// Appends "\t" and `v` with 12 significant digits (std::to_chars: fast and locale-free).
+void append_coordinate(std::string& out, double v) {
+  char buffer[32];
+  buffer[0] = '\t';
+  const auto r = std::to_chars(buffer + 1, buffer + sizeof buffer, v, std::chars_format::general, 12);
+  out.append(buffer, r.ptr);
 }
 
 }  // namespace
