@@ -34,6 +34,14 @@ std::string rate_text(double rate) {
   return fmt::format("{}", rate);
 }
 
+// Appends "\t" and `v` with 12 significant digits (std::to_chars: fast and locale-free).
+void append_coordinate(std::string& out, double v) {
+  char buffer[32];
+  buffer[0] = '\t';
+  const auto r = std::to_chars(buffer + 1, buffer + sizeof buffer, v, std::chars_format::general, 12);
+  out.append(buffer, r.ptr);
+}
+
 // serialize() with the file name field given separately (write() fills in an empty one).
 std::string serialize_named(const TrcFile& file, std::string_view file_name) {
   const MarkerTake& take = file.take;
@@ -114,13 +122,6 @@ std::string serialize_named(const TrcFile& file, std::string_view file_name) {
   return out;
 }
 
-// Appends "\t" and `v` with 12 significant digits (std::to_chars: fast and locale-free).
-void append_coordinate(std::string& out, double v) {
-  char buffer[32];
-  buffer[0] = '\t';
-  const auto r = std::to_chars(buffer + 1, buffer + sizeof buffer, v, std::chars_format::general, 12);
-  out.append(buffer, r.ptr);
-}
 
 }  // namespace
 
