@@ -2,6 +2,8 @@
 
 #include <fmt/format.h>
 
+#include "kinrepair/io/asf_amc.h"
+#include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/io/trc.h"
@@ -72,7 +74,28 @@ ConvertReport convert_file(const std::filesystem::path& input, const std::filesy
                             "(a skeleton is solved from markers with `kinrepair solve`)",
                             report.from, report.to));
   }
-  throw Error(fmt::format("cannot convert {} to {} yet", report.from, report.to));
+  // Skeleton files: everything goes to BVH.
+  if (to != FileFormat::kBvh) {
+    throw Error(fmt::format("cannot write {}: skeleton motions are written as BVH", report.to));
+  }
+  if (from == FileFormat::kAmc) {
+    if (options.skeleton.empty()) {
+      throw Error(fmt::format("{}: an AMC file needs its skeleton: add --skeleton file.asf", input.string()));
+    }
+    convert_amc_to_bvh(options.skeleton, input, output, {}, &report.diagnostics);
+    report.not_kept.push_back("joint limits and ASF documentation");
+    return report;
+  }
+  if (from == FileFormat::kAsf) {
+    const AsfSkeleton asf = read_asf(input, &report.diagnostics);
+    const Motion rest(1, asf.skeleton.num_channels(), 1.0 / 120.0);
+    write_bvh(output, asf.skeleton, rest, {}, inputs);
+    report.not_kept.push_back("joint limits");
+    return report;
+  }
+  const BvhFile bvh = read_bvh(input, {}, &report.diagnostics);
+  write_bvh(output, bvh.skeleton, bvh.motion, {}, inputs);
+  return report;
 }
 
 }  // namespace kinrepair

@@ -7,6 +7,8 @@
 #include <fmt/format.h>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/io/asf_amc.h"
+#include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/trc.h"
 
@@ -69,6 +71,49 @@ FileInfo describe_trc(const std::filesystem::path& path) {
   return info;
 }
 
+void fill_from_skeleton(FileInfo& info, const Skeleton& skeleton) {
+  for (const auto& joint : skeleton.joints()) info.joints.push_back(joint.name);
+  info.channels = skeleton.num_channels();
+}
+
+FileInfo describe_bvh(const std::filesystem::path& path) {
+  Diagnostics diag;
+  const BvhFile file = read_bvh(path, {}, &diag);
+  FileInfo info;
+  info.format = FileFormat::kBvh;
+  fill_from_skeleton(info, file.skeleton);
+  info.frames = file.motion.num_frames;
+  info.rate = file.motion.rate();
+  info.units = "not stated by BVH";
+  info.warnings = warning_lines(diag);
+  return info;
+}
+
+FileInfo describe_asf_amc(const std::filesystem::path& path, const std::filesystem::path& skeleton_path,
+                          bool is_amc) {
+  Diagnostics diag;
+  if (is_amc && skeleton_path.empty()) {
+    throw Error(fmt::format("{}: an AMC file needs its skeleton: add --skeleton file.asf", path.string()));
+  }
+  const AsfSkeleton asf = read_asf(is_amc ? skeleton_path : path, &diag);
+  FileInfo info;
+  info.format = is_amc ? FileFormat::kAmc : FileFormat::kAsf;
+  fill_from_skeleton(info, asf.skeleton);
+  info.units = fmt::format("length {:g} (inches = value / {:g}), angles in {}", asf.length_unit, asf.length_unit,
+                           asf.degrees ? "degrees" : "radians");
+  if (is_amc) {
+    const AmcReadOptions options;
+    const AmcFile amc = read_amc(path, asf, options, &diag);
+    info.frames = amc.motion.num_frames;
+    info.first_frame = amc.first_frame;
+    info.rate = amc.motion.rate();
+    info.format_detail = fmt::format("skeleton {}; rate not stated by AMC, {:g} Hz assumed",
+                                     skeleton_path.filename().string(), info.rate);
+  }
+  info.warnings = warning_lines(diag);
+  return info;
+}
+
 }  // namespace
 
 std::string_view format_name(FileFormat format) {
@@ -115,11 +160,13 @@ std::vector<MarkerInfo> describe_markers(const MarkerTake& take) {
 }
 
 FileInfo describe_file(const std::filesystem::path& path, const DescribeOptions& options) {
-  (void)options;
   FileInfo info;
   switch (detect_format(path)) {
     case FileFormat::kC3d: info = describe_c3d(path); break;
     case FileFormat::kTrc: info = describe_trc(path); break;
+    case FileFormat::kBvh: info = describe_bvh(path); break;
+    case FileFormat::kAsf: info = describe_asf_amc(path, {}, false); break;
+    case FileFormat::kAmc: info = describe_asf_amc(path, options.skeleton, true); break;
     default:
       throw Error(fmt::format("{}: unknown file format (expected .c3d, .trc, .bvh, .asf or .amc)", path.string()));
   }

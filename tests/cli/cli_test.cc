@@ -134,6 +134,41 @@ TEST(CliConvert, MarkersToSkeletonIsRefusedWithAReason) {
   EXPECT_FALSE(std::filesystem::exists(tmp / "w.bvh"));
 }
 
+TEST(CliConvert, AmcToBvhNeedsTheSkeletonAndKeepsFramesAndJoints) {
+  KINREPAIR_REQUIRE_DATA();
+  TempDir tmp;
+  const auto amc = data_file("takes/hdm05-dg/HDM_dg_06-03_03_120.amc");
+  const auto asf = data_file("takes/hdm05-dg/HDM_dg.asf");
+  auto r = run_cli("convert " + quoted(amc) + " " + quoted(tmp / "a.bvh"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("--skeleton"), std::string::npos) << r.err;
+  r = run_cli("convert " + quoted(amc) + " " + quoted(tmp / "a.bvh") + " --skeleton " + quoted(asf));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  r = run_cli("info --json " + quoted(tmp / "a.bvh"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto bvh = nlohmann::json::parse(r.out);
+  r = run_cli("info --json " + quoted(amc) + " --skeleton " + quoted(asf));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto src = nlohmann::json::parse(r.out);
+  // The AMC text has one frame-number line per frame: count them independently.
+  const std::string text = [&] {
+    std::ifstream in(amc);
+    return std::string(std::istreambuf_iterator<char>(in), {});
+  }();
+  int frame_lines = 0;
+  for (std::size_t pos = 0; pos < text.size();) {
+    const std::size_t end = std::min(text.find('\n', pos), text.size());
+    const std::string line = text.substr(pos, end - pos);
+    if (!line.empty() && std::isdigit(static_cast<unsigned char>(line[0]))) ++frame_lines;
+    pos = end + 1;
+  }
+  EXPECT_EQ(src["frames"], frame_lines);
+  EXPECT_EQ(bvh["frames"], src["frames"]);
+  EXPECT_EQ(bvh["joints"], src["joints"]);
+  EXPECT_EQ(bvh["joints"].size(), 31u);  // root + the 30 bones of the CMU/HDM05 topology
+  EXPECT_NEAR(bvh["rate"].get<double>(), 120.0, 1e-6);
+}
+
 TEST(CliHelp, EveryCommandHasAnExample) {
   for (const char* cmd : {"info", "convert", "synth"}) {
     const auto r = run_cli(std::string(cmd) + " --help");
