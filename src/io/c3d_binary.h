@@ -1,0 +1,100 @@
+// Private: byte order and float formats of the three C3D processor types.
+#pragma once
+
+#include <bit>
+#include <cmath>
+#include <cstdint>
+#include <cstring>
+
+#include "kinrepair/io/c3d.h"
+
+namespace kinrepair::c3d::detail {
+
+inline std::uint16_t load_u16_le(const unsigned char* p) {
+  return static_cast<std::uint16_t>(p[0] | (p[1] << 8));
+}
+inline std::uint16_t load_u16_be(const unsigned char* p) {
+  return static_cast<std::uint16_t>((p[0] << 8) | p[1]);
+}
+inline std::uint32_t load_u32_le(const unsigned char* p) {
+  return static_cast<std::uint32_t>(p[0]) | (static_cast<std::uint32_t>(p[1]) << 8) |
+         (static_cast<std::uint32_t>(p[2]) << 16) | (static_cast<std::uint32_t>(p[3]) << 24);
+}
+inline std::uint32_t load_u32_be(const unsigned char* p) {
+  return (static_cast<std::uint32_t>(p[0]) << 24) | (static_cast<std::uint32_t>(p[1]) << 16) |
+         (static_cast<std::uint32_t>(p[2]) << 8) | static_cast<std::uint32_t>(p[3]);
+}
+
+// VAX F-float bits (after swapping the 16-bit halves into IEEE bit positions) to a float.
+// Same layout as IEEE single but exponent bias 129 and no denormals/infinities: exponent 0
+// means zero, otherwise value = IEEE value with the same bits / 4.
+inline float vax_bits_to_float(std::uint32_t bits) {
+  const std::uint32_t exponent = (bits >> 23) & 0xFF;
+  if (exponent == 0) return 0.0f;  // zero (sign bit set would be a VAX "reserved operand")
+  if (exponent > 2) return std::bit_cast<float>(bits - (2u << 23));  // exact: lower exponent by 2
+  // Exponents 1 and 2 become IEEE denormals; ldexp rounds them correctly.
+  const float mantissa = 1.0f + static_cast<float>(bits & 0x7FFFFF) / 8388608.0f;
+  const float v = std::ldexp(mantissa, static_cast<int>(exponent) - 129);
+  return (bits >> 31) ? -v : v;
+}
+
+// Reads 16-bit words and 32-bit floats in the byte order of one processor type.
+struct Decoder {
+  Processor processor = Processor::kIntel;
+
+  std::uint16_t u16(const unsigned char* p) const {
+    return processor == Processor::kSgi ? load_u16_be(p) : load_u16_le(p);
+  }
+  std::int16_t i16(const unsigned char* p) const { return static_cast<std::int16_t>(u16(p)); }
+  float f32(const unsigned char* p) const {
+    switch (processor) {
+      case Processor::kIntel: return std::bit_cast<float>(load_u32_le(p));
+      case Processor::kSgi: return std::bit_cast<float>(load_u32_be(p));
+      case Processor::kDec: {
+        // Two little-endian 16-bit words, the high-order word first.
+        const std::uint32_t bits = (static_cast<std::uint32_t>(load_u16_le(p)) << 16) | load_u16_le(p + 2);
+        return vax_bits_to_float(bits);
+      }
+    }
+    return 0.0f;
+  }
+};
+
+// Little-endian (Intel) writers.
+inline void store_u16_le(unsigned char* p, std::uint16_t v) {
+  p[0] = static_cast<unsigned char>(v & 0xFF);
+  p[1] = static_cast<unsigned char>(v >> 8);
+}
+inline void store_f32_le(unsigned char* p, float v) {
+  const std::uint32_t bits = std::bit_cast<std::uint32_t>(v);
+  p[0] = static_cast<unsigned char>(bits & 0xFF);
+  p[1] = static_cast<unsigned char>((bits >> 8) & 0xFF);
+  p[2] = static_cast<unsigned char>((bits >> 16) & 0xFF);
+  p[3] = static_cast<unsigned char>(bits >> 24);
+}
+
+// Host-order element storage of Parameter::data.
+inline std::int16_t host_i16(const std::uint8_t* p) {
+  std::int16_t v;
+  std::memcpy(&v, p, 2);
+  return v;
+}
+inline float host_f32(const std::uint8_t* p) {
+  float v;
+  std::memcpy(&v, p, 4);
+  return v;
+}
+
+// Case-insensitive ASCII comparison (group and parameter names).
+inline bool iequals(std::string_view a, std::string_view b) {
+  if (a.size() != b.size()) return false;
+  for (std::size_t i = 0; i < a.size(); ++i) {
+    char x = a[i], y = b[i];
+    if (x >= 'a' && x <= 'z') x = static_cast<char>(x - 32);
+    if (y >= 'a' && y <= 'z') y = static_cast<char>(y - 32);
+    if (x != y) return false;
+  }
+  return true;
+}
+
+}  // namespace kinrepair::c3d::detail
