@@ -46,6 +46,7 @@ class Reader {
   void settle_layout(C3dFile& file);
   void read_data(C3dFile& file);
   void read_events(C3dFile& file);
+  void warn_duplicate_labels(const C3dFile& file) const;
 
   // Numeric list GROUP:NAME + NAME2 + ... (unsigned 16-bit reading when `unsigned_ints`).
   std::vector<double> numbers(const C3dFile& file, std::string_view group, std::string_view name,
@@ -90,7 +91,21 @@ C3dFile Reader::run() {
   settle_layout(file);
   read_data(file);
   read_events(file);
+  warn_duplicate_labels(file);
   return file;
+}
+
+void Reader::warn_duplicate_labels(const C3dFile& file) const {
+  const auto labels = file.point_labels();
+  std::map<std::string, int> first;
+  std::string dups;
+  int count = 0;
+  for (int i = 0; i < static_cast<int>(labels.size()); ++i) {
+    if (labels[i].empty()) continue;
+    auto [it, inserted] = first.emplace(labels[i], i);
+    if (!inserted && count++ < 10) dups += fmt::format(" {} (points {} and {})", labels[i], it->second + 1, i + 1);
+  }
+  if (count > 0) warn(fmt::format("{} duplicate point labels, kept as they are:{}", count, dups));
 }
 
 void Reader::read_header(C3dFile& file) {

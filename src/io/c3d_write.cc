@@ -108,17 +108,20 @@ void write_parameters(std::string& out, const C3dFile& f, std::size_t blocks) {
   o.byte(static_cast<int>(Processor::kIntel));
   // Flatten to records so the last one can carry offset 0 (end of list).
   std::size_t total = 0;
-  for (const auto& g : f.groups) total += 1 + g.parameters.size();
+  for (const auto& g : f.groups) total += (g.name.empty() ? 0 : 1) + g.parameters.size();
   std::size_t n = 0;
   for (const auto& g : f.groups) {
-    ++n;
-    const std::size_t size = record_size(g);
-    o.byte(g.locked ? -static_cast<int>(g.name.size()) : static_cast<int>(g.name.size()));
-    o.byte(-g.id);
-    o.text(g.name, 127);
-    o.u16(n == total ? 0 : static_cast<std::uint16_t>(size - 2 - g.name.size()));
-    o.byte(static_cast<int>(std::min<std::size_t>(g.description.size(), 255)));
-    o.text(g.description, 255);
+    // A group without a name (parameters whose group record was missing) has no record of its own.
+    if (!g.name.empty()) {
+      ++n;
+      const std::size_t size = record_size(g);
+      o.byte(g.locked ? -static_cast<int>(g.name.size()) : static_cast<int>(g.name.size()));
+      o.byte(-g.id);
+      o.text(g.name, 127);
+      o.u16(n == total ? 0 : static_cast<std::uint16_t>(size - 2 - g.name.size()));
+      o.byte(static_cast<int>(std::min<std::size_t>(g.description.size(), 255)));
+      o.text(g.description, 255);
+    }
     for (const auto& p : g.parameters) {
       ++n;
       const std::size_t psize = record_size(p);
@@ -182,8 +185,11 @@ std::string serialize(const C3dFile& input) {
   // Parameter section size, then the data start it implies.
   std::size_t records = 4 + 2;  // section header + a trailing zero pair
   for (const auto& g : f.groups) {
-    check_record(g.name, record_size(g));
-    records += record_size(g);
+    if (g.id < 1 || g.id > 127) throw Error(fmt::format("C3D write: group {} has id {} (1 to 127)", g.name, g.id));
+    if (!g.name.empty()) {
+      check_record(g.name, record_size(g));
+      records += record_size(g);
+    }
     for (const auto& p : g.parameters) {
       check_record(p.name, record_size(p));
       records += record_size(p);
