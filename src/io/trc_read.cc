@@ -64,6 +64,14 @@ bool parse_integer(std::string_view s, long long& value) {
   return true;
 }
 
+// A text field (label, file name, header key) as the writer will reproduce it: a stray CR inside
+// becomes a space, padding is trimmed.
+std::string clean_text(std::string_view s) {
+  std::string out(s);
+  std::replace(out.begin(), out.end(), '\r', ' ');
+  return std::string(trim(out));
+}
+
 bool iequals(std::string_view a, std::string_view b) {
   return a.size() == b.size() && std::equal(a.begin(), a.end(), b.begin(), [](char x, char y) {
            return std::tolower(static_cast<unsigned char>(x)) == std::tolower(static_cast<unsigned char>(y));
@@ -281,12 +289,12 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
       rest.remove_prefix(e);
       return word;
     };
-    file.path_file_type = std::string(take_word());
-    file.coordinate_format = std::string(take_word());
+    file.path_file_type = clean_text(take_word());
+    file.coordinate_format = clean_text(take_word());
     std::size_t b = 0, e = rest.size();
     while (b < e && (rest[b] == '\t' || is_pad(rest[b]))) ++b;
     while (e > b && (rest[e - 1] == '\t' || is_pad(rest[e - 1]))) --e;
-    file.file_name = std::string(rest.substr(b, e - b));
+    file.file_name = clean_text(rest.substr(b, e - b));
   }
 
   // Lines 2-3: keys and values, matched in order of the non-blank cells (some writers put blank
@@ -311,7 +319,7 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
     else if (iequals(k, "OrigDataRate")) h.orig_data_rate = v;
     else if (iequals(k, "OrigDataStartFrame")) h.orig_data_start_frame = v;
     else if (iequals(k, "OrigNumFrames")) h.orig_num_frames = v;
-    else file.extra_header.emplace_back(std::string(k), std::string(v));
+    else file.extra_header.emplace_back(clean_text(k), clean_text(v));
   }
   // DataRate is required: without it the take has no time base.
   if (!h.data_rate) throw FileError(name, FileLocation::line(2), "no DataRate in the header");
@@ -375,12 +383,12 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
         std::all_of(found.begin(), found.end(), [](const auto& f) { return (f.first - 2) % 3 == 0; });
     if (on_grid) {
       if (!found.empty()) labels.resize((found.back().first - 2) / 3 + 1);
-      for (const auto& [index, text] : found) labels[(index - 2) / 3] = std::string(text);
+      for (const auto& [index, text] : found) labels[(index - 2) / 3] = clean_text(text);
     } else {
       if (cursor.tabbed()) {
         warn(FileLocation::line(4), "labels are not one per three columns; taking them in order, one per marker");
       }
-      for (const auto& f : found) labels.emplace_back(f.second);
+      for (const auto& f : found) labels.push_back(clean_text(f.second));
     }
   }
 

@@ -315,6 +315,19 @@ TEST(TrcRoundTrip, WriteAndReadBack) {
   EXPECT_THROW(write(dir / "out.trc", b, {dir / "out.trc"}), FileError);
 }
 
+TEST(TrcRoundTrip, StrayCarriageReturnInLabelBecomesSpace) {
+  // Found by the fuzzer: a CR inside a line of an LF file must not change the label on rewrite.
+  const std::string text =
+      "PathFileType\t4\t(X/Y/Z)\tx\nDataRate\tUnits\n30\tcm\nFrame#\tTime\ta\rb\t\t\n\t\tX1\tY1\tZ1\n"
+      "\n1\t0\t1\t2\t3\n";
+  const TrcFile a = parse(text, "mem", nullptr);
+  EXPECT_EQ(a.take.labels[0], "a b");
+  EXPECT_NEAR(a.take.position(0, 0).z(), 0.03, 1e-15);
+  const TrcFile b = parse(serialize(a), "mem", nullptr);
+  EXPECT_EQ(b.take.labels, a.take.labels);
+  EXPECT_EQ(b.take.source_units, "cm");
+}
+
 // ---- Bad input ----------------------------------------------------------------------------
 
 const std::string kHeader =
