@@ -43,6 +43,8 @@ class Reader {
 
   void read_header(C3dFile& file);
   void read_parameters(C3dFile& file, std::size_t start);
+  std::size_t natural_end(int id, std::size_t body, std::size_t limit) const;
+  bool looks_like_record(std::size_t at, std::size_t limit) const;
   void settle_layout(C3dFile& file);
   void read_data(C3dFile& file);
   void read_events(C3dFile& file);
@@ -145,6 +147,32 @@ void Reader::read_header(C3dFile& file) {
   }
 }
 
+// Where a record ends by its own contents (description included), or 0 when unknown.
+std::size_t Reader::natural_end(int id, std::size_t body, std::size_t limit) const {
+  if (id < 0) return body < limit ? body + 1 + b_[body] : 0;
+  if (body + 2 > limit) return 0;
+  const int type = static_cast<std::int8_t>(b_[body]);
+  const int ndims = b_[body + 1];
+  if ((type != -1 && type != 1 && type != 2 && type != 4) || ndims > 7 || body + 2 + ndims > limit) return 0;
+  std::size_t bytes = static_cast<std::size_t>(std::abs(type));
+  for (int d = 0; d < ndims; ++d) bytes *= b_[body + 2 + d];
+  const std::size_t desc = body + 2 + ndims + bytes;
+  return desc < limit ? desc + 1 + b_[desc] : 0;
+}
+
+// Whether a plausible record (or the end-of-list zero) starts at `at`.
+bool Reader::looks_like_record(std::size_t at, std::size_t limit) const {
+  if (at + 2 > limit) return false;
+  if (b_[at] == 0) return true;
+  const std::size_t len = static_cast<std::size_t>(std::abs(static_cast<int>(static_cast<std::int8_t>(b_[at]))));
+  if (b_[at + 1] == 0 || at + 2 + len + 2 > limit) return false;
+  for (std::size_t i = 0; i < len; ++i) {
+    const unsigned char c = b_[at + 2 + i];
+    if (c <= 0x20 || c > 0x7E) return false;
+  }
+  return true;
+}
+
 bool printable_name(const std::string& s) {
   for (unsigned char c : s)
     if (c < 0x20 || c > 0x7E) return false;
@@ -190,13 +218,33 @@ void Reader::read_parameters(C3dFile& file, std::size_t start) {
     const std::size_t body = off_pos + 2;
     // Where the record ends: the next record, or (last record) the limit.
     const bool last = offset == 0;
-    const std::size_t next = off_pos + static_cast<std::size_t>(std::max(offset, 0));
+    std::size_t next = off_pos + static_cast<std::size_t>(std::max(offset, 0));
     const std::size_t min_body = id < 0 ? body : body + 2;
     if (!last && (offset < 0 || next < min_body || next > limit)) {
-      // A pointer backwards, into its own record, or past the section: the structure is lost.
-      warn(off_pos, fmt::format("record {} has an impossible offset {} to the next record: "
-                                "ignoring it and the rest of the parameter section", name, offset));
-      break;
+      // A pointer backwards, into its own record or past the section. Some writers got the byte
+      // order of an offset wrong; else the record's own contents tell where it ends.
+      const int swapped = static_cast<std::int16_t>(dec_.processor == Processor::kSgi
+                                                        ? detail::load_u16_le(b_ + off_pos)
+                                                        : detail::load_u16_be(b_ + off_pos));
+      const std::size_t by_swap = swapped > 0 ? off_pos + static_cast<std::size_t>(swapped) : 0;
+      const std::size_t by_content = natural_end(id, body, limit);
+      std::size_t recovered = 0;
+      const char* how = "";
+      if (by_swap >= min_body && by_swap <= limit && looks_like_record(by_swap, limit)) {
+        recovered = by_swap;
+        how = "the byte-swapped offset";
+      } else if (by_content >= min_body && by_content <= limit && looks_like_record(by_content, limit)) {
+        recovered = by_content;
+        how = "the record's contents";
+      }
+      if (recovered == 0) {
+        warn(off_pos, fmt::format("record {} has an impossible offset {} to the next record: "
+                                  "ignoring it and the rest of the parameter section", name, offset));
+        break;
+      }
+      warn(off_pos, fmt::format("record {} has an impossible offset {} to the next record: continuing at "
+                                "byte {} given by {}", name, offset, recovered, how));
+      next = recovered;
     }
     const std::size_t rec_end = last ? limit : next;
     if (!printable_name(name)) {
