@@ -1,4 +1,6 @@
 // TRC reader: one pass to find the rows and the widest one, one pass to parse the cells.
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <cctype>
 #include <charconv>
@@ -11,8 +13,6 @@
 #include <string_view>
 #include <system_error>
 #include <vector>
-
-#include <fmt/format.h>
 
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/io/trc.h"
@@ -133,7 +133,8 @@ std::vector<std::string_view> tokens(std::string_view line) {
 class LineReader {
  public:
   explicit LineReader(std::string_view text) : text_(text) {
-    sep_ = text.find('\n') == std::string_view::npos && text.find('\r') != std::string_view::npos ? '\r' : '\n';
+    sep_ =
+        text.find('\n') == std::string_view::npos && text.find('\r') != std::string_view::npos ? '\r' : '\n';
     crlf_ = sep_ == '\n' && text.find("\r\n") != std::string_view::npos;
   }
 
@@ -246,6 +247,22 @@ struct HeaderValues {
       orig_data_start_frame, orig_num_frames;
 };
 
+// The header keys this reader knows, and where their values go.
+struct KnownKey {
+  std::string_view name;
+  std::optional<std::string_view> HeaderValues::*field;
+};
+constexpr KnownKey kKnownKeys[] = {
+    {"DataRate", &HeaderValues::data_rate},
+    {"CameraRate", &HeaderValues::camera_rate},
+    {"NumFrames", &HeaderValues::num_frames},
+    {"NumMarkers", &HeaderValues::num_markers},
+    {"Units", &HeaderValues::units},
+    {"OrigDataRate", &HeaderValues::orig_data_rate},
+    {"OrigDataStartFrame", &HeaderValues::orig_data_start_frame},
+    {"OrigNumFrames", &HeaderValues::orig_num_frames},
+};
+
 }  // namespace
 
 TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagnostics) {
@@ -275,9 +292,9 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
     std::string_view rest = trim(line);
     constexpr std::string_view kKey = "PathFileType";
     if (rest.size() < kKey.size() || !iequals(rest.substr(0, kKey.size()), kKey)) {
-      throw FileError(name, FileLocation::line(1),
-                      fmt::format("expected 'PathFileType' at the start (not a TRC file?), found {}",
-                                  quote(rest)));
+      throw FileError(
+          name, FileLocation::line(1),
+          fmt::format("expected 'PathFileType' at the start (not a TRC file?), found {}", quote(rest)));
     }
     rest.remove_prefix(kKey.size());
     auto take_word = [&rest]() {
@@ -304,22 +321,20 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
   need_line("the header values on line 3");
   const std::vector<std::string_view> values = tokens(line);
   if (keys.size() != values.size()) {
-    warn(FileLocation::line(3), fmt::format("the header has {} keys on line 2 but {} values on line 3",
-                                            keys.size(), values.size()));
+    warn(FileLocation::line(3),
+         fmt::format("the header has {} keys on line 2 but {} values on line 3", keys.size(), values.size()));
   }
   HeaderValues h;
   for (std::size_t i = 0; i < std::min(keys.size(), values.size()); ++i) {
     const std::string_view k = keys[i];
     const std::string_view v = values[i];
-    if (iequals(k, "DataRate")) h.data_rate = v;
-    else if (iequals(k, "CameraRate")) h.camera_rate = v;
-    else if (iequals(k, "NumFrames")) h.num_frames = v;
-    else if (iequals(k, "NumMarkers")) h.num_markers = v;
-    else if (iequals(k, "Units")) h.units = v;
-    else if (iequals(k, "OrigDataRate")) h.orig_data_rate = v;
-    else if (iequals(k, "OrigDataStartFrame")) h.orig_data_start_frame = v;
-    else if (iequals(k, "OrigNumFrames")) h.orig_num_frames = v;
-    else file.extra_header.emplace_back(clean_text(k), clean_text(v));
+    const auto known = std::find_if(std::begin(kKnownKeys), std::end(kKnownKeys),
+                                    [k](const KnownKey& key) { return iequals(k, key.name); });
+    if (known != std::end(kKnownKeys)) {
+      h.*(known->field) = v;
+    } else {
+      file.extra_header.emplace_back(clean_text(k), clean_text(v));
+    }
   }
   // DataRate is required: without it the take has no time base.
   if (!h.data_rate) throw FileError(name, FileLocation::line(2), "no DataRate in the header");
@@ -341,11 +356,13 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
     file.units = std::string(*h.units);
   }
   // Optional numbers: unreadable ones are reported and dropped.
-  auto optional_real = [&](const std::optional<std::string_view>& v, const char* key) -> std::optional<double> {
+  auto optional_real = [&](const std::optional<std::string_view>& v,
+                           const char* key) -> std::optional<double> {
     double d = 0.0;
     if (!v) return std::nullopt;
     if (parse_double(*v, d) && std::isfinite(d) && d > 0) return d;
-    warn(FileLocation::line(3), fmt::format("{}: expected a positive number, found {}; ignored", key, quote(*v)));
+    warn(FileLocation::line(3),
+         fmt::format("{}: expected a positive number, found {}; ignored", key, quote(*v)));
     return std::nullopt;
   };
   auto optional_integer = [&](const std::optional<std::string_view>& v,
@@ -377,7 +394,8 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
       if (index >= 2 && !cell.empty()) found.emplace_back(index, cell);
     }
     if (!iequals(first, "Frame#")) {
-      warn(FileLocation::line(4), fmt::format("expected 'Frame#' to start the label line, found {}", quote(first)));
+      warn(FileLocation::line(4),
+           fmt::format("expected 'Frame#' to start the label line, found {}", quote(first)));
     }
     const bool on_grid =
         std::all_of(found.begin(), found.end(), [](const auto& f) { return (f.first - 2) % 3 == 0; });
@@ -386,7 +404,8 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
       for (const auto& [index, text] : found) labels[(index - 2) / 3] = clean_text(text);
     } else {
       if (cursor.tabbed()) {
-        warn(FileLocation::line(4), "labels are not one per three columns; taking them in order, one per marker");
+        warn(FileLocation::line(4),
+             "labels are not one per three columns; taking them in order, one per marker");
       }
       for (const auto& f : found) labels.push_back(clean_text(f.second));
     }
@@ -430,7 +449,8 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
   std::int64_t markers = std::max(label_count, data_markers);
   // Never allocate more than the text can justify: a dense take has ~30 bytes per sample.
   auto check_size = [&]() {
-    const std::uint64_t samples = static_cast<std::uint64_t>(rows.size()) * static_cast<std::uint64_t>(markers);
+    const std::uint64_t samples =
+        static_cast<std::uint64_t>(rows.size()) * static_cast<std::uint64_t>(markers);
     if (samples > text.size() + kSampleAllowance) {
       throw FileError(name, FileLocation::line(4),
                       fmt::format("{} rows x {} markers is far more data than a file of {} bytes can hold; "
@@ -441,7 +461,8 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
   check_size();
   if (data_markers > label_count) {
     warn(FileLocation::line(4), fmt::format("the data has {} markers but only {} labels; the rest are "
-                                            "named Marker<k>", data_markers, label_count));
+                                            "named Marker<k>",
+                                            data_markers, label_count));
   }
   labels.resize(static_cast<std::size_t>(markers));
   for (std::size_t m = 0; m < labels.size(); ++m) {
@@ -454,7 +475,8 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
     std::vector<std::uint8_t> valid(labels.size(), 0);
     int frame = 0;
     double time = 0.0;
-    const std::string error = parse_row(rows.back(), labels, metres_per, frame, time, positions.data(), valid.data());
+    const std::string error =
+        parse_row(rows.back(), labels, metres_per, frame, time, positions.data(), valid.data());
     if (!error.empty()) drop_last(error);
   }
 
@@ -476,8 +498,8 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
   std::int64_t first_break_line = 0;
   for (int f = 0; f < frames; ++f) {
     const std::size_t offset = static_cast<std::size_t>(f) * static_cast<std::size_t>(markers);
-    const std::string error = parse_row(rows[f], take.labels, metres_per, file.frame_numbers[f], file.times[f],
-                                        positions + offset, valid + offset);
+    const std::string error = parse_row(rows[f], take.labels, metres_per, file.frame_numbers[f],
+                                        file.times[f], positions + offset, valid + offset);
     if (!error.empty()) throw FileError(name, FileLocation::line(rows[f].line), error);
     // Frames should count up by one; the take assumes they do.
     if (f > 0 && static_cast<long long>(file.frame_numbers[f]) != file.frame_numbers[f - 1] + 1LL) {
@@ -489,18 +511,20 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
          fmt::format("frame numbers do not count up by one ({} places); the take treats rows as consecutive",
                      frame_breaks));
   }
-  take.first_frame = frames > 0 ? file.frame_numbers[0]
-                                : static_cast<int>(std::clamp<long long>(file.orig_data_start_frame.value_or(1),
-                                                                         INT_MIN, INT_MAX));
+  take.first_frame =
+      frames > 0
+          ? file.frame_numbers[0]
+          : static_cast<int>(std::clamp<long long>(file.orig_data_start_frame.value_or(1), INT_MIN, INT_MAX));
 
   // Header counts that disagree with the data: the data wins.
   if (file.num_frames && *file.num_frames != frames) {
-    warn(FileLocation::line(3),
-         fmt::format("NumFrames says {} but the file has {} data rows; using the rows", *file.num_frames, frames));
+    warn(FileLocation::line(3), fmt::format("NumFrames says {} but the file has {} data rows; using the rows",
+                                            *file.num_frames, frames));
   }
   if (file.num_markers && *file.num_markers != markers) {
-    warn(FileLocation::line(3), fmt::format("NumMarkers says {} but the labels and data give {} markers; using {}",
-                                            *file.num_markers, markers, markers));
+    warn(FileLocation::line(3),
+         fmt::format("NumMarkers says {} but the labels and data give {} markers; using {}",
+                     *file.num_markers, markers, markers));
   }
   return file;
 }

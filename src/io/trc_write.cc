@@ -1,11 +1,11 @@
 // TRC writer: Motion Analysis layout (tabs, one label per three columns, blank cells for gaps).
+#include <fmt/format.h>
+
 #include <charconv>
 #include <cmath>
 #include <iterator>
 #include <string>
 #include <string_view>
-
-#include <fmt/format.h>
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
@@ -67,7 +67,8 @@ std::string serialize_named(const TrcFile& file, std::string_view file_name) {
   const std::string format = cell_text(file.coordinate_format);
   fmt::format_to(sink, "PathFileType\t{}\t{}\t{}{}", version.empty() ? "4" : version,
                  format.empty() ? "(X/Y/Z)" : format, cell_text(file_name), eol);
-  out += "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames";
+  out +=
+      "DataRate\tCameraRate\tNumFrames\tNumMarkers\tUnits\tOrigDataRate\tOrigDataStartFrame\tOrigNumFrames";
   std::string extra_values;
   for (const auto& [key, value] : file.extra_header) {
     const std::string k = cell_text(key), v = cell_text(value);
@@ -122,12 +123,12 @@ std::string serialize_named(const TrcFile& file, std::string_view file_name) {
   return out;
 }
 
-
 }  // namespace
 
 std::string serialize(const TrcFile& file) { return serialize_named(file, file.file_name); }
 
-void write(const std::filesystem::path& path, const TrcFile& file, const std::vector<std::filesystem::path>& inputs) {
+void write(const std::filesystem::path& path, const TrcFile& file,
+           const std::vector<std::filesystem::path>& inputs) {
   const std::string name = file.file_name.empty() ? path.filename().string() : file.file_name;
   write_file_atomically(path, serialize_named(file, name), inputs);
 }

@@ -1,6 +1,8 @@
 // Tests of the TRC reader and writer: every real file, hand-read values, round trips, bad input.
 #include "kinrepair/io/trc.h"
 
+#include <gtest/gtest.h>
+
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
@@ -9,8 +11,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <gtest/gtest.h>
 
 #include "kinrepair/core/error.h"
 #include "test_support.h"
@@ -247,7 +247,8 @@ void expect_same(const TrcFile& a, const TrcFile& b, double tolerance_m) {
   double worst = 0.0;
   for (int f = 0; f < a.take.num_frames(); ++f)
     for (int m = 0; m < a.take.num_markers(); ++m)
-      if (a.take.valid(f, m)) worst = std::max(worst, (a.take.position(f, m) - b.take.position(f, m)).cwiseAbs().maxCoeff());
+      if (a.take.valid(f, m))
+        worst = std::max(worst, (a.take.position(f, m) - b.take.position(f, m)).cwiseAbs().maxCoeff());
   EXPECT_LE(worst, tolerance_m);
 }
 
@@ -387,8 +388,9 @@ TEST(TrcBadInput, TruncatedLastRowIsDroppedWithWarning) {
   Diagnostics diag;
   const TrcFile f = parse(kHeader + "1\t0\t1\t2\t3\t4\t5\t6\n2\t0.01\t1\t2\t3\t4\t5", "mem", &diag);
   EXPECT_EQ(f.take.num_frames(), 1);
-  const auto w = std::find_if(diag.warnings.begin(), diag.warnings.end(),
-                              [](const Warning& x) { return x.message.find("truncated") != std::string::npos; });
+  const auto w = std::find_if(diag.warnings.begin(), diag.warnings.end(), [](const Warning& x) {
+    return x.message.find("truncated") != std::string::npos;
+  });
   ASSERT_NE(w, diag.warnings.end());
   EXPECT_EQ(w->where.value, 8);
   // A complete last row without a line end is kept.
