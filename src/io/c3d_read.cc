@@ -238,8 +238,13 @@ void Reader::read_parameters(C3dFile& file, std::size_t start) {
         how = "the record's contents";
       }
       if (recovered == 0) {
-        warn(off_pos, fmt::format("record {} has an impossible offset {} to the next record: "
-                                  "ignoring it and the rest of the parameter section", name, offset));
+        if (offset > 0 && next > limit && limit == header_data) {
+          warn(pos, fmt::format("record {} runs into the data section (byte {}): ignoring it and the rest of "
+                                "the parameter section", name, limit));
+        } else {
+          warn(off_pos, fmt::format("record {} has an impossible offset {} to the next record: "
+                                    "ignoring it and the rest of the parameter section", name, offset));
+        }
         break;
       }
       warn(off_pos, fmt::format("record {} has an impossible offset {} to the next record: continuing at "
