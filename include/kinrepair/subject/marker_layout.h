@@ -1,0 +1,71 @@
+// Marker layout: which joints each marker is skinned to, and matching a take's labels to it.
+//
+// A marker m is attached to one or more joints i with weights w_i (summing to 1) and a local
+// offset Z_i in that joint's frame (skeleton units). With G_i the global transform of joint i
+// (forward_kinematics), linear blend skinning puts the marker at
+//   x_m = sum_i w_i * (G_i * Z_i)          (skeleton space; see subject.h for the lab transform).
+// A rigid marker (the usual case) has a single attachment with weight 1.
+#pragma once
+
+#include <string>
+#include <string_view>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kinrepair/skeleton/skeleton.h"
+
+namespace kinrepair {
+
+class MarkerTake;
+
+struct MarkerAttachment {
+  int joint = 0;                                     // joint index in the subject's skeleton
+  double weight = 1.0;                               // blend weight, > 0
+  Eigen::Vector3d offset = Eigen::Vector3d::Zero();  // in the joint's frame, skeleton units
+};
+
+struct LayoutMarker {
+  std::string label;  // without subject prefix, e.g. "LFHD"
+  std::vector<MarkerAttachment> attachments;
+};
+
+struct MarkerLayout {
+  std::vector<LayoutMarker> markers;
+
+  int num_markers() const { return static_cast<int>(markers.size()); }
+  // Index of the marker with exactly this label, or -1 (a subject prefix is stripped first).
+  int find(std::string_view label) const;
+  // Throws kinrepair::Error naming the marker when: a label is empty or duplicated, a marker has
+  // no attachment, an attachment's joint is outside the skeleton, a weight is not finite and > 0,
+  // the weights of a marker do not sum to 1 (within 1e-9), or an offset is not finite.
+  void validate(const Skeleton& skeleton) const;
+};
+
+// Result of matching a take's labels to a layout.
+struct MarkerMatch {
+  // Per layout marker: the take column holding it, or -1 when it is missing (allowed only with
+  // MatchOptions::allow_missing).
+  std::vector<int> take_column;
+  std::vector<int> missing;  // layout indices without a take column
+  std::vector<int> extra;    // take columns that no layout marker uses (allowed, reported)
+  // One line: "41 of 41 layout markers found; 2 extra take markers: C7x, T10x".
+  std::string describe(const MarkerLayout& layout, const std::vector<std::string>& take_labels) const;
+};
+
+struct MatchOptions {
+  // Layout markers absent from the take are reported in MarkerMatch::missing instead of an error
+  // (the solver then treats them as never observed).
+  bool allow_missing = false;
+};
+
+// Finds each layout marker's column among `take_labels`. A label matches exactly or, failing that,
+// with the subject prefix ("male:LFHD") stripped from either side. Throws kinrepair::Error when two
+// take labels match the same layout marker equally well (e.g. two subjects' "a:LFHD", "b:LFHD"), or
+// when layout markers are missing and not allowed; the message lists the missing labels and the
+// take labels that are not in the layout.
+MarkerMatch match_markers(const MarkerLayout& layout, const std::vector<std::string>& take_labels,
+                          const MatchOptions& options = {});
+MarkerMatch match_markers(const MarkerLayout& layout, const MarkerTake& take, const MatchOptions& options = {});
+
+}  // namespace kinrepair

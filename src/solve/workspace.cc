@@ -1,0 +1,583 @@
+#include <algorithm>
+#include <cmath>
+#include <limits>
+
+#include <Eigen/LU>
+#include <Eigen/Geometry>
+#include <Eigen/SVD>
+#include <fmt/format.h>
+
+#include "kinrepair/core/error.h"
+#include "kinrepair/skeleton/euler.h"
+#include "solve/workspace_impl.h"
+
+namespace kinrepair {
+namespace {
+
+// IRLS weight of a residual of length r (metres) and the loss itself.
+inline double robust_weight(RobustLoss loss, double k, double r) {
+  switch (loss) {
+    case RobustLoss::kHuber: return r <= k ? 1.0 : k / r;
+    case RobustLoss::kCauchy: return 1.0 / (1.0 + (r * r) / (k * k));
+    default: return 1.0;
+  }
+}
+inline double robust_loss(RobustLoss loss, double k, double r) {
+  switch (loss) {
+    case RobustLoss::kHuber: return r <= k ? r * r : 2.0 * k * r - k * k;
+    case RobustLoss::kCauchy: return k * k * std::log1p((r * r) / (k * k));
+    default: return r * r;
+  }
+}
+
+}  // namespace
+
+SolveWorkspace::Impl::Impl(const Subject& s, const SolveOptions& options) : subject(&s) {
+  s.validate();
+  const Skeleton& sk = s.skeleton;
+  nj = sk.num_joints();
+  nc = sk.num_channels();
+  nm = s.layout.num_markers();
+  frozen = options.frozen_channels;
+  // Variables: the channels that are not frozen, in channel order.
+  var_of_channel.assign(static_cast<std::size_t>(nc), 0);
+  for (int c : frozen) {
+    if (c < 0 || c >= nc) throw Error(fmt::format("solver: frozen channel {} is not in 0..{}", c, nc - 1));
+    var_of_channel[static_cast<std::size_t>(c)] = -1;
+  }
+  for (int c = 0; c < nc; ++c) {
+    lo.push_back(sk.channel_limit(c).lo);
+    hi.push_back(sk.channel_limit(c).hi);
+    is_translation.push_back(kinrepair::is_translation(sk.channel_dof(c)) ? 1 : 0);
+    if (var_of_channel[static_cast<std::size_t>(c)] < 0) continue;
+    var_of_channel[static_cast<std::size_t>(c)] = nv++;
+    channel_of_var.push_back(c);
+  }
+  // ancestor[j][a]: joint a is on the root path of joint j (a == j included).
+  std::vector<std::vector<char>> on_path(static_cast<std::size_t>(nj), std::vector<char>(static_cast<std::size_t>(nj), 0));
+  for (int j = 0; j < nj; ++j)
+    for (int a = j; a >= 0; a = sk.joint(a).parent) on_path[static_cast<std::size_t>(j)][static_cast<std::size_t>(a)] = 1;
+  // Flattened attachments and per-marker groups (root-path joints of the attachments).
+  att_start.push_back(0);
+  group_start.push_back(0);
+  gatt_start.push_back(0);
+  gch_start.push_back(0);
+  std::vector<std::vector<char>> couples(static_cast<std::size_t>(nj), std::vector<char>(static_cast<std::size_t>(nj), 0));
+  for (int m = 0; m < nm; ++m) {
+    const auto& atts = s.layout.markers[static_cast<std::size_t>(m)].attachments;
+    const int first_att = att_start.back();
+    for (std::size_t i = 0; i < atts.size(); ++i) {
+      att_joint.push_back(atts[i].joint);
+      att_marker_index.push_back(static_cast<int>(i));
+    }
+    att_start.push_back(static_cast<int>(att_joint.size()));
+    std::vector<int> joints;
+    for (int a = 0; a < nj; ++a) {
+      bool any = false;
+      for (const auto& att : atts) any = any || on_path[static_cast<std::size_t>(att.joint)][static_cast<std::size_t>(a)];
+      if (any) joints.push_back(a);
+    }
+    for (int a : joints) {
+      group_joint.push_back(a);
+      for (std::size_t i = 0; i < atts.size(); ++i)
+        if (on_path[static_cast<std::size_t>(atts[i].joint)][static_cast<std::size_t>(a)]) gatt.push_back(first_att + static_cast<int>(i));
+      gatt_start.push_back(static_cast<int>(gatt.size()));
+      const Joint& joint = sk.joint(a);
+      for (int c = 0; c < joint.num_channels(); ++c) chain_channel.push_back(joint.first_channel + c);
+      gch_start.push_back(static_cast<int>(chain_channel.size()));
+      for (int b : joints) couples[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)] = 1;
+    }
+    group_start.push_back(static_cast<int>(group_joint.size()));
+    int depth = 0;
+    for (int j = atts[0].joint; j > 0; j = sk.joint(j).parent) depth += sk.joint(j).num_channels() > 0 ? 1 : 0;
+    marker_depth.push_back(depth);
+  }
+  // The tree pattern holds when every coupled pair of joints lies on one root path.
+  for (int a = 0; a < nj; ++a)
+    for (int b = 0; b < nj; ++b)
+      if (couples[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)] &&
+          !on_path[static_cast<std::size_t>(a)][static_cast<std::size_t>(b)] &&
+          !on_path[static_cast<std::size_t>(b)][static_cast<std::size_t>(a)])
+        tree_pattern = false;
+  // Per variable, the earlier variables it can couple with.
+  anc_start.push_back(0);
+  for (int v = 0; v < nv; ++v) {
+    const int jv = sk.channel_joint(channel_of_var[static_cast<std::size_t>(v)]);
+    for (int u = 0; u < v; ++u) {
+      const int ju = sk.channel_joint(channel_of_var[static_cast<std::size_t>(u)]);
+      if (!tree_pattern || on_path[static_cast<std::size_t>(jv)][static_cast<std::size_t>(ju)]) anc.push_back(u);
+    }
+    anc_start.push_back(static_cast<int>(anc.size()));
+  }
+  // Buffers.
+  for (PoseState* st : {&cur, &trial}) {
+    st->q.assign(static_cast<std::size_t>(nc), 0.0);
+    st->globals.resize(static_cast<std::size_t>(nj));
+    st->axis.assign(static_cast<std::size_t>(nc), Eigen::Vector3d::Zero());
+    st->points.assign(att_joint.size(), Eigen::Vector3d::Zero());
+    st->x.assign(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
+  }
+  prior.assign(static_cast<std::size_t>(nc), 0.0);
+  obs.assign(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
+  valid.assign(static_cast<std::size_t>(nm), 0);
+  omega.assign(static_cast<std::size_t>(nm), 0.0);
+  H.assign(static_cast<std::size_t>(nv) * nv, 0.0);
+  A = H;
+  g.assign(static_cast<std::size_t>(nv), 0.0);
+  rhs = g;
+  delta = g;
+  fixed.assign(static_cast<std::size_t>(nv), 0);
+  jbuf.assign(static_cast<std::size_t>(nc), Eigen::Vector3d::Zero());
+  vbuf.assign(static_cast<std::size_t>(nc), 0);
+  lab.assign(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
+}
+
+void SolveWorkspace::Impl::evaluate(PoseState& st) const {
+  const Skeleton& sk = subject->skeleton;
+  // FK that also records the world direction of every channel.
+  for (int j = 0; j < nj; ++j) {
+    const Joint& joint = sk.joint(j);
+    const int p = joint.parent;
+    const Eigen::Matrix3d rp = p < 0 ? Eigen::Matrix3d::Identity() : st.globals[static_cast<std::size_t>(p)].rotation;
+    Eigen::Matrix3d r;
+    if (sk.has_pre_rotation(j)) {
+      r.noalias() = rp * joint.pre_rotation;
+    } else {
+      r = rp;
+    }
+    Eigen::Vector3d t = joint.offset;
+    const double* v = st.q.data() + joint.first_channel;
+    Eigen::Vector3d* axis = st.axis.data() + joint.first_channel;
+    for (int c = 0; c < joint.num_channels(); ++c) {
+      const Dof d = joint.channels[static_cast<std::size_t>(c)];
+      const int ax = dof_axis(d);
+      if (kinrepair::is_rotation(d)) {
+        axis[c] = r.col(ax);
+        right_multiply_axis_rotation(r, static_cast<Axis>(ax), v[c]);
+      } else {
+        axis[c] = rp.col(ax);
+        t[ax] += v[c];
+      }
+    }
+    RigidTransform& gj = st.globals[static_cast<std::size_t>(j)];
+    if (sk.has_post_rotation(j)) {
+      gj.rotation.noalias() = r * joint.post_rotation;
+    } else {
+      gj.rotation = r;
+    }
+    if (p < 0) {
+      gj.translation = t;
+    } else {
+      gj.translation.noalias() = rp * t;
+      gj.translation += st.globals[static_cast<std::size_t>(p)].translation;
+    }
+  }
+  // Skinning.
+  auto& points = st.points;
+  auto& x = st.x;
+  for (int m = 0; m < nm; ++m) {
+    const auto& atts = subject->layout.markers[static_cast<std::size_t>(m)].attachments;
+    Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+    for (int k = att_start[static_cast<std::size_t>(m)]; k < att_start[static_cast<std::size_t>(m) + 1]; ++k) {
+      const MarkerAttachment& a = atts[static_cast<std::size_t>(att_marker_index[static_cast<std::size_t>(k)])];
+      const RigidTransform& gj = st.globals[static_cast<std::size_t>(a.joint)];
+      Eigen::Vector3d& pt = points[static_cast<std::size_t>(k)];
+      pt.noalias() = gj.rotation * a.offset;
+      pt += gj.translation;
+      sum += a.weight * pt;
+    }
+    x[static_cast<std::size_t>(m)] = sum;
+  }
+}
+
+double SolveWorkspace::Impl::cost(const PoseState& st, const SolveOptions& o, bool use_prior) {
+  const double s = subject->lab.scale;
+  const bool weighted = !o.marker_weights.empty();
+  double e = 0.0;
+  for (int m = 0; m < nm; ++m) {
+    if (!valid[static_cast<std::size_t>(m)]) continue;
+    const double wm = weighted ? o.marker_weights[static_cast<std::size_t>(m)] : 1.0;
+    const double r = s * (st.x[static_cast<std::size_t>(m)] - obs[static_cast<std::size_t>(m)]).norm();
+    e += wm * robust_loss(o.loss, o.loss_scale, r);
+  }
+  if (use_prior && o.smoothness_weight > 0.0) {
+    for (int v = 0; v < nv; ++v) {
+      const int c = channel_of_var[static_cast<std::size_t>(v)];
+      const double k = is_translation[static_cast<std::size_t>(c)] ? s : 1.0;
+      const double d = k * (st.q[static_cast<std::size_t>(c)] - prior[static_cast<std::size_t>(c)]);
+      e += o.smoothness_weight * d * d;
+    }
+  }
+  return e;
+}
+
+void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool use_prior) {
+  const double s = subject->lab.scale;
+  const bool weighted = !o.marker_weights.empty();
+  std::fill(H.begin(), H.end(), 0.0);
+  std::fill(g.begin(), g.end(), 0.0);
+  const std::size_t n = static_cast<std::size_t>(nv);
+  for (int m = 0; m < nm; ++m) {
+    if (!valid[static_cast<std::size_t>(m)]) continue;
+    const Eigen::Vector3d e = cur.x[static_cast<std::size_t>(m)] - obs[static_cast<std::size_t>(m)];
+    // IRLS weight in skeleton units squared (the cost is in metres).
+    const double wm = weighted ? o.marker_weights[static_cast<std::size_t>(m)] : 1.0;
+    const double w = wm * s * s * robust_weight(o.loss, o.loss_scale, s * e.norm());
+    if (w == 0.0) continue;
+    // This marker's Jacobian columns, one per chain variable, in ascending variable order.
+    int k = 0;
+    for (int gi = group_start[static_cast<std::size_t>(m)]; gi < group_start[static_cast<std::size_t>(m) + 1]; ++gi) {
+      const std::size_t gu = static_cast<std::size_t>(gi);
+      Eigen::Vector3d pw = Eigen::Vector3d::Zero();
+      double ww = 0.0;
+      const auto& atts = subject->layout.markers[static_cast<std::size_t>(m)].attachments;
+      for (int q = gatt_start[gu]; q < gatt_start[gu + 1]; ++q) {
+        const int ka = gatt[static_cast<std::size_t>(q)];
+        const double wa = atts[static_cast<std::size_t>(att_marker_index[static_cast<std::size_t>(ka)])].weight;
+        pw += wa * cur.points[static_cast<std::size_t>(ka)];
+        ww += wa;
+      }
+      const Eigen::Vector3d lever = pw - ww * cur.globals[static_cast<std::size_t>(group_joint[gu])].translation;
+      for (int q = gch_start[gu]; q < gch_start[gu + 1]; ++q) {
+        const int c = chain_channel[static_cast<std::size_t>(q)];
+        const int v = var_of_channel[static_cast<std::size_t>(c)];
+        if (v < 0) continue;
+        const Eigen::Vector3d& ax = cur.axis[static_cast<std::size_t>(c)];
+        jbuf[static_cast<std::size_t>(k)] = is_translation[static_cast<std::size_t>(c)] ? Eigen::Vector3d(ww * ax)
+                                                                                        : Eigen::Vector3d(ax.cross(lever));
+        vbuf[static_cast<std::size_t>(k)] = v;
+        ++k;
+      }
+    }
+    // Accumulate w J^T J (lower triangle) and w J^T e.
+    for (int i = 0; i < k; ++i) {
+      const Eigen::Vector3d ji = w * jbuf[static_cast<std::size_t>(i)];
+      const std::size_t vi = static_cast<std::size_t>(vbuf[static_cast<std::size_t>(i)]);
+      g[vi] += ji.dot(e);
+      double* row = H.data() + vi * n;
+      for (int j = 0; j <= i; ++j) row[vbuf[static_cast<std::size_t>(j)]] += ji.dot(jbuf[static_cast<std::size_t>(j)]);
+    }
+  }
+  if (use_prior && o.smoothness_weight > 0.0) {
+    for (int v = 0; v < nv; ++v) {
+      const std::size_t c = static_cast<std::size_t>(channel_of_var[static_cast<std::size_t>(v)]);
+      const double k2 = is_translation[c] ? s * s : 1.0;
+      H[static_cast<std::size_t>(v) * n + static_cast<std::size_t>(v)] += o.smoothness_weight * k2;
+      g[static_cast<std::size_t>(v)] += o.smoothness_weight * k2 * (cur.q[c] - prior[c]);
+    }
+  }
+}
+
+bool SolveWorkspace::Impl::factor() {
+  const std::size_t n = static_cast<std::size_t>(nv);
+  // Leaves first: eliminating a variable only touches pairs of its ancestors, which already couple.
+  for (int j = nv - 1; j >= 0; --j) {
+    const std::size_t ju = static_cast<std::size_t>(j);
+    double d = A[ju * n + ju];
+    if (!(d > 0.0) || !std::isfinite(d)) return false;
+    d = std::sqrt(d);
+    A[ju * n + ju] = d;
+    const int b = anc_start[ju], e = anc_start[ju + 1];
+    double* row_j = A.data() + ju * n;
+    for (int a = b; a < e; ++a) row_j[anc[static_cast<std::size_t>(a)]] /= d;
+    for (int a = b; a < e; ++a) {
+      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
+      const double ui = row_j[i];
+      if (ui == 0.0) continue;
+      double* row_i = A.data() + i * n;
+      for (int c = b; c <= a; ++c) {
+        const std::size_t k = static_cast<std::size_t>(anc[static_cast<std::size_t>(c)]);
+        row_i[k] -= ui * row_j[k];
+      }
+    }
+  }
+  return true;
+}
+
+void SolveWorkspace::Impl::back_substitute() {
+  const std::size_t n = static_cast<std::size_t>(nv);
+  // U y = rhs (rhs becomes y), from the leaves up.
+  for (int j = nv - 1; j >= 0; --j) {
+    const std::size_t ju = static_cast<std::size_t>(j);
+    const double y = rhs[ju] / A[ju * n + ju];
+    rhs[ju] = y;
+    for (int a = anc_start[ju]; a < anc_start[ju + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
+      rhs[i] -= A[ju * n + i] * y;
+    }
+  }
+  // U^T delta = y, from the root down.
+  for (int j = 0; j < nv; ++j) {
+    const std::size_t ju = static_cast<std::size_t>(j);
+    double sum = rhs[ju];
+    for (int a = anc_start[ju]; a < anc_start[ju + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
+      sum -= A[ju * n + i] * delta[i];
+    }
+    delta[ju] = sum / A[ju * n + ju];
+  }
+}
+
+FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vector3d> observed_lab,
+                            std::span<const std::uint8_t> valid, std::span<const double> initial,
+                            std::span<double> solution, const SolveOptions& o, int max_iterations, bool use_prior) {
+  const Subject& subject = *w.subject;
+  const std::size_t nc = static_cast<std::size_t>(w.nc), n = static_cast<std::size_t>(w.nv);
+  // Start: the initial pose clamped into the limits (initial may alias solution).
+  for (std::size_t c = 0; c < nc; ++c) {
+    w.prior[c] = initial[c];
+    const bool var = w.var_of_channel[c] >= 0;
+    w.cur.q[c] = var ? std::clamp(initial[c], w.lo[c], w.hi[c]) : initial[c];
+    w.trial.q[c] = w.cur.q[c];
+  }
+  FrameSolve out;
+  for (int m = 0; m < w.nm; ++m) {
+    const std::size_t mu = static_cast<std::size_t>(m);
+    const bool ok = valid[mu] != 0 && observed_lab[mu].allFinite() &&
+                    (o.marker_weights.empty() || o.marker_weights[mu] > 0.0);
+    w.valid[mu] = ok ? 1 : 0;
+    if (ok) {
+      w.obs[mu] = subject.lab.to_skeleton(observed_lab[mu]);
+      ++out.valid_markers;
+    }
+  }
+  const double s = subject.lab.scale;
+  w.evaluate(w.cur);
+  w.cur.cost = w.cost(w.cur, o, use_prior);
+  out.solved = out.valid_markers >= o.min_valid_markers && out.valid_markers > 0;
+  if (out.solved) {
+    w.build_normal_equations(o, use_prior);
+    double lambda = o.initial_lambda;
+    while (out.iterations < max_iterations) {
+      ++out.iterations;
+      // Damped system with the active set: channels at a bound whose gradient points outward are held.
+      double max_diag = 0.0;
+      for (std::size_t v = 0; v < n; ++v) max_diag = std::max(max_diag, w.H[v * n + v]);
+      const double floor = 1e-9 * max_diag + 1e-300;
+      for (std::size_t v = 0; v < n; ++v) {
+        const std::size_t c = static_cast<std::size_t>(w.channel_of_var[v]);
+        const double q = w.cur.q[c];
+        w.fixed[v] = (q <= w.lo[c] && w.g[v] > 0.0) || (q >= w.hi[c] && w.g[v] < 0.0);
+      }
+      for (std::size_t v = 0; v < n; ++v) {
+        const double hv = w.H[v * n + v];
+        w.A[v * n + v] = w.fixed[v] ? 1.0 : hv + lambda * std::max(hv, floor);
+        w.rhs[v] = w.fixed[v] ? 0.0 : -w.g[v];
+        for (int a = w.anc_start[v]; a < w.anc_start[v + 1]; ++a) {
+          const std::size_t i = static_cast<std::size_t>(w.anc[static_cast<std::size_t>(a)]);
+          w.A[v * n + i] = (w.fixed[v] || w.fixed[i]) ? 0.0 : w.H[v * n + i];
+        }
+      }
+      if (!w.factor()) {
+        lambda = lambda * 10.0 + 1e-12;
+        if (lambda > 1e12) break;
+        continue;
+      }
+      w.back_substitute();
+      // Projected step.
+      double step = 0.0;
+      for (std::size_t v = 0; v < n; ++v) {
+        const std::size_t c = static_cast<std::size_t>(w.channel_of_var[v]);
+        const double q = std::clamp(w.cur.q[c] + w.delta[v], w.lo[c], w.hi[c]);
+        w.trial.q[c] = q;
+        step = std::max(step, std::abs(q - w.cur.q[c]) * (w.is_translation[c] ? s : 1.0));
+      }
+      if (step < o.step_tolerance) {
+        out.converged = true;
+        break;
+      }
+      w.evaluate(w.trial);
+      w.trial.cost = w.cost(w.trial, o, use_prior);
+      if (w.trial.cost < w.cur.cost) {
+        const double decrease = (w.cur.cost - w.trial.cost) / std::max(w.cur.cost, 1e-300);
+        std::swap(w.cur, w.trial);
+        lambda = std::max(lambda * 0.1, 1e-12);
+        if (decrease < o.cost_tolerance) {
+          out.converged = true;
+          break;
+        }
+        w.build_normal_equations(o, use_prior);
+      } else {
+        // No step lowers the cost at huge damping: a (constrained) minimum.
+        lambda *= 10.0;
+        if (lambda > 1e12) {
+          out.converged = true;
+          break;
+        }
+      }
+    }
+  }
+  // Result and its marker RMS in metres.
+  for (std::size_t c = 0; c < nc; ++c) solution[c] = w.cur.q[c];
+  double sum = 0.0;
+  for (int m = 0; m < w.nm; ++m)
+    if (w.valid[static_cast<std::size_t>(m)])
+      sum += (w.cur.x[static_cast<std::size_t>(m)] - w.obs[static_cast<std::size_t>(m)]).squaredNorm();
+  out.rms = out.valid_markers > 0 ? s * std::sqrt(sum / out.valid_markers) : 0.0;
+  out.cost = w.cur.cost;
+  return out;
+}
+
+// ---- SolveWorkspace ----
+
+SolveWorkspace::SolveWorkspace(const Subject& subject, const SolveOptions& options)
+    : impl_(std::make_unique<Impl>(subject, options)) {}
+SolveWorkspace::~SolveWorkspace() = default;
+SolveWorkspace::SolveWorkspace(SolveWorkspace&&) noexcept = default;
+SolveWorkspace& SolveWorkspace::operator=(SolveWorkspace&&) noexcept = default;
+
+const Subject& SolveWorkspace::subject() const { return *impl_->subject; }
+
+void SolveWorkspace::evaluate(std::span<const double> pose) {
+  Impl& w = *impl_;
+  if (pose.size() != static_cast<std::size_t>(w.nc))
+    throw Error(fmt::format("solver: pose has {} values, the skeleton {} channels", pose.size(), w.nc));
+  std::copy(pose.begin(), pose.end(), w.cur.q.begin());
+  w.evaluate(w.cur);
+  for (int m = 0; m < w.nm; ++m)
+    w.lab[static_cast<std::size_t>(m)] = w.subject->lab.to_lab(w.cur.x[static_cast<std::size_t>(m)]);
+}
+
+const RigidTransform* SolveWorkspace::globals() const { return impl_->cur.globals.data(); }
+const Eigen::Vector3d* SolveWorkspace::markers_lab() const { return impl_->lab.data(); }
+
+void SolveWorkspace::marker_jacobian(std::span<const double> pose, Eigen::MatrixXd& out) {
+  evaluate(pose);
+  Impl& w = *impl_;
+  out.setZero(3 * w.nm, w.nc);
+  const Eigen::Matrix3d to_lab = w.subject->lab.scale * w.subject->lab.rotation;
+  for (int m = 0; m < w.nm; ++m) {
+    const auto& atts = w.subject->layout.markers[static_cast<std::size_t>(m)].attachments;
+    for (int gi = w.group_start[static_cast<std::size_t>(m)]; gi < w.group_start[static_cast<std::size_t>(m) + 1]; ++gi) {
+      const std::size_t gu = static_cast<std::size_t>(gi);
+      Eigen::Vector3d pw = Eigen::Vector3d::Zero();
+      double ww = 0.0;
+      for (int q = w.gatt_start[gu]; q < w.gatt_start[gu + 1]; ++q) {
+        const int ka = w.gatt[static_cast<std::size_t>(q)];
+        const double wa = atts[static_cast<std::size_t>(w.att_marker_index[static_cast<std::size_t>(ka)])].weight;
+        pw += wa * w.cur.points[static_cast<std::size_t>(ka)];
+        ww += wa;
+      }
+      const Eigen::Vector3d lever = pw - ww * w.cur.globals[static_cast<std::size_t>(w.group_joint[gu])].translation;
+      for (int q = w.gch_start[gu]; q < w.gch_start[gu + 1]; ++q) {
+        const int c = w.chain_channel[static_cast<std::size_t>(q)];
+        const Eigen::Vector3d& ax = w.cur.axis[static_cast<std::size_t>(c)];
+        const Eigen::Vector3d col = w.is_translation[static_cast<std::size_t>(c)] ? Eigen::Vector3d(ww * ax)
+                                                                                  : Eigen::Vector3d(ax.cross(lever));
+        out.block<3, 1>(3 * m, c) = to_lab * col;
+      }
+    }
+  }
+}
+
+Eigen::Matrix3d attachment_offset_jacobian(const Subject& subject, const RigidTransform* globals, int marker,
+                                           int attachment) {
+  const MarkerAttachment& a =
+      subject.layout.markers[static_cast<std::size_t>(marker)].attachments[static_cast<std::size_t>(attachment)];
+  return subject.lab.scale * a.weight * (subject.lab.rotation * globals[a.joint].rotation);
+}
+
+// ---- initial pose ----
+
+void initial_pose(const Subject& subject, std::span<const Eigen::Vector3d> observed_lab,
+                  std::span<const std::uint8_t> valid, std::span<double> out, SolveWorkspace& workspace) {
+  SolveWorkspace::Impl& w = workspace.impl();
+  if (&subject != w.subject) throw Error("initial_pose: the workspace was built for another subject");
+  if (observed_lab.size() != static_cast<std::size_t>(w.nm) || valid.size() != static_cast<std::size_t>(w.nm) ||
+      out.size() != static_cast<std::size_t>(w.nc))
+    throw Error("initial_pose: observed / valid / out sizes do not match the subject");
+  const std::size_t nc = static_cast<std::size_t>(w.nc);
+  // Rest pose within the limits.
+  for (std::size_t c = 0; c < nc; ++c) w.cur.q[c] = std::clamp(0.0, w.lo[c], w.hi[c]);
+  w.evaluate(w.cur);
+  // Weighted rigid fit of the rest markers onto the observed ones (skeleton space).
+  double wsum = 0.0;
+  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
+  int count = 0;
+  for (int m = 0; m < w.nm; ++m) {
+    const std::size_t mu = static_cast<std::size_t>(m);
+    if (!valid[mu] || !observed_lab[mu].allFinite()) continue;
+    w.obs[mu] = subject.lab.to_skeleton(observed_lab[mu]);
+    const double wm = 1.0 / ((1.0 + w.marker_depth[mu]) * (1.0 + w.marker_depth[mu]));
+    w.omega[mu] = wm;
+    ca += wm * w.cur.x[mu];
+    cb += wm * w.obs[mu];
+    wsum += wm;
+    ++count;
+  }
+  if (count > 0) {
+    ca /= wsum;
+    cb /= wsum;
+    Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
+    if (count >= 3) {
+      Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+      for (int m = 0; m < w.nm; ++m) {
+        const std::size_t mu = static_cast<std::size_t>(m);
+        if (!valid[mu] || !observed_lab[mu].allFinite()) continue;
+        cov += w.omega[mu] * (w.cur.x[mu] - ca) * (w.obs[mu] - cb).transpose();
+      }
+      const Eigen::JacobiSVD<Eigen::Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+      Eigen::Matrix3d d = Eigen::Matrix3d::Identity();
+      d(2, 2) = (svd.matrixV() * svd.matrixU().transpose()).determinant() < 0.0 ? -1.0 : 1.0;
+      rot = svd.matrixV() * d * svd.matrixU().transpose();
+    }
+    // Root rotation channels (three Euler axes, none frozen) take the fitted rotation.
+    const Joint& root = subject.skeleton.joint(0);
+    EulerOrder order{};
+    int rot_channels[3] = {-1, -1, -1};
+    int nrot = 0;
+    bool frozen = false;
+    for (int c = 0; c < root.num_channels(); ++c) {
+      const Dof dof = root.channels[static_cast<std::size_t>(c)];
+      if (!is_rotation(dof)) continue;
+      if (nrot < 3) {
+        order[static_cast<std::size_t>(nrot)] = static_cast<Axis>(dof_axis(dof));
+        rot_channels[nrot] = root.first_channel + c;
+      }
+      ++nrot;
+      frozen = frozen || w.var_of_channel[static_cast<std::size_t>(root.first_channel + c)] < 0;
+    }
+    const RigidTransform& g0 = w.cur.globals[0];
+    if (count >= 3 && nrot == 3 && !frozen && is_valid_euler_order(order)) {
+      const Eigen::Matrix3d e = root.pre_rotation.transpose() * rot * g0.rotation * root.post_rotation.transpose();
+      const Eigen::Vector3d near(w.cur.q[static_cast<std::size_t>(rot_channels[0])],
+                                 w.cur.q[static_cast<std::size_t>(rot_channels[1])],
+                                 w.cur.q[static_cast<std::size_t>(rot_channels[2])]);
+      const Eigen::Vector3d angles = matrix_to_euler(e, order, &near);
+      for (int i = 0; i < 3; ++i) w.cur.q[static_cast<std::size_t>(rot_channels[i])] = angles[i];
+    } else {
+      rot.setIdentity();
+    }
+    // Root translation channels move the root origin to where the fit puts it.
+    const Eigen::Vector3d origin = rot * (g0.translation - ca) + cb;
+    for (int c = 0; c < root.num_channels(); ++c) {
+      const Dof dof = root.channels[static_cast<std::size_t>(c)];
+      const std::size_t ch = static_cast<std::size_t>(root.first_channel + c);
+      if (is_translation(dof) && w.var_of_channel[ch] >= 0) w.cur.q[ch] += origin[dof_axis(dof)] - g0.translation[dof_axis(dof)];
+    }
+  }
+  for (std::size_t c = 0; c < nc; ++c) out[c] = std::clamp(w.cur.q[c], w.lo[c], w.hi[c]);
+}
+
+// ---- solve_frame ----
+
+FrameSolve solve_frame(const Subject& subject, std::span<const Eigen::Vector3d> observed_lab,
+                       std::span<const std::uint8_t> valid, std::span<const double> initial,
+                       std::span<double> solution, const SolveOptions& options, SolveWorkspace& workspace) {
+  SolveWorkspace::Impl& w = workspace.impl();
+  if (&subject != w.subject) throw Error("solve_frame: the workspace was built for another subject");
+  if (options.frozen_channels != w.frozen)
+    throw Error("solve_frame: the workspace was built with other frozen channels");
+  if (observed_lab.size() != static_cast<std::size_t>(w.nm) || valid.size() != static_cast<std::size_t>(w.nm))
+    throw Error(fmt::format("solve_frame: {} observed positions and {} flags for {} layout markers",
+                            observed_lab.size(), valid.size(), w.nm));
+  if (initial.size() != static_cast<std::size_t>(w.nc) || solution.size() != static_cast<std::size_t>(w.nc))
+    throw Error(fmt::format("solve_frame: initial ({}) and solution ({}) must have {} channels", initial.size(),
+                            solution.size(), w.nc));
+  if (!options.marker_weights.empty() && options.marker_weights.size() != static_cast<std::size_t>(w.nm))
+    throw Error(fmt::format("solve_frame: {} marker weights for {} layout markers", options.marker_weights.size(),
+                            w.nm));
+  return solve_frame_impl(w, observed_lab, valid, initial, solution, options, options.max_iterations, true);
+}
+
+}  // namespace kinrepair

@@ -1,0 +1,75 @@
+// Internals of SolveWorkspace shared by the solver sources (not installed).
+#pragma once
+
+#include <vector>
+
+#include "kinrepair/solve/solver.h"
+
+namespace kinrepair {
+
+// Everything that depends on one pose: FK with the world axis of every channel, attachment points,
+// skinned markers (all skeleton space) and the cost. Two of them are swapped by LM (current / trial).
+struct PoseState {
+  std::vector<double> q;
+  std::vector<RigidTransform> globals;
+  std::vector<Eigen::Vector3d> axis;    // per channel: rotation axis or translation direction, world
+  std::vector<Eigen::Vector3d> points;  // per flattened attachment: G_joint * offset
+  std::vector<Eigen::Vector3d> x;       // per marker: blended position
+  double cost = 0.0;
+};
+
+struct SolveWorkspace::Impl {
+  const Subject* subject = nullptr;
+  int nj = 0, nc = 0, nv = 0, nm = 0;
+  std::vector<int> frozen;          // as given in the options (compared by solve_frame)
+  std::vector<int> var_of_channel;  // -1 for frozen channels
+  std::vector<int> channel_of_var;
+  std::vector<double> lo, hi;       // per channel
+  std::vector<std::uint8_t> is_translation;  // per channel
+
+  // Cholesky structure: per variable, the variables it couples with that come before it (sorted).
+  // For a tree these are its ancestors; otherwise (a marker blended across branches) all earlier ones.
+  std::vector<int> anc_start, anc;
+  bool tree_pattern = true;
+
+  // Flattened attachments: per marker [att_start[m], att_start[m+1]).
+  std::vector<int> att_start, att_marker_index;  // att_marker_index: index within the marker
+  std::vector<int> att_joint;
+  // Per marker, the joints on the root paths of its attachments ("groups", ascending joint index):
+  // group g has joint group_joint[g], the attachments below it [gatt_start[g], gatt_start[g+1]) of gatt
+  // and the marker's chain channels [gch_start[g], gch_start[g+1]) of chain_channel.
+  std::vector<int> group_start;  // per marker
+  std::vector<int> group_joint, gatt_start, gatt, gch_start;
+  std::vector<int> chain_channel;
+  std::vector<int> marker_depth;  // rotating joints between the root and the first attachment's joint
+
+  PoseState cur, trial;
+  std::vector<double> prior;
+  std::vector<Eigen::Vector3d> obs;  // observed, skeleton space
+  std::vector<std::uint8_t> valid;
+  std::vector<double> omega;         // per marker weight of the current linearisation
+  std::vector<double> H, A, g, rhs, delta;
+  std::vector<std::uint8_t> fixed;
+  std::vector<Eigen::Vector3d> jbuf;
+  std::vector<int> vbuf;
+  std::vector<Eigen::Vector3d> lab;  // markers_lab() output
+
+  Impl(const Subject& s, const SolveOptions& options);
+  void evaluate(PoseState& st) const;
+  // Data + smoothness cost of st (evaluate first); also sets omega when `weights` is true.
+  double cost(const PoseState& st, const SolveOptions& options, bool use_prior);
+  // J^T W J (lower triangle, row-major) and J^T W e at cur, for the omega of cost(cur).
+  void build_normal_equations(const SolveOptions& options, bool use_prior);
+  // Factorises A in place (U U^T along the tree); false on a non-positive pivot.
+  bool factor();
+  // Solves U U^T delta = rhs after factor().
+  void back_substitute();
+};
+
+// One frame: the shared core of solve_frame and the cold start of solve_take.
+FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vector3d> observed_lab,
+                            std::span<const std::uint8_t> valid, std::span<const double> initial,
+                            std::span<double> solution, const SolveOptions& options, int max_iterations,
+                            bool use_prior);
+
+}  // namespace kinrepair
