@@ -59,7 +59,8 @@ class Lexer {
   // Next token, or FileError naming what was expected.
   std::string_view expect(const char* what) {
     std::string_view tok;
-    if (!next(tok)) fail(line_, fmt::format("unexpected end of file, expected {}", what));
+    // At the end, name the line of the last token: that is where the file stops making sense.
+    if (!next(tok)) fail(token_line_, fmt::format("unexpected end of file, expected {}", what));
     return tok;
   }
   double expect_number(const char* what) {
@@ -566,7 +567,9 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
   // Frames. prev holds each converted joint's last angles for continuous decomposition.
   std::vector<Eigen::Vector3d> prev(static_cast<std::size_t>(nj));
   std::vector<bool> have_prev(static_cast<std::size_t>(nj), false);
-  const double to_deg = 180.0 / std::numbers::pi;
+  // Dividing by the reader's factor (not multiplying by 180/pi) makes read -> write -> read exact
+  // in nearly all cases.
+  auto to_deg = [](double radians) { return radians / kDeg; };
   for (int f = 0; f < motion.num_frames; ++f) {
     const double* frame = motion.frame(f);
     bool first_value = true;
@@ -586,7 +589,7 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
       }
       if (p.direct) {
         for (std::size_t c = 0; c < joint.channels.size(); ++c)
-          put_value(is_rotation(joint.channels[c]) ? v[c] * to_deg : v[c] * options.scale);
+          put_value(is_rotation(joint.channels[c]) ? to_deg(v[c]) : v[c] * options.scale);
         continue;
       }
       // Converted joint: sum translations, compose rotations, re-express both.
@@ -610,7 +613,7 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
         const Eigen::Vector3d e = matrix_to_euler(rw, p.order, have_prev[js] ? &prev[js] : nullptr);
         prev[js] = e;
         have_prev[js] = true;
-        for (int k = 0; k < 3; ++k) put_value(e[k] * to_deg);
+        for (int k = 0; k < 3; ++k) put_value(to_deg(e[k]));
       }
     }
     out += '\n';

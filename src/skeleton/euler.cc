@@ -89,10 +89,11 @@ Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& r, const EulerOrder& orde
   const bool proper = order[0] == order[2];
   // k: the axis that is neither i nor j.
   const int k = 3 - i - j;
-  constexpr double kLocked = 1e-12;
+  // Below this the first angle is numerically arbitrary; with a hint we take the hint's (which costs
+  // at most ~1e-14 in the composed matrix), without one atan2 still gives a consistent angle.
+  constexpr double kLocked = 1e-14;
 
   // First angle from the column that R_j and the last factor leave in the (j, k) plane.
-  double a = 0.0;
   double ys, xs;
   if (proper) {
     // Column i: R_i(a) R_j(b) e_i; its (j, k) part is sin(b) * (rotated e_k).
@@ -104,11 +105,7 @@ Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& r, const EulerOrder& orde
     xs = r(k, k);
   }
   const bool locked = std::hypot(ys, xs) < kLocked;
-  if (locked && near != nullptr) {
-    a = (*near)[0];
-  } else if (!locked) {
-    a = std::atan2(ys, xs);
-  }
+  const double a = locked && near != nullptr ? (*near)[0] : std::atan2(ys, xs);
 
   // Remainder M = R_i(-a) R = R_j(b) R_last(c): b and c follow from it without loss at lock.
   Eigen::Matrix3d m = axis_rotation(order[0], -a) * r;
