@@ -5,6 +5,11 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <vector>
+
+#if defined(__linux__)
+#include <sys/mman.h>
+#endif
 
 #include "kinrepair/io/c3d.h"
 
@@ -95,6 +100,24 @@ inline bool iequals(std::string_view a, std::string_view b) {
     if (x != y) return false;
   }
   return true;
+}
+
+// Reserves room for n elements of an empty vector and, for big buffers on Linux, asks for
+// transparent huge pages before the first touch: a studio take fills hundreds of MB of fresh
+// memory, and with 4 KiB pages the page faults cost several times the decoding itself.
+template <class Container>
+void reserve_large(Container& v, std::size_t n) {
+  v.reserve(n);
+#if defined(__linux__) && defined(MADV_HUGEPAGE)
+  const std::size_t bytes = n * sizeof(typename Container::value_type);
+  constexpr std::uintptr_t kHuge = std::uintptr_t{2} << 20;
+  if (bytes >= 4 * kHuge && v.data() != nullptr) {
+    const auto begin = reinterpret_cast<std::uintptr_t>(v.data());
+    const std::uintptr_t first = (begin + kHuge - 1) & ~(kHuge - 1);
+    const std::uintptr_t last = (begin + bytes) & ~(kHuge - 1);
+    if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);  // a hint only
+  }
+#endif
 }
 
 }  // namespace kinrepair::c3d::detail

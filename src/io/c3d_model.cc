@@ -171,6 +171,14 @@ void PointData::resize(int num_frames, int num_points) {
   frames = num_frames;
   points = num_points;
   const std::size_t n = static_cast<std::size_t>(num_frames) * static_cast<std::size_t>(num_points);
+  if (xyz.capacity() < 3 * n) {
+    std::vector<float>().swap(xyz);
+    std::vector<float>().swap(residual);
+    std::vector<std::uint8_t>().swap(cameras);
+    detail::reserve_large(xyz, 3 * n);
+    detail::reserve_large(residual, n);
+    detail::reserve_large(cameras, n);
+  }
   xyz.assign(3 * n, 0.0f);
   residual.assign(n, -1.0f);
   cameras.assign(n, 0);

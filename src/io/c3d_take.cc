@@ -5,6 +5,7 @@
 
 #include <fmt/format.h>
 
+#include "io/c3d_binary.h"
 #include "kinrepair/io/c3d.h"
 
 namespace kinrepair::c3d {
@@ -66,7 +67,10 @@ std::size_t count_zero_samples(const C3dFile& file) {
 
 MarkerTake to_marker_take(const C3dFile& file, const TakeOptions& options, Diagnostics* diag) {
   const auto& p = file.points;
-  MarkerTake take(p.frames, p.points);
+  MarkerTake take;
+  detail::reserve_large(take.positions(), p.residual.size());
+  detail::reserve_large(take.valid_mask(), p.residual.size());
+  take.resize(p.frames, p.points);
   take.labels = take_labels(file);
   std::string unit;
   const double mpu = units_to_metres(file, diag, &unit);

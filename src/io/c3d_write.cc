@@ -209,7 +209,7 @@ std::string serialize(const C3dFile& input) {
   const std::size_t analog_per_frame = static_cast<std::size_t>(f.analog.channels) * f.analog.samples_per_frame;
   const std::size_t data_bytes = frames * (4 * points + analog_per_frame) * 4;
   std::string out;
-  out.reserve((data_start - 1) * kBlock + data_bytes + kBlock);
+  detail::reserve_large(out, (data_start - 1) * kBlock + data_bytes + kBlock);
 
   // Header: keep the words we do not decode, refresh the others.
   std::array<std::uint16_t, 256> w = input.header.words;
