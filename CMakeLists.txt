@@ -33,7 +33,16 @@ find_package(TBB REQUIRED)
 
 # The library: every .cc under src/ (one folder per module, see README "Architecture").
 file(GLOB_RECURSE KINREPAIR_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
-add_library(kinrepair STATIC ${KINREPAIR_SOURCES})
+# Built-in templates: templates/*.json compiled in (re-generated when a template changes).
+file(GLOB KINREPAIR_TEMPLATE_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/templates/*.json)
+set(KINREPAIR_TEMPLATES_CC ${CMAKE_BINARY_DIR}/generated/builtin_templates.cc)
+add_custom_command(
+  OUTPUT ${KINREPAIR_TEMPLATES_CC}
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${KINREPAIR_TEMPLATES_CC}
+          -P ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
+  DEPENDS ${KINREPAIR_TEMPLATE_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
+  COMMENT "Embedding marker-set templates")
+add_library(kinrepair STATIC ${KINREPAIR_SOURCES} ${KINREPAIR_TEMPLATES_CC})
 target_include_directories(kinrepair PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads nlohmann_json::nlohmann_json
   PRIVATE TBB::tbb)
