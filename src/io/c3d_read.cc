@@ -404,20 +404,23 @@ void Reader::settle_layout(C3dFile& file) {
     if (have_params) warn(fmt::format("{} missing: using the header ({})", what, used));
   };
 
-  // Scale and storage.
+  // Scale and storage: the header word, which describes the data block. POINT:SCALE only when
+  // the header's is unusable (MACsample.c3d has a wrong POINT:SCALE: with it the subject's
+  // shoulders are 0.57 m high and 0.16 m apart, with the header's 1.46 m and 0.40 m).
+  auto usable = [](float v) { return v != 0.0f && std::isfinite(v); };
   float scale = h.scale;
   if (const Parameter* p = param("POINT", "SCALE")) {
     const float ps = p->as_float();
-    if (ps != 0.0f && !std::isnan(ps)) {
-      if (ps != h.scale && !std::isnan(h.scale)) {
-        warn(fmt::format("POINT:SCALE {} differs from the header scale {}: using POINT:SCALE", ps, h.scale));
-      }
+    if (!usable(h.scale) && usable(ps)) {
+      warn(14, fmt::format("header scale {} is unusable: using POINT:SCALE {}", h.scale, ps));
       scale = ps;
+    } else if (ps != h.scale) {
+      warn(fmt::format("POINT:SCALE {} differs from the header scale {}: using the header", ps, h.scale));
     }
   } else {
     missing("POINT:SCALE", fmt::format("{}", h.scale));
   }
-  if (scale == 0.0f || std::isnan(scale) || std::isinf(scale)) {
+  if (!usable(scale)) {
     warn(14, fmt::format("point scale {} is unusable: assuming float storage with scale -1", scale));
     scale = -1.0f;
   }

@@ -185,7 +185,7 @@ std::string serialize(const C3dFile& input) {
   // Parameter section size, then the data start it implies.
   std::size_t records = 4 + 2;  // section header + a trailing zero pair
   for (const auto& g : f.groups) {
-    if (g.id < 1 || g.id > 127) throw Error(fmt::format("C3D write: group {} has id {} (1 to 127)", g.name, g.id));
+    if (g.id < 1 || g.id > 128) throw Error(fmt::format("C3D write: group {} has id {} (1 to 128)", g.name, g.id));
     if (!g.name.empty()) {
       check_record(g.name, record_size(g));
       records += record_size(g);

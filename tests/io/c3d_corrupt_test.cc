@@ -1,5 +1,7 @@
 // Broken input: truncation at every length, random corruption, lying counts, and the broken
 // sample files. Each either reads (with warnings) or throws FileError; never anything else.
+#include <algorithm>
+#include <cmath>
 #include <cstring>
 #include <random>
 
@@ -227,6 +229,29 @@ TEST(C3dCorrupt, BrokenSampleFilesAreReadWithWarnings) {
     EXPECT_DOUBLE_EQ(f.point_rate, 100.0);
     const auto labels = f.point_labels();
     EXPECT_EQ(std::count(labels.begin(), labels.end(), "r should"), 2);  // both kept
+  }
+  {
+    // MACsample (SGI integer): POINT:SCALE 0.0215 disagrees with the header's 0.0551. The header
+    // is right: with it the shoulders are about 1.46 m high and 0.40 m apart (an adult); with
+    // POINT:SCALE they would be 0.57 m high and 0.16 m apart.
+    Diagnostics d;
+    const C3dFile f = read(data_file("c3d/btk/c3d.org/sample06/MACsample.c3d"), &d);
+    EXPECT_TRUE(has_warning(d, "differs from the header scale"));
+    EXPECT_FLOAT_EQ(f.point_scale, f.header.scale);
+    const auto labels = f.point_labels();
+    const int rsho = static_cast<int>(std::find(labels.begin(), labels.end(), "RSHO") - labels.begin());
+    const int lsho = static_cast<int>(std::find(labels.begin(), labels.end(), "LSHO") - labels.begin());
+    ASSERT_LT(lsho, f.points.points);
+    int frame = 0;
+    while (frame < f.points.frames && !(f.points.valid(frame, rsho) && f.points.valid(frame, lsho))) ++frame;
+    ASSERT_LT(frame, f.points.frames);
+    const float* r = f.points.position(frame, rsho);
+    const float* l = f.points.position(frame, lsho);
+    const double width = std::hypot(r[0] - l[0], r[1] - l[1], r[2] - l[2]);
+    EXPECT_GT(width, 300.0);
+    EXPECT_LT(width, 500.0);
+    EXPECT_GT(r[2], 1300.0);  // Z up (Y_SCREEN +Z)
+    EXPECT_LT(r[2], 1700.0);
   }
   {
     // sample20: no parameter section at all.
