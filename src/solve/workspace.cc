@@ -92,6 +92,35 @@ SolveWorkspace::Impl::Impl(const Subject& s, const SolveOptions& options) : subj
     for (int j = atts[0].joint; j > 0; j = sk.joint(j).parent) depth += sk.joint(j).num_channels() > 0 ? 1 : 0;
     marker_depth.push_back(depth);
   }
+  // Chain groups: markers whose chains hold the same variables (e.g. all rigid markers of one joint).
+  {
+    std::vector<std::vector<int>> lists;
+    std::vector<std::vector<int>> members;
+    for (int m = 0; m < nm; ++m) {
+      std::vector<int> vars;
+      for (int gi = group_start[static_cast<std::size_t>(m)]; gi < group_start[static_cast<std::size_t>(m) + 1]; ++gi)
+        for (int q = gch_start[static_cast<std::size_t>(gi)]; q < gch_start[static_cast<std::size_t>(gi) + 1]; ++q) {
+          const int v = var_of_channel[static_cast<std::size_t>(chain_channel[static_cast<std::size_t>(q)])];
+          if (v >= 0) vars.push_back(v);
+        }
+      std::size_t found = lists.size();
+      for (std::size_t l = 0; l < lists.size(); ++l)
+        if (lists[l] == vars) found = l;
+      if (found == lists.size()) {
+        lists.push_back(vars);
+        members.emplace_back();
+      }
+      members[found].push_back(m);
+    }
+    cgroup_start.push_back(0);
+    cgroup_var_start.push_back(0);
+    for (std::size_t l = 0; l < lists.size(); ++l) {
+      cgroup_markers.insert(cgroup_markers.end(), members[l].begin(), members[l].end());
+      cgroup_start.push_back(static_cast<int>(cgroup_markers.size()));
+      cgroup_vars.insert(cgroup_vars.end(), lists[l].begin(), lists[l].end());
+      cgroup_var_start.push_back(static_cast<int>(cgroup_vars.size()));
+    }
+  }
   // The tree pattern holds when every coupled pair of joints lies on one root path.
   for (int a = 0; a < nj; ++a)
     for (int b = 0; b < nj; ++b)
@@ -126,9 +155,11 @@ SolveWorkspace::Impl::Impl(const Subject& s, const SolveOptions& options) : subj
   g.assign(static_cast<std::size_t>(nv), 0.0);
   rhs = g;
   delta = g;
+  dfix = g;
+  hd = g;
   fixed.assign(static_cast<std::size_t>(nv), 0);
-  jbuf.assign(static_cast<std::size_t>(nc), Eigen::Vector3d::Zero());
-  vbuf.assign(static_cast<std::size_t>(nc), 0);
+  jsoa.assign(3 * static_cast<std::size_t>(nc), 0.0);
+  hloc.assign(static_cast<std::size_t>(nv) * static_cast<std::size_t>(nv), 0.0);
   lab.assign(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
 }
 
@@ -217,45 +248,65 @@ void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool us
   std::fill(H.begin(), H.end(), 0.0);
   std::fill(g.begin(), g.end(), 0.0);
   const std::size_t n = static_cast<std::size_t>(nv);
-  for (int m = 0; m < nm; ++m) {
-    if (!valid[static_cast<std::size_t>(m)]) continue;
-    const Eigen::Vector3d e = cur.x[static_cast<std::size_t>(m)] - obs[static_cast<std::size_t>(m)];
-    // IRLS weight in skeleton units squared (the cost is in metres).
-    const double wm = weighted ? o.marker_weights[static_cast<std::size_t>(m)] : 1.0;
-    const double w = wm * s * s * robust_weight(o.loss, o.loss_scale, s * e.norm());
-    if (w == 0.0) continue;
-    // This marker's Jacobian columns, one per chain variable, in ascending variable order.
-    int k = 0;
-    for (int gi = group_start[static_cast<std::size_t>(m)]; gi < group_start[static_cast<std::size_t>(m) + 1]; ++gi) {
-      const std::size_t gu = static_cast<std::size_t>(gi);
-      Eigen::Vector3d pw = Eigen::Vector3d::Zero();
-      double ww = 0.0;
-      const auto& atts = subject->layout.markers[static_cast<std::size_t>(m)].attachments;
-      for (int q = gatt_start[gu]; q < gatt_start[gu + 1]; ++q) {
-        const int ka = gatt[static_cast<std::size_t>(q)];
-        const double wa = atts[static_cast<std::size_t>(att_marker_index[static_cast<std::size_t>(ka)])].weight;
-        pw += wa * cur.points[static_cast<std::size_t>(ka)];
-        ww += wa;
+  double* jx = jsoa.data();
+  double* jy = jx + nc;
+  double* jz = jy + nc;
+  // Markers with the same chain share one dense local block, scattered into H once.
+  for (std::size_t cg = 0; cg + 1 < cgroup_start.size(); ++cg) {
+    const int* vars = cgroup_vars.data() + cgroup_var_start[cg];
+    const int k = cgroup_var_start[cg + 1] - cgroup_var_start[cg];
+    if (k == 0) continue;
+    const std::size_t ku = static_cast<std::size_t>(k);
+    std::fill(hloc.begin(), hloc.begin() + static_cast<std::ptrdiff_t>(ku * ku), 0.0);
+    bool any = false;
+    for (int idx = cgroup_start[cg]; idx < cgroup_start[cg + 1]; ++idx) {
+      const int m = cgroup_markers[static_cast<std::size_t>(idx)];
+      const std::size_t mu = static_cast<std::size_t>(m);
+      if (!valid[mu]) continue;
+      const Eigen::Vector3d e = cur.x[mu] - obs[mu];
+      // IRLS weight in skeleton units squared (the cost is in metres).
+      const double wm = weighted ? o.marker_weights[mu] : 1.0;
+      const double w = wm * s * s * robust_weight(o.loss, o.loss_scale, s * e.norm());
+      if (w == 0.0) continue;
+      any = true;
+      // This marker's Jacobian columns (structure of arrays), one per chain variable.
+      int col = 0;
+      const auto& atts = subject->layout.markers[mu].attachments;
+      for (int gi = group_start[mu]; gi < group_start[mu + 1]; ++gi) {
+        const std::size_t gu = static_cast<std::size_t>(gi);
+        Eigen::Vector3d pw = Eigen::Vector3d::Zero();
+        double ww = 0.0;
+        for (int q = gatt_start[gu]; q < gatt_start[gu + 1]; ++q) {
+          const int ka = gatt[static_cast<std::size_t>(q)];
+          const double wa = atts[static_cast<std::size_t>(att_marker_index[static_cast<std::size_t>(ka)])].weight;
+          pw += wa * cur.points[static_cast<std::size_t>(ka)];
+          ww += wa;
+        }
+        const Eigen::Vector3d lever = pw - ww * cur.globals[static_cast<std::size_t>(group_joint[gu])].translation;
+        for (int q = gch_start[gu]; q < gch_start[gu + 1]; ++q) {
+          const std::size_t c = static_cast<std::size_t>(chain_channel[static_cast<std::size_t>(q)]);
+          if (var_of_channel[c] < 0) continue;
+          const Eigen::Vector3d& ax = cur.axis[c];
+          const Eigen::Vector3d jc = is_translation[c] ? Eigen::Vector3d(ww * ax) : Eigen::Vector3d(ax.cross(lever));
+          jx[col] = jc.x();
+          jy[col] = jc.y();
+          jz[col] = jc.z();
+          ++col;
+        }
       }
-      const Eigen::Vector3d lever = pw - ww * cur.globals[static_cast<std::size_t>(group_joint[gu])].translation;
-      for (int q = gch_start[gu]; q < gch_start[gu + 1]; ++q) {
-        const int c = chain_channel[static_cast<std::size_t>(q)];
-        const int v = var_of_channel[static_cast<std::size_t>(c)];
-        if (v < 0) continue;
-        const Eigen::Vector3d& ax = cur.axis[static_cast<std::size_t>(c)];
-        jbuf[static_cast<std::size_t>(k)] = is_translation[static_cast<std::size_t>(c)] ? Eigen::Vector3d(ww * ax)
-                                                                                        : Eigen::Vector3d(ax.cross(lever));
-        vbuf[static_cast<std::size_t>(k)] = v;
-        ++k;
+      // w J^T e and the lower triangle of w J^T J.
+      for (int i = 0; i < k; ++i) {
+        const double ax = w * jx[i], ay = w * jy[i], az = w * jz[i];
+        g[static_cast<std::size_t>(vars[i])] += ax * e.x() + ay * e.y() + az * e.z();
+        double* row = hloc.data() + static_cast<std::size_t>(i) * ku;
+        for (int j = 0; j <= i; ++j) row[j] += ax * jx[j] + ay * jy[j] + az * jz[j];
       }
     }
-    // Accumulate w J^T J (lower triangle) and w J^T e.
+    if (!any) continue;
     for (int i = 0; i < k; ++i) {
-      const Eigen::Vector3d ji = w * jbuf[static_cast<std::size_t>(i)];
-      const std::size_t vi = static_cast<std::size_t>(vbuf[static_cast<std::size_t>(i)]);
-      g[vi] += ji.dot(e);
-      double* row = H.data() + vi * n;
-      for (int j = 0; j <= i; ++j) row[vbuf[static_cast<std::size_t>(j)]] += ji.dot(jbuf[static_cast<std::size_t>(j)]);
+      double* row = H.data() + static_cast<std::size_t>(vars[i]) * n;
+      const double* src = hloc.data() + static_cast<std::size_t>(i) * ku;
+      for (int j = 0; j <= i; ++j) row[vars[j]] += src[j];
     }
   }
   if (use_prior && o.smoothness_weight > 0.0) {
@@ -318,6 +369,23 @@ void SolveWorkspace::Impl::back_substitute() {
   }
 }
 
+void SolveWorkspace::Impl::sym_multiply(const std::vector<double>& x, std::vector<double>& y,
+                                        bool off_diagonal_only) const {
+  const std::size_t n = static_cast<std::size_t>(nv);
+  for (std::size_t j = 0; j < n; ++j) y[j] = off_diagonal_only ? 0.0 : H[j * n + j] * x[j];
+  for (std::size_t j = 0; j < n; ++j) {
+    const double xj = x[j];
+    double sum = 0.0;
+    for (int a = anc_start[j]; a < anc_start[j + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
+      const double h = H[j * n + i];
+      sum += h * x[i];
+      y[i] += h * xj;
+    }
+    y[j] += sum;
+  }
+}
+
 FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vector3d> observed_lab,
                             std::span<const std::uint8_t> valid, std::span<const double> initial,
                             std::span<double> solution, const SolveOptions& o, int max_iterations, bool use_prior) {
@@ -347,10 +415,10 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
   out.solved = out.valid_markers >= o.min_valid_markers && out.valid_markers > 0;
   if (out.solved) {
     w.build_normal_equations(o, use_prior);
-    double lambda = o.initial_lambda;
+    double lambda = o.initial_lambda, nu = 2.0;
     while (out.iterations < max_iterations) {
       ++out.iterations;
-      // Damped system with the active set: channels at a bound whose gradient points outward are held.
+      // Active set: channels at a bound whose gradient points outward are held there.
       double max_diag = 0.0;
       for (std::size_t v = 0; v < n; ++v) max_diag = std::max(max_diag, w.H[v * n + v]);
       const double floor = 1e-9 * max_diag + 1e-300;
@@ -358,22 +426,47 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
         const std::size_t c = static_cast<std::size_t>(w.channel_of_var[v]);
         const double q = w.cur.q[c];
         w.fixed[v] = (q <= w.lo[c] && w.g[v] > 0.0) || (q >= w.hi[c] && w.g[v] < 0.0);
+        w.dfix[v] = 0.0;
       }
-      for (std::size_t v = 0; v < n; ++v) {
-        const double hv = w.H[v * n + v];
-        w.A[v * n + v] = w.fixed[v] ? 1.0 : hv + lambda * std::max(hv, floor);
-        w.rhs[v] = w.fixed[v] ? 0.0 : -w.g[v];
-        for (int a = w.anc_start[v]; a < w.anc_start[v + 1]; ++a) {
-          const std::size_t i = static_cast<std::size_t>(w.anc[static_cast<std::size_t>(a)]);
-          w.A[v * n + i] = (w.fixed[v] || w.fixed[i]) ? 0.0 : w.H[v * n + i];
+      // Solve the damped system; channels whose step would cross a bound are moved onto it and held, and
+      // the others re-solved with that displacement (a few passes), so the step is exact within the box.
+      bool ok = true;
+      for (int pass = 0; pass < 4; ++pass) {
+        w.sym_multiply(w.dfix, w.hd, true);  // off-diagonal coupling of the held displacements
+        for (std::size_t v = 0; v < n; ++v) {
+          const double hv = w.H[v * n + v];
+          w.A[v * n + v] = w.fixed[v] ? 1.0 : hv + lambda * std::max(hv, floor);
+          w.rhs[v] = w.fixed[v] ? w.dfix[v] : -w.g[v] - w.hd[v];
+          for (int a = w.anc_start[v]; a < w.anc_start[v + 1]; ++a) {
+            const std::size_t i = static_cast<std::size_t>(w.anc[static_cast<std::size_t>(a)]);
+            w.A[v * n + i] = (w.fixed[v] || w.fixed[i]) ? 0.0 : w.H[v * n + i];
+          }
         }
+        if (!(ok = w.factor())) break;
+        w.back_substitute();
+        bool crossed = false;
+        for (std::size_t v = 0; v < n; ++v) {
+          if (w.fixed[v]) continue;
+          const std::size_t c = static_cast<std::size_t>(w.channel_of_var[v]);
+          const double q = w.cur.q[c] + w.delta[v];
+          if (q < w.lo[c] || q > w.hi[c]) {
+            w.fixed[v] = 1;
+            w.dfix[v] = (q < w.lo[c] ? w.lo[c] : w.hi[c]) - w.cur.q[c];
+            crossed = true;
+          }
+        }
+        if (!crossed) break;
       }
-      if (!w.factor()) {
-        lambda = lambda * 10.0 + 1e-12;
+      if (!ok) {
+        lambda = lambda * nu + 1e-12;
+        nu *= 2.0;
         if (lambda > 1e12) break;
         continue;
       }
-      w.back_substitute();
+      // Decrease the quadratic model predicts for this step: -(2 g.delta + delta^T H delta).
+      w.sym_multiply(w.delta, w.hd, false);
+      double predicted = 0.0;
+      for (std::size_t v = 0; v < n; ++v) predicted -= w.delta[v] * (2.0 * w.g[v] + w.hd[v]);
       // Projected step.
       double step = 0.0;
       for (std::size_t v = 0; v < n; ++v) {
@@ -389,17 +482,22 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
       w.evaluate(w.trial);
       w.trial.cost = w.cost(w.trial, o, use_prior);
       if (w.trial.cost < w.cur.cost) {
-        const double decrease = (w.cur.cost - w.trial.cost) / std::max(w.cur.cost, 1e-300);
+        // Accepted: Nielsen's damping update from the gain ratio (actual / predicted decrease).
+        const double decrease = w.cur.cost - w.trial.cost;
+        const double rho = predicted > 0.0 ? decrease / predicted : 1.0;
+        const double t = 2.0 * rho - 1.0;
+        lambda = std::max(lambda * std::max(1.0 / 3.0, 1.0 - t * t * t), 1e-12);
+        nu = 2.0;
         std::swap(w.cur, w.trial);
-        lambda = std::max(lambda * 0.1, 1e-12);
-        if (decrease < o.cost_tolerance) {
+        if (decrease < o.cost_tolerance * std::max(w.trial.cost, 1e-300)) {
           out.converged = true;
           break;
         }
         w.build_normal_equations(o, use_prior);
       } else {
-        // No step lowers the cost at huge damping: a (constrained) minimum.
-        lambda *= 10.0;
+        lambda *= nu;
+        nu *= 2.0;
+        // No step lowers the cost even with huge damping: a (constrained) minimum.
         if (lambda > 1e12) {
           out.converged = true;
           break;

@@ -41,17 +41,20 @@ struct SolveWorkspace::Impl {
   std::vector<int> group_start;  // per marker
   std::vector<int> group_joint, gatt_start, gatt, gch_start;
   std::vector<int> chain_channel;
-  std::vector<int> marker_depth;  // rotating joints between the root and the first attachment's joint
+  std::vector<int> marker_depth;
+  // Chain groups: markers [cgroup_start[i], cgroup_start[i+1]) of cgroup_markers share the variable list
+  // [cgroup_var_start[i], cgroup_var_start[i+1]) of cgroup_vars (ascending).
+  std::vector<int> cgroup_start, cgroup_markers, cgroup_var_start, cgroup_vars;  // rotating joints between the root and the first attachment's joint
 
   PoseState cur, trial;
   std::vector<double> prior;
   std::vector<Eigen::Vector3d> obs;  // observed, skeleton space
   std::vector<std::uint8_t> valid;
   std::vector<double> omega;         // per marker weight of the current linearisation
-  std::vector<double> H, A, g, rhs, delta;
+  std::vector<double> H, A, g, rhs, delta, dfix, hd;
   std::vector<std::uint8_t> fixed;
-  std::vector<Eigen::Vector3d> jbuf;
-  std::vector<int> vbuf;
+  std::vector<double> jsoa;  // one marker's Jacobian: x, y, z rows of nc each
+  std::vector<double> hloc;  // dense block of one chain group
   std::vector<Eigen::Vector3d> lab;  // markers_lab() output
 
   Impl(const Subject& s, const SolveOptions& options);
@@ -62,8 +65,11 @@ struct SolveWorkspace::Impl {
   void build_normal_equations(const SolveOptions& options, bool use_prior);
   // Factorises A in place (U U^T along the tree); false on a non-positive pivot.
   bool factor();
-  // Solves U U^T delta = rhs after factor().
+  // Solves U U^T delta = rhs after factor() (rhs is overwritten).
   void back_substitute();
+  // y = H x over the coupling pattern (H symmetric, lower triangle stored); without the diagonal when
+  // off_diagonal_only.
+  void sym_multiply(const std::vector<double>& x, std::vector<double>& y, bool off_diagonal_only) const;
 };
 
 // One frame: the shared core of solve_frame and the cold start of solve_take.

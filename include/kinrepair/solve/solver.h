@@ -46,9 +46,9 @@ struct SolveOptions {
   int max_iterations = 20;
   int cold_max_iterations = 200;
   // Stop when the largest channel change of a step is below this (radians; metres for translations).
-  double step_tolerance = 1e-6;
+  double step_tolerance = 1e-5;
   // Stop when an accepted step lowers E by less than this fraction.
-  double cost_tolerance = 1e-9;
+  double cost_tolerance = 1e-5;
   // Initial LM damping (relative to the diagonal of J^T J).
   double initial_lambda = 1e-5;
 
