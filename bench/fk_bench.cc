@@ -70,7 +70,8 @@ void BM_FkFrame(benchmark::State& state) {
     benchmark::DoNotOptimize(g.data());
     if (++f == d.motion.num_frames) f = 0;
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
+  state.counters["frames/s"] =
+      benchmark::Counter(static_cast<double>(state.iterations()), benchmark::Counter::kIsRate);
   state.counters["joints"] = d.asf.skeleton.num_joints();
 }
 BENCHMARK(BM_FkFrame);
@@ -82,8 +83,8 @@ void BM_FkMotion(benchmark::State& state) {
     auto g = forward_kinematics(d.asf.skeleton, d.motion);
     benchmark::DoNotOptimize(g.data());
   }
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()) * d.motion.num_frames,
-                                                  benchmark::Counter::kIsRate);
+  state.counters["frames/s"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * d.motion.num_frames, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_FkMotion)->Unit(benchmark::kMillisecond);
 
@@ -112,8 +113,8 @@ void BM_BvhFormatParse(benchmark::State& state) {
     bytes += text.size();
   }
   state.SetBytesProcessed(static_cast<std::int64_t>(bytes));
-  state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()) * d.motion.num_frames,
-                                                  benchmark::Counter::kIsRate);
+  state.counters["frames/s"] = benchmark::Counter(
+      static_cast<double>(state.iterations()) * d.motion.num_frames, benchmark::Counter::kIsRate);
 }
 BENCHMARK(BM_BvhFormatParse)->Unit(benchmark::kMillisecond);
 

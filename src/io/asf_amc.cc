@@ -1,12 +1,12 @@
 #include "kinrepair/io/asf_amc.h"
 
+#include <fmt/format.h>
+
 #include <charconv>
 #include <cmath>
 #include <numbers>
 #include <optional>
 #include <unordered_map>
-
-#include <fmt/format.h>
 
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/skeleton/euler.h"
@@ -131,7 +131,8 @@ void expect_end_of_line(Lines& lines, Tokens& t) {
 // Acclaim convention, so the first letter is the right-most factor with column vectors).
 Eigen::Matrix3d acclaim_rotation(const Eigen::Vector3d& xyz_radians, const EulerOrder& order) {
   const EulerOrder reversed{order[2], order[1], order[0]};
-  const Eigen::Vector3d angles(xyz_radians[static_cast<int>(reversed[0])], xyz_radians[static_cast<int>(reversed[1])],
+  const Eigen::Vector3d angles(xyz_radians[static_cast<int>(reversed[0])],
+                               xyz_radians[static_cast<int>(reversed[1])],
                                xyz_radians[static_cast<int>(reversed[2])]);
   return euler_to_matrix(reversed, angles);
 }
@@ -206,7 +207,8 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
   std::string_view line;
   bool pending = lines.next(line);
   while (pending) {
-    if (line.front() != ':') lines.fail(fmt::format("expected a ':' section keyword, found '{}'", shorten(line)));
+    if (line.front() != ':')
+      lines.fail(fmt::format("expected a ':' section keyword, found '{}'", shorten(line)));
     Tokens t(line);
     std::string_view key;
     t.next(key);
@@ -256,7 +258,8 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
           root_dofs.clear();
           while (r.next(d)) {
             const auto dof = dof_from_asf(d);
-            if (!dof) lines.fail(fmt::format("expected root order TX TY TZ RX RY RZ, found '{}'", shorten(d)));
+            if (!dof)
+              lines.fail(fmt::format("expected root order TX TY TZ RX RY RZ, found '{}'", shorten(d)));
             root_dofs.push_back(*dof);
           }
         } else if (name == "axis") {
@@ -264,7 +267,8 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
           if (!r.next(o)) lines.fail("expected a root axis order such as XYZ");
           const auto order = parse_euler_order(o);
           if (!order || (*order)[0] == (*order)[2])
-            lines.fail(fmt::format("expected a root axis order of three different axes, found '{}'", shorten(o)));
+            lines.fail(
+                fmt::format("expected a root axis order of three different axes, found '{}'", shorten(o)));
           root_axis = *order;
           expect_end_of_line(lines, r);
         } else if (name == "position") {
@@ -274,13 +278,15 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
           root_orientation = expect_vector(lines, r, "a root orientation angle");
           expect_end_of_line(lines, r);
         } else if (diag) {
-          diag->warn(FileLocation::line(lines.line()), fmt::format("unknown root keyword '{}' ignored", shorten(k)));
+          diag->warn(FileLocation::line(lines.line()),
+                     fmt::format("unknown root keyword '{}' ignored", shorten(k)));
         }
       }
     } else if (section == ":bonedata") {
       have_bonedata = true;
       while (in_section()) {
-        if (lower(line) != "begin") lines.fail(fmt::format("expected 'begin' of a bone, found '{}'", shorten(line)));
+        if (lower(line) != "begin")
+          lines.fail(fmt::format("expected 'begin' of a bone, found '{}'", shorten(line)));
         Bone bone;
         bone.line = lines.line();
         bool have_name = false, have_dof = false, have_limits = false;
@@ -320,15 +326,15 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
             if (!b.next(o)) lines.fail("expected an axis order such as XYZ after the three axis angles");
             const auto order = parse_euler_order(o);
             if (!order || (*order)[0] == (*order)[2])
-              lines.fail(fmt::format("expected an axis order of three different axes, found '{}'", shorten(o)));
+              lines.fail(
+                  fmt::format("expected an axis order of three different axes, found '{}'", shorten(o)));
             bone.axis_order = *order;
           } else if (name == "dof") {
             if (have_dof) lines.fail("second dof line in one bone");
             have_dof = true;
             std::string_view d;
             while (b.next(d)) {
-              if (lower(d) == "l")
-                lines.fail("dof 'l' (bone stretch) is not supported");
+              if (lower(d) == "l") lines.fail("dof 'l' (bone stretch) is not supported");
               const auto dof = dof_from_asf(d);
               if (!dof) lines.fail(fmt::format("expected a dof (rx ry rz tx ty tz), found '{}'", shorten(d)));
               bone.dofs.push_back(*dof);
@@ -349,7 +355,8 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
               std::vector<double> values;
               while (n.next(v)) {
                 double x = 0.0;
-                if (!parse_number(v, x, true)) lines.fail(fmt::format("expected a limit value, found '{}'", shorten(v)));
+                if (!parse_number(v, x, true))
+                  lines.fail(fmt::format("expected a limit value, found '{}'", shorten(v)));
                 values.push_back(x);
               }
               if (values.empty() || values.size() % 2 != 0) lines.fail("expected limit pairs '(lo hi)'");
@@ -358,7 +365,8 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
                 bone.limits.push_back({values[i], values[i + 1]});
               }
               if (bone.limits.size() > bone.dofs.size())
-                lines.fail(fmt::format("expected {} limit pairs (one per dof), found more", bone.dofs.size()));
+                lines.fail(
+                    fmt::format("expected {} limit pairs (one per dof), found more", bone.dofs.size()));
               lines.save();
               pending = lines.next(line);
               if (!pending || line.front() != '(') {
@@ -373,7 +381,8 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
           } else if (name == "bodymass" || name == "cofmass") {
             // Mass properties: not used by kinematics.
           } else if (diag) {
-            diag->warn(FileLocation::line(lines.line()), fmt::format("unknown bone keyword '{}' ignored", shorten(k)));
+            diag->warn(FileLocation::line(lines.line()),
+                       fmt::format("unknown bone keyword '{}' ignored", shorten(k)));
           }
           pending = lines.next(line);
         }
@@ -398,7 +407,8 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
       }
       if (!closed) lines.fail("hierarchy has no 'end'");
     } else {
-      if (diag) diag->warn(FileLocation::line(section_line), fmt::format("section '{}' ignored", shorten(key)));
+      if (diag)
+        diag->warn(FileLocation::line(section_line), fmt::format("section '{}' ignored", shorten(key)));
       while (in_section()) pending = lines.next(line);
     }
   }
@@ -415,7 +425,8 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
     int parent = -1;
     if (lower(parent_name) != "root") {
       const auto it = bone_index.find(std::string(parent_name));
-      if (it == bone_index.end()) lines.fail_at(line_no, fmt::format("unknown bone '{}'", shorten(parent_name)));
+      if (it == bone_index.end())
+        lines.fail_at(line_no, fmt::format("unknown bone '{}'", shorten(parent_name)));
       parent = it->second;
     }
     while (h.next(child)) {
@@ -472,10 +483,12 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
     joints.push_back(std::move(j));
     asf.amc_channels.push_back(std::move(map));
     asf.bone_ids.push_back(bone.id);
-    for (auto it = bone.children.rbegin(); it != bone.children.rend(); ++it) stack.push_back({*it, index, item.bone});
+    for (auto it = bone.children.rbegin(); it != bone.children.rend(); ++it)
+      stack.push_back({*it, index, item.bone});
   }
   for (const Bone& b : bones)
-    if (!b.has_parent) lines.fail_at(b.line, fmt::format("bone '{}' is not in the :hierarchy", shorten(b.name)));
+    if (!b.has_parent)
+      lines.fail_at(b.line, fmt::format("bone '{}' is not in the :hierarchy", shorten(b.name)));
   if (joints.size() != bones.size() + 1)
     lines.fail("the :hierarchy has a cycle that does not reach the root");
 
@@ -512,7 +525,8 @@ AmcFile parse_amc(std::string_view text, const std::string& path, const AsfSkele
   double angle = asf.degrees ? kDeg : 1.0;
   std::vector<double> value_scale(nc, 1.0);
   auto set_angle_scale = [&]() {
-    for (std::size_t c = 0; c < nc; ++c) value_scale[c] = is_rotation(s.channel_dof(static_cast<int>(c))) ? angle : 1.0;
+    for (std::size_t c = 0; c < nc; ++c)
+      value_scale[c] = is_rotation(s.channel_dof(static_cast<int>(c))) ? angle : 1.0;
   };
   set_angle_scale();
 
@@ -529,7 +543,8 @@ AmcFile parse_amc(std::string_view text, const std::string& path, const AsfSkele
   // Names the first bone with dofs that the current frame lacks, or -1.
   auto missing_joint = [&]() {
     for (int j = 0; j < nj; ++j)
-      if (!asf.amc_channels[static_cast<std::size_t>(j)].empty() && seen[static_cast<std::size_t>(j)] != frames - 1)
+      if (!asf.amc_channels[static_cast<std::size_t>(j)].empty() &&
+          seen[static_cast<std::size_t>(j)] != frames - 1)
         return j;
     return -1;
   };
@@ -557,7 +572,8 @@ AmcFile parse_amc(std::string_view text, const std::string& path, const AsfSkele
     if (first.front() >= '0' && first.front() <= '9' && parse_int(first, number)) {
       // A frame number: close the previous frame, open the next.
       std::string_view extra;
-      if (t.next(extra)) lines.fail(fmt::format("expected a frame number alone on its line, found '{}'", shorten(line)));
+      if (t.next(extra))
+        lines.fail(fmt::format("expected a frame number alone on its line, found '{}'", shorten(line)));
       if (frames > 0) {
         const int missing = missing_joint();
         if (missing >= 0)
@@ -601,7 +617,8 @@ AmcFile parse_amc(std::string_view text, const std::string& path, const AsfSkele
     std::string_view v;
     while (t.next(v)) {
       double x = 0.0;
-      if (!parse_number(v, x)) lines.fail(fmt::format("bone '{}': expected a number, found '{}'", shorten(first), shorten(v)));
+      if (!parse_number(v, x))
+        lines.fail(fmt::format("bone '{}': expected a number, found '{}'", shorten(first), shorten(v)));
       if (n >= map.size())
         lines.fail(fmt::format("bone '{}': expected {} values, found more", shorten(first), map.size()));
       const std::size_t c = static_cast<std::size_t>(map[n]);
@@ -644,8 +661,9 @@ void convert_amc_to_bvh(const std::filesystem::path& asf_path, const std::filesy
   BvhWriteOptions bvh = options.bvh;
   if (!(options.output_metres_per_unit >= 0.0) || !std::isfinite(options.output_metres_per_unit))
     throw Error("AMC to BVH: output metres per unit must be >= 0");
-  bvh.scale = options.output_metres_per_unit > 0.0 ? asf.skeleton.metres_per_unit() / options.output_metres_per_unit
-                                                   : 1.0;
+  bvh.scale = options.output_metres_per_unit > 0.0
+                  ? asf.skeleton.metres_per_unit() / options.output_metres_per_unit
+                  : 1.0;
   write_bvh(bvh_path, asf.skeleton, amc.motion, bvh, {asf_path, amc_path});
 }
 

@@ -1,11 +1,11 @@
 #include "kinrepair/io/bvh.h"
 
+#include <fmt/format.h>
+
 #include <charconv>
 #include <cmath>
 #include <limits>
 #include <numbers>
-
-#include <fmt/format.h>
 
 #include "kinrepair/core/file_io.h"
 
@@ -120,9 +120,9 @@ class Lexer {
 };
 
 bool channel_from_name(std::string_view name, Dof& d) {
-  static const std::pair<const char*, Dof> kNames[] = {
-      {"Xposition", Dof::kTx}, {"Yposition", Dof::kTy}, {"Zposition", Dof::kTz},
-      {"Xrotation", Dof::kRx}, {"Yrotation", Dof::kRy}, {"Zrotation", Dof::kRz}};
+  static const std::pair<const char*, Dof> kNames[] = {{"Xposition", Dof::kTx}, {"Yposition", Dof::kTy},
+                                                       {"Zposition", Dof::kTz}, {"Xrotation", Dof::kRx},
+                                                       {"Yrotation", Dof::kRy}, {"Zrotation", Dof::kRz}};
   for (const auto& [n, dof] : kNames)
     if (iequals(name, n)) {
       d = dof;
@@ -141,13 +141,14 @@ const char* channel_name(Dof d) {
 std::vector<Joint> parse_hierarchy(Lexer& lex, Diagnostics* diag) {
   std::vector<Joint> joints;
   struct Open {
-    int joint;          // -1 for an End Site block
+    int joint;  // -1 for an End Site block
     bool has_offset = false;
     bool has_channels = false;
   };
   std::vector<Open> stack;
   std::string_view tok = lex.expect("ROOT");
-  if (!iequals(tok, "ROOT")) lex.fail(lex.token_line(), fmt::format("expected ROOT, found '{}'", Lexer::shorten(tok)));
+  if (!iequals(tok, "ROOT"))
+    lex.fail(lex.token_line(), fmt::format("expected ROOT, found '{}'", Lexer::shorten(tok)));
 
   // Starts a named joint: name is the rest of the line (names may hold spaces), then '{'.
   auto open_joint = [&](int parent) {
@@ -187,7 +188,8 @@ std::vector<Joint> parse_hierarchy(Lexer& lex, Diagnostics* diag) {
         // End Site: belongs to the joint below it on the stack; a second one is dropped.
         Joint& owner = joints[static_cast<std::size_t>(stack[stack.size() - 2].joint)];
         if (owner.end_site) {
-          if (diag) diag->warn(FileLocation::line(line), "second End Site of joint '" + owner.name + "' ignored");
+          if (diag)
+            diag->warn(FileLocation::line(line), "second End Site of joint '" + owner.name + "' ignored");
         } else {
           owner.end_site = o;
         }
@@ -199,14 +201,16 @@ std::vector<Joint> parse_hierarchy(Lexer& lex, Diagnostics* diag) {
       long long n = 0;
       const std::string_view count = lex.expect("a channel count");
       if (!parse_int(count, n) || n < 0 || static_cast<unsigned long long>(n) > lex.remaining())
-        lex.fail(lex.token_line(), fmt::format("expected a channel count, found '{}'", Lexer::shorten(count)));
+        lex.fail(lex.token_line(),
+                 fmt::format("expected a channel count, found '{}'", Lexer::shorten(count)));
       Joint& j = joints[static_cast<std::size_t>(top.joint)];
       for (long long c = 0; c < n; ++c) {
         const std::string_view name = lex.expect("a channel name");
         Dof d;
         if (!channel_from_name(name, d))
-          lex.fail(lex.token_line(), fmt::format("expected a channel name (Xposition ... Zrotation), found '{}'",
-                                                 Lexer::shorten(name)));
+          lex.fail(lex.token_line(),
+                   fmt::format("expected a channel name (Xposition ... Zrotation), found '{}'",
+                               Lexer::shorten(name)));
         j.channels.push_back(d);
       }
     } else if (iequals(tok, "JOINT")) {
@@ -252,7 +256,8 @@ BvhFile parse_bvh(std::string_view text, const std::string& path, const BvhReadO
   // A second ROOT after the first closes is not supported either.
   tok = lex.expect("MOTION");
   if (iequals(tok, "ROOT")) lex.fail(lex.token_line(), "only one ROOT is supported");
-  if (!iequals(tok, "MOTION")) lex.fail(lex.token_line(), fmt::format("expected MOTION, found '{}'", Lexer::shorten(tok)));
+  if (!iequals(tok, "MOTION"))
+    lex.fail(lex.token_line(), fmt::format("expected MOTION, found '{}'", Lexer::shorten(tok)));
 
   Skeleton skeleton;
   try {
@@ -280,14 +285,15 @@ BvhFile parse_bvh(std::string_view text, const std::string& path, const BvhReadO
 
   // "Frame Time: t".
   tok = lex.expect("Frame Time:");
-  if (!iequals(tok, "Frame")) lex.fail(lex.token_line(), fmt::format("expected 'Frame Time:', found '{}'",
-                                                                     Lexer::shorten(tok)));
+  if (!iequals(tok, "Frame"))
+    lex.fail(lex.token_line(), fmt::format("expected 'Frame Time:', found '{}'", Lexer::shorten(tok)));
   tok = lex.expect("Time:");
   double frame_time = 0.0;
   if (iequals(tok, "Time:")) {
     frame_time = lex.expect_number("a frame time in seconds");
   } else if (tok.size() > 5 && iequals(tok.substr(0, 5), "Time:")) {
-    if (!parse_number(tok.substr(5), frame_time)) lex.fail(lex.token_line(), "expected a frame time in seconds");
+    if (!parse_number(tok.substr(5), frame_time))
+      lex.fail(lex.token_line(), "expected a frame time in seconds");
   } else {
     lex.fail(lex.token_line(), fmt::format("expected 'Frame Time:', found 'Frame {}'", Lexer::shorten(tok)));
   }
@@ -303,7 +309,8 @@ BvhFile parse_bvh(std::string_view text, const std::string& path, const BvhReadO
   const std::size_t fit = lex.remaining() / per_frame + 1;
   if (nc > 0) motion.values.reserve(std::min<std::size_t>(static_cast<std::size_t>(frames), fit) * nc);
   std::vector<double> scale(static_cast<std::size_t>(nc));
-  for (int c = 0; c < nc; ++c) scale[static_cast<std::size_t>(c)] = is_rotation(skeleton.channel_dof(c)) ? kDeg : 1.0;
+  for (int c = 0; c < nc; ++c)
+    scale[static_cast<std::size_t>(c)] = is_rotation(skeleton.channel_dof(c)) ? kDeg : 1.0;
 
   // One frame per non-blank line.
   int done = 0;
@@ -325,9 +332,11 @@ BvhFile parse_bvh(std::string_view text, const std::string& path, const BvhReadO
       const std::string_view v = line.substr(start, p - start);
       double x = 0.0;
       if (!parse_number(v, x))
-        lex.fail(last_line, fmt::format("frame {}: expected a number, found '{}'", done + 1, Lexer::shorten(v)));
+        lex.fail(last_line,
+                 fmt::format("frame {}: expected a number, found '{}'", done + 1, Lexer::shorten(v)));
       if (c >= nc)
-        lex.fail(last_line, fmt::format("frame {}: more than the {} values the hierarchy declares", done + 1, nc));
+        lex.fail(last_line,
+                 fmt::format("frame {}: more than the {} values the hierarchy declares", done + 1, nc));
       motion.values.push_back(x * scale[static_cast<std::size_t>(c)]);
       ++c;
     }
@@ -354,8 +363,10 @@ BvhFile parse_bvh(std::string_view text, const std::string& path, const BvhReadO
       lex.fail(last_line, fmt::format("file ends after {} of the {} frames declared on line {}", done, frames,
                                       frames_line));
     if (diag)
-      diag->warn(FileLocation::line(last_line), fmt::format("file ends after {} of the {} frames declared on line "
-                                                            "{}; kept the complete frames", done, frames, frames_line));
+      diag->warn(FileLocation::line(last_line),
+                 fmt::format("file ends after {} of the {} frames declared on line "
+                             "{}; kept the complete frames",
+                             done, frames, frames_line));
   } else {
     // Anything after the declared frames is ignored.
     std::string_view rest;
@@ -383,7 +394,9 @@ BvhFile read_bvh(const std::filesystem::path& path, const BvhReadOptions& option
 
 namespace {
 
-bool near_identity(const Eigen::Matrix3d& m) { return (m - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-12; }
+bool near_identity(const Eigen::Matrix3d& m) {
+  return (m - Eigen::Matrix3d::Identity()).cwiseAbs().maxCoeff() < 1e-12;
+}
 
 class NumberWriter {
  public:
@@ -404,13 +417,13 @@ class NumberWriter {
 
 // How one joint is written.
 struct JointPlan {
-  bool direct = true;                // channels written as they are
-  Eigen::Matrix3d q = Eigen::Matrix3d::Identity();   // F_j = G_j * q
+  bool direct = true;                                  // channels written as they are
+  Eigen::Matrix3d q = Eigen::Matrix3d::Identity();     // F_j = G_j * q
   Eigen::Matrix3d qp_t = Eigen::Matrix3d::Identity();  // Q_parent^T
-  Eigen::Matrix3d a = Eigen::Matrix3d::Identity();   // A = Q_parent^T * pre
-  std::vector<Dof> channels;         // as written
-  bool all_translations = false;     // converted joint writing Xposition Yposition Zposition
-  bool has_rotation = false;         // converted joint writing three rotations in `order`
+  Eigen::Matrix3d a = Eigen::Matrix3d::Identity();     // A = Q_parent^T * pre
+  std::vector<Dof> channels;                           // as written
+  bool all_translations = false;  // converted joint writing Xposition Yposition Zposition
+  bool has_rotation = false;      // converted joint writing three rotations in `order`
   EulerOrder order{};
 };
 
@@ -420,7 +433,8 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
   const int nj = skeleton.num_joints();
   if (nj == 0) throw Error("BVH writer: the skeleton has no joints");
   if (motion.num_channels != skeleton.num_channels() || motion.num_frames < 0 ||
-      motion.values.size() != static_cast<std::size_t>(motion.num_frames) * static_cast<std::size_t>(motion.num_channels))
+      motion.values.size() !=
+          static_cast<std::size_t>(motion.num_frames) * static_cast<std::size_t>(motion.num_channels))
     throw Error(fmt::format("BVH writer: motion has {} frames x {} channels, skeleton has {} channels",
                             motion.num_frames, motion.num_channels, skeleton.num_channels()));
   if (!std::isfinite(options.scale) || options.scale <= 0.0) throw Error("BVH writer: scale must be > 0");
@@ -434,8 +448,8 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
   for (int j = 0; j < nj; ++j) {
     const Joint& joint = skeleton.joint(j);
     JointPlan& p = plans[static_cast<std::size_t>(j)];
-    const Eigen::Matrix3d qp = joint.parent >= 0 ? plans[static_cast<std::size_t>(joint.parent)].q
-                                                 : Eigen::Matrix3d::Identity();
+    const Eigen::Matrix3d qp =
+        joint.parent >= 0 ? plans[static_cast<std::size_t>(joint.parent)].q : Eigen::Matrix3d::Identity();
     const bool parent_identity = near_identity(qp);
     p.direct = parent_identity && !skeleton.has_pre_rotation(j) && !skeleton.has_post_rotation(j);
     if (p.direct) {
@@ -448,8 +462,10 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
       std::vector<Axis> rot_axes;
       bool any_translation = false;
       for (Dof d : joint.channels) {
-        if (is_rotation(d)) rot_axes.push_back(static_cast<Axis>(dof_axis(d)));
-        else any_translation = true;
+        if (is_rotation(d))
+          rot_axes.push_back(static_cast<Axis>(dof_axis(d)));
+        else
+          any_translation = true;
       }
       // Translations: the original subset when the parent frame is unchanged, else all three.
       if (any_translation) {
@@ -467,13 +483,15 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
         if (rot_axes.size() == 3 && rot_axes[0] != rot_axes[1] && rot_axes[1] != rot_axes[2] &&
             rot_axes[0] != rot_axes[2])
           p.order = {rot_axes[0], rot_axes[1], rot_axes[2]};
-        for (Axis a : p.order) p.channels.push_back(static_cast<Dof>(static_cast<int>(Dof::kRx) + static_cast<int>(a)));
+        for (Axis a : p.order)
+          p.channels.push_back(static_cast<Dof>(static_cast<int>(Dof::kRx) + static_cast<int>(a)));
       }
     }
   }
 
   std::string out;
-  out.reserve(4096 + static_cast<std::size_t>(motion.num_frames) * (static_cast<std::size_t>(skeleton.num_channels()) * 14 + 2));
+  out.reserve(4096 + static_cast<std::size_t>(motion.num_frames) *
+                         (static_cast<std::size_t>(skeleton.num_channels()) * 14 + 2));
   NumberWriter num(out, options.precision);
   auto indent = [&](int depth) { out.append(static_cast<std::size_t>(depth), '\t'); };
   auto put_vector = [&](const Eigen::Vector3d& v) {
@@ -597,8 +615,10 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
       Eigen::Matrix3d r = Eigen::Matrix3d::Identity();
       for (std::size_t c = 0; c < joint.channels.size(); ++c) {
         const Dof dof = joint.channels[c];
-        if (is_rotation(dof)) right_multiply_axis_rotation(r, static_cast<Axis>(dof_axis(dof)), v[c]);
-        else t[dof_axis(dof)] += v[c];
+        if (is_rotation(dof))
+          right_multiply_axis_rotation(r, static_cast<Axis>(dof_axis(dof)), v[c]);
+        else
+          t[dof_axis(dof)] += v[c];
       }
       if (p.all_translations) {
         const Eigen::Vector3d tw = p.qp_t * t;

@@ -60,10 +60,20 @@ std::optional<EulerOrder> parse_euler_order(std::string_view text) {
   EulerOrder order{};
   for (int i = 0; i < 3; ++i) {
     switch (text[static_cast<std::size_t>(i)]) {
-      case 'x': case 'X': order[static_cast<std::size_t>(i)] = Axis::kX; break;
-      case 'y': case 'Y': order[static_cast<std::size_t>(i)] = Axis::kY; break;
-      case 'z': case 'Z': order[static_cast<std::size_t>(i)] = Axis::kZ; break;
-      default: return std::nullopt;
+      case 'x':
+      case 'X':
+        order[static_cast<std::size_t>(i)] = Axis::kX;
+        break;
+      case 'y':
+      case 'Y':
+        order[static_cast<std::size_t>(i)] = Axis::kY;
+        break;
+      case 'z':
+      case 'Z':
+        order[static_cast<std::size_t>(i)] = Axis::kZ;
+        break;
+      default:
+        return std::nullopt;
     }
   }
   if (!is_valid_euler_order(order)) return std::nullopt;
@@ -83,7 +93,8 @@ Eigen::Matrix3d euler_to_matrix(const EulerOrder& order, const Eigen::Vector3d& 
   return m;
 }
 
-Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& r, const EulerOrder& order, const Eigen::Vector3d* near) {
+Eigen::Vector3d matrix_to_euler(const Eigen::Matrix3d& r, const EulerOrder& order,
+                                const Eigen::Vector3d* near) {
   check_order(order);
   const int i = idx(order[0]), j = idx(order[1]);
   const bool proper = order[0] == order[2];

@@ -9,7 +9,8 @@ namespace kinrepair {
 namespace {
 
 // Local transform of joint j into r (rotation) and t (translation); the FK inner loop.
-inline void local_parts(const Skeleton& s, int j, const double* frame, Eigen::Matrix3d& r, Eigen::Vector3d& t) {
+inline void local_parts(const Skeleton& s, int j, const double* frame, Eigen::Matrix3d& r,
+                        Eigen::Vector3d& t) {
   const Joint& joint = s.joint(j);
   t = joint.offset;
   if (s.has_pre_rotation(j)) {
@@ -33,8 +34,10 @@ inline void local_parts(const Skeleton& s, int j, const double* frame, Eigen::Ma
 void check_motion(const Skeleton& s, const Motion& m) {
   if (m.num_channels != s.num_channels() || m.num_frames < 0 ||
       m.values.size() != static_cast<std::size_t>(m.num_frames) * static_cast<std::size_t>(m.num_channels))
-    throw Error(fmt::format("forward kinematics: motion has {} frames x {} channels ({} values), skeleton has {} "
-                            "channels", m.num_frames, m.num_channels, m.values.size(), s.num_channels()));
+    throw Error(
+        fmt::format("forward kinematics: motion has {} frames x {} channels ({} values), skeleton has {} "
+                    "channels",
+                    m.num_frames, m.num_channels, m.values.size(), s.num_channels()));
 }
 
 }  // namespace

@@ -1,8 +1,8 @@
 #include "kinrepair/skeleton/skeleton.h"
 
-#include <cmath>
-
 #include <fmt/format.h>
+
+#include <cmath>
 
 #include "kinrepair/core/error.h"
 
@@ -40,13 +40,15 @@ Skeleton::Skeleton(std::vector<Joint> joints, double metres_per_unit)
     // Channels and limits.
     if (joint.limits.empty()) joint.limits.resize(joint.channels.size());
     if (joint.limits.size() != joint.channels.size())
-      throw Error(fmt::format("{}: {} limits for {} channels", who, joint.limits.size(), joint.channels.size()));
+      throw Error(
+          fmt::format("{}: {} limits for {} channels", who, joint.limits.size(), joint.channels.size()));
     for (const ChannelLimit& l : joint.limits)
       if (std::isnan(l.lo) || std::isnan(l.hi) || l.lo > l.hi)
         throw Error(fmt::format("{}: invalid limit ({}, {})", who, l.lo, l.hi));
     joint.first_channel = num_channels_;
     for (std::size_t c = 0; c < joint.channels.size(); ++c) {
-      if (static_cast<int>(joint.channels[c]) > static_cast<int>(Dof::kRz)) throw Error(who + ": invalid dof");
+      if (static_cast<int>(joint.channels[c]) > static_cast<int>(Dof::kRz))
+        throw Error(who + ": invalid dof");
       channel_joint_.push_back(j);
       channel_dof_.push_back(joint.channels[c]);
       channel_limit_.push_back(joint.limits[c]);

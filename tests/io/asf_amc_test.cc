@@ -1,11 +1,11 @@
 #include "kinrepair/io/asf_amc.h"
 
+#include <gtest/gtest.h>
+
 #include <chrono>
 #include <cmath>
 #include <map>
 #include <numbers>
-
-#include <gtest/gtest.h>
 
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/io/bvh.h"
@@ -93,7 +93,8 @@ TEST(AsfRead, SmallFileModel) {
   EXPECT_EQ(s.joint(2).parent, 1);
   EXPECT_EQ(asf.bone_ids, (std::vector<int>{0, 1, 2}));
   // Rotation dofs reversed: "rx ry rz" -> channels rz ry rx.
-  EXPECT_EQ(s.joint(0).channels, (std::vector<Dof>{Dof::kTx, Dof::kTy, Dof::kTz, Dof::kRz, Dof::kRy, Dof::kRx}));
+  EXPECT_EQ(s.joint(0).channels,
+            (std::vector<Dof>{Dof::kTx, Dof::kTy, Dof::kTz, Dof::kRz, Dof::kRy, Dof::kRx}));
   EXPECT_EQ(s.joint(1).channels, (std::vector<Dof>{Dof::kRz, Dof::kRy, Dof::kRx}));
   EXPECT_EQ(asf.amc_channels[1], (std::vector<int>{8, 7, 6}));
   // Limits follow their channels, in radians: rx (-160, 20) is the third channel of `upper`.
@@ -174,7 +175,8 @@ TEST(AsfRead, BadInputGivesLineNumbers) {
   // Truncated inside a bone block and before the hierarchy.
   expect_error(bad(asf.substr(0, asf.find("  end\r\n  begin"))), 16, "no 'end'");
   expect_error(bad(asf.substr(0, asf.find(":hierarchy"))), 35, "no :hierarchy");
-  expect_error(bad(asf.substr(0, asf.find("  end\r\n", asf.find(":hierarchy")))), 39, "hierarchy has no 'end'");
+  expect_error(bad(asf.substr(0, asf.find("  end\r\n", asf.find(":hierarchy")))), 39,
+               "hierarchy has no 'end'");
   expect_error(bad("junk\n"), 1, "section keyword");
 }
 
@@ -212,7 +214,8 @@ TEST(AmcRead, BadInputGivesLineNumbers) {
 TEST(AmcRead, RadiansAndNumbering) {
   const AsfSkeleton asf = parse_asf(kAsf, "t.asf");
   Diagnostics diag;
-  const AmcFile f = parse_amc(replace(replace(kAmc, ":DEGREES", ":RADIANS"), "\n2\r\n", "\n5\r\n"), "r.amc", asf, {}, &diag);
+  const AmcFile f = parse_amc(replace(replace(kAmc, ":DEGREES", ":RADIANS"), "\n2\r\n", "\n5\r\n"), "r.amc",
+                              asf, {}, &diag);
   EXPECT_DOUBLE_EQ(f.motion.at(0, 3), 90.0);  // taken as radians
   ASSERT_EQ(diag.warnings.size(), 1u);        // 5 follows 1
   EXPECT_NE(diag.warnings[0].message.find("5 follows 1"), std::string::npos);
@@ -239,10 +242,10 @@ TEST(AsfAmcRead, EveryPrefixIsAFileErrorOrParses) {
 
 // The 31 joints shared by every CMU and HDM05 skeleton.
 const std::vector<std::string> kCmuJoints = {
-    "root",      "lhipjoint", "lfemur",    "ltibia",    "lfoot",     "ltoes",   "rhipjoint", "rfemur",
-    "rtibia",    "rfoot",     "rtoes",     "lowerback", "upperback", "thorax",  "lowerneck", "upperneck",
-    "head",      "lclavicle", "lhumerus",  "lradius",   "lwrist",    "lhand",   "lfingers",  "lthumb",
-    "rclavicle", "rhumerus",  "rradius",   "rwrist",    "rhand",     "rfingers", "rthumb"};
+    "root",      "lhipjoint", "lfemur",   "ltibia",    "lfoot",     "ltoes",    "rhipjoint", "rfemur",
+    "rtibia",    "rfoot",     "rtoes",    "lowerback", "upperback", "thorax",   "lowerneck", "upperneck",
+    "head",      "lclavicle", "lhumerus", "lradius",   "lwrist",    "lhand",    "lfingers",  "lthumb",
+    "rclavicle", "rhumerus",  "rradius",  "rwrist",    "rhand",     "rfingers", "rthumb"};
 
 TEST(AsfAmcCorpus, EveryFileParses) {
   KINREPAIR_REQUIRE_DATA();
@@ -289,11 +292,11 @@ TEST(AsfAmcCorpus, EveryFileParses) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   EXPECT_GT(amcs.size(), 300u);
   EXPECT_EQ(warned, 1u);
-  // SOURCES.md: 5202 + 2751 + 202 frames in takes/, 18,146 + 17,605 + 4,022 + 2,059 + 597 + 70,996 in motions/
-  // (07_12 loses its cut-off last frame).
+  // SOURCES.md: 5202 + 2751 + 202 frames in takes/, 18,146 + 17,605 + 4,022 + 2,059 + 597 + 70,996 in
+  // motions/ (07_12 loses its cut-off last frame).
   EXPECT_EQ(frames, 5202u + 2751u + 202u + 18146u + 17605u + 4022u + 2059u + 597u + 70996u - 1u);
-  std::printf("parsed %zu ASF and %zu AMC files (%zu frames) in %.2f s\n", skeletons.size(), amcs.size(), frames,
-              seconds);
+  std::printf("parsed %zu ASF and %zu AMC files (%zu frames) in %.2f s\n", skeletons.size(), amcs.size(),
+              frames, seconds);
 }
 
 TEST(AmcRead, RealValuesLandOnTheirChannels) {
@@ -392,7 +395,8 @@ TEST(AsfSemantics, MatchesThirdPartyBvhOfTheSameTake) {
   std::vector<Joint> listed = asf.skeleton.joints();
   Motion m = amc.motion;
   for (Joint& j : listed) {
-    const auto first_rot = std::find_if(j.channels.begin(), j.channels.end(), [](Dof d) { return is_rotation(d); });
+    const auto first_rot =
+        std::find_if(j.channels.begin(), j.channels.end(), [](Dof d) { return is_rotation(d); });
     const auto offset = first_rot - j.channels.begin();
     std::reverse(first_rot, j.channels.end());
     for (int f = 0; f < m.num_frames; ++f)
@@ -429,7 +433,8 @@ TEST(AsfUnits, TibiaLengthMatchesKneeAnkleMarkers) {
 TEST(AmcToBvh, ConversionKeepsFkWithinMicrometre) {
   KINREPAIR_REQUIRE_DATA();
   testing::TempDir tmp;
-  const fs::path asf_path = data_file("takes/cmu-135_02/135.asf"), amc_path = data_file("takes/cmu-135_02/135_02.amc");
+  const fs::path asf_path = data_file("takes/cmu-135_02/135.asf"),
+                 amc_path = data_file("takes/cmu-135_02/135_02.amc");
   const AsfSkeleton asf = read_asf(asf_path);
   const AmcFile amc = read_amc(amc_path, asf);
   ASSERT_EQ(amc.motion.num_frames, 5202);
@@ -459,7 +464,8 @@ TEST(AmcToBvh, ConversionKeepsFkWithinMicrometre) {
     ASSERT_EQ(bvh.skeleton.num_end_sites(), 7);
     end_site_positions(asf.skeleton, ga.data(), ea.data());
     end_site_positions(bvh.skeleton, gb.data(), eb.data());
-    for (int e = 0; e < 7; ++e) EXPECT_LT((ea[e] * asf.skeleton.metres_per_unit() - eb[e] * mpu).norm(), 1e-6);
+    for (int e = 0; e < 7; ++e)
+      EXPECT_LT((ea[e] * asf.skeleton.metres_per_unit() - eb[e] * mpu).norm(), 1e-6);
   }
   // Never over an input.
   EXPECT_THROW(convert_amc_to_bvh(asf_path, amc_path, amc_path), FileError);

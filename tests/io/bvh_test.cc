@@ -1,10 +1,10 @@
 #include "kinrepair/io/bvh.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/skeleton/euler.h"
@@ -134,7 +134,8 @@ TEST(BvhRead, BadInputGivesLineNumbers) {
   expect_error(header() + "Frames: 1\nFrame Time: -1\n", 9, "frame time");
   expect_error(header() + "Frames: 2\nFrame Time: 0.1\n1 2 3\n1 2 x\n", 11, "expected a number");
   expect_error(header() + "Frames: 2\nFrame Time: 0.1\n1 2 3 4\n1 2 3\n", 10, "more than the 3");
-  expect_error(header() + "Frames: 3\nFrame Time: 0.1\n1 2 3\n1 2\n1 2 3\n", 11, "expected 3 values, found 2");
+  expect_error(header() + "Frames: 3\nFrame Time: 0.1\n1 2 3\n1 2\n1 2 3\n", 11,
+               "expected 3 values, found 2");
   expect_error(header() + "Frames: 1\nFrame Time: 0.1\n1 nan 3\n", 10, "expected a number");
 }
 
@@ -142,7 +143,8 @@ TEST(BvhRead, TruncatedFrames) {
   const std::string text = header() + "Frames: 4\nFrame Time: 0.1\n1 2 3\n4 5 6\n7 8";
   // Strict: error on the last line.
   expect_error(text, 12, "expected 3 values, found 2", {0.0, false});
-  expect_error(header() + "Frames: 4\nFrame Time: 0.1\n1 2 3\n4 5 6\n", 11, "after 2 of the 4 frames", {0.0, false});
+  expect_error(header() + "Frames: 4\nFrame Time: 0.1\n1 2 3\n4 5 6\n", 11, "after 2 of the 4 frames",
+               {0.0, false});
   // Lenient (default): the complete frames and a warning naming the declared count.
   Diagnostics diag;
   const BvhFile f = parse_bvh(text, "t.bvh", {}, &diag);
@@ -199,7 +201,8 @@ void expect_same_hierarchy(const Skeleton& a, const Skeleton& b, double tol) {
 TEST(BvhRoundTrip, RealFilesReadWriteRead) {
   KINREPAIR_REQUIRE_DATA();
   testing::TempDir tmp;
-  for (const char* name : {"motions/cmu/bvh/02_01.bvh", "motions/cmu/bvh/05_06.bvh", "takes/cmu-01_01/01_01.bvh"}) {
+  for (const char* name :
+       {"motions/cmu/bvh/02_01.bvh", "motions/cmu/bvh/05_06.bvh", "takes/cmu-01_01/01_01.bvh"}) {
     SCOPED_TRACE(name);
     Diagnostics diag;
     const BvhFile a = read_bvh(data_file(name), {}, &diag);
@@ -249,13 +252,18 @@ TEST(BvhWrite, StandardLayout) {
   const BvhFile f = parse_bvh(kSmall, "small.bvh");
   const std::string out = format_bvh(f.skeleton, f.motion);
   EXPECT_EQ(out.rfind("HIERARCHY\nROOT Hips\n{\n\tOFFSET 0 1 0\n\tCHANNELS 6 Xposition Yposition Zposition "
-                      "Zrotation Xrotation Yrotation\n\tJOINT Spine\n", 0), 0u) << out;
+                      "Zrotation Xrotation Yrotation\n\tJOINT Spine\n",
+                      0),
+            0u)
+      << out;
   EXPECT_NE(out.find("\t\tEnd Site\n\t\t{\n\t\t\tOFFSET 0 3 0\n\t\t}\n"), std::string::npos) << out;
   // The joint without channels gets three zero rotations (Blender / three.js want CHANNELS).
   EXPECT_NE(out.find("\tJOINT Fixed\n\t{\n\t\tOFFSET 1 0 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"),
-            std::string::npos) << out;
+            std::string::npos)
+      << out;
   EXPECT_NE(out.find("MOTION\nFrames: 2\nFrame Time: 0.0083333\n1 2 3 90 0 0 0.5 10 20 30 0 0 0 45\n"),
-            std::string::npos) << out;
+            std::string::npos)
+      << out;
   // Reading it back gives the same FK (the padded joint's zeros change nothing).
   const BvhFile g = parse_bvh(out, "out.bvh");
   EXPECT_EQ(g.skeleton.num_channels(), 14);
@@ -284,8 +292,11 @@ TEST(BvhWrite, PrePostRotationsAreReexpressedExactly) {
   };
   std::vector<Joint> joints(5);
   const std::vector<std::vector<Dof>> channels = {
-      {Dof::kTx, Dof::kTy, Dof::kTz, Dof::kRx, Dof::kRy, Dof::kRz}, {Dof::kRx}, {Dof::kRz, Dof::kRx},
-      {Dof::kTy, Dof::kRy, Dof::kRz, Dof::kRx}, {}};
+      {Dof::kTx, Dof::kTy, Dof::kTz, Dof::kRx, Dof::kRy, Dof::kRz},
+      {Dof::kRx},
+      {Dof::kRz, Dof::kRx},
+      {Dof::kTy, Dof::kRy, Dof::kRz, Dof::kRx},
+      {}};
   for (int j = 0; j < 5; ++j) {
     Joint& jt = joints[static_cast<std::size_t>(j)];
     jt.name = "j" + std::to_string(j);

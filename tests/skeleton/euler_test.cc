@@ -1,10 +1,10 @@
 #include "kinrepair/skeleton/euler.h"
 
+#include <gtest/gtest.h>
+
 #include <cmath>
 #include <numbers>
 #include <random>
-
-#include <gtest/gtest.h>
 
 #include "kinrepair/core/error.h"
 
@@ -64,7 +64,8 @@ TEST(SkeletonEuler, RoundTripAllOrdersRandom) {
   std::uniform_real_distribution<double> outer(-kPi + 1e-9, kPi - 1e-9);
   for (const EulerOrder& o : all_orders()) {
     const bool proper = o[0] == o[2];
-    std::uniform_real_distribution<double> middle(proper ? 1e-6 : -kPi / 2 + 1e-6, proper ? kPi - 1e-6 : kPi / 2 - 1e-6);
+    std::uniform_real_distribution<double> middle(proper ? 1e-6 : -kPi / 2 + 1e-6,
+                                                  proper ? kPi - 1e-6 : kPi / 2 - 1e-6);
     for (int n = 0; n < 2000; ++n) {
       const Eigen::Vector3d angles(outer(rng), middle(rng), outer(rng));
       const Eigen::Matrix3d r = euler_to_matrix(o, angles);

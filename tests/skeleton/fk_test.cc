@@ -1,13 +1,12 @@
-#include "kinrepair/skeleton/forward_kinematics.h"
+#include <gtest/gtest.h>
 
 #include <cmath>
 #include <numbers>
 #include <random>
 
-#include <gtest/gtest.h>
-
 #include "kinrepair/core/error.h"
 #include "kinrepair/skeleton/euler.h"
+#include "kinrepair/skeleton/forward_kinematics.h"
 
 namespace kinrepair {
 namespace {

@@ -75,8 +75,8 @@ struct AmcFile {
 // give a warning.
 AmcFile parse_amc(std::string_view text, const std::string& path, const AsfSkeleton& asf,
                   const AmcReadOptions& options = {}, Diagnostics* diagnostics = nullptr);
-AmcFile read_amc(const std::filesystem::path& path, const AsfSkeleton& asf, const AmcReadOptions& options = {},
-                 Diagnostics* diagnostics = nullptr);
+AmcFile read_amc(const std::filesystem::path& path, const AsfSkeleton& asf,
+                 const AmcReadOptions& options = {}, Diagnostics* diagnostics = nullptr);
 
 struct AmcToBvhOptions {
   AmcReadOptions amc;

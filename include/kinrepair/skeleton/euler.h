@@ -9,12 +9,11 @@
 // supported; the middle axis must differ from its neighbours.
 #pragma once
 
+#include <Eigen/Core>
 #include <array>
 #include <optional>
 #include <string>
 #include <string_view>
-
-#include <Eigen/Core>
 
 namespace kinrepair {
 

@@ -21,14 +21,13 @@
 // world and offsets are plain world-frame vectors (see docs/skeleton.md).
 #pragma once
 
+#include <Eigen/Core>
 #include <cstdint>
 #include <limits>
 #include <optional>
 #include <string>
 #include <string_view>
 #include <vector>
-
-#include <Eigen/Core>
 
 namespace kinrepair {
 
@@ -47,8 +46,9 @@ const char* dof_name(Dof d);
 struct ChannelLimit {
   double lo = -std::numeric_limits<double>::infinity();
   double hi = std::numeric_limits<double>::infinity();
-  bool is_limited() const { return lo > -std::numeric_limits<double>::infinity() ||
-                                   hi < std::numeric_limits<double>::infinity(); }
+  bool is_limited() const {
+    return lo > -std::numeric_limits<double>::infinity() || hi < std::numeric_limits<double>::infinity();
+  }
 };
 
 struct Joint {
@@ -134,7 +134,9 @@ struct Motion {
   Motion() = default;
   // All values zero.
   Motion(int frames, int channels, double frame_time_s)
-      : frame_time(frame_time_s), num_frames(frames), num_channels(channels),
+      : frame_time(frame_time_s),
+        num_frames(frames),
+        num_channels(channels),
         values(static_cast<std::size_t>(frames) * static_cast<std::size_t>(channels), 0.0) {}
 
   double* frame(int f) { return values.data() + static_cast<std::size_t>(f) * num_channels; }
