@@ -22,7 +22,8 @@ constexpr int kChannels = 16;
 constexpr int kSamples = 10;
 
 const std::filesystem::path& bench_file() {
-  static const std::filesystem::path path = std::filesystem::temp_directory_path() / "kinrepair_c3d_bench.c3d";
+  static const std::filesystem::path path =
+      std::filesystem::temp_directory_path() / "kinrepair_c3d_bench.c3d";
   return path;
 }
 
@@ -52,7 +53,8 @@ c3d::C3dFile make_take() {
   f.analog.samples_per_frame = kSamples;
   f.analog_rate = 1200.0;
   f.analog.raw.resize(static_cast<std::size_t>(kFrames) * kChannels * kSamples);
-  for (std::size_t i = 0; i < f.analog.raw.size(); ++i) f.analog.raw[i] = static_cast<float>(i % 4096) - 2048.0f;
+  for (std::size_t i = 0; i < f.analog.raw.size(); ++i)
+    f.analog.raw[i] = static_cast<float>(i % 4096) - 2048.0f;
   return f;
 }
 
@@ -60,7 +62,8 @@ const std::string& bench_bytes() {
   static const std::string bytes = [] {
     const std::string fresh = c3d::serialize(make_take());
     std::error_code ec;
-    if (std::filesystem::file_size(bench_file(), ec) != fresh.size()) write_file_atomically(bench_file(), fresh);
+    if (std::filesystem::file_size(bench_file(), ec) != fresh.size())
+      write_file_atomically(bench_file(), fresh);
     return fresh;
   }();
   return bytes;
@@ -73,7 +76,8 @@ void BM_C3dParse(benchmark::State& state) {
     c3d::C3dFile f = c3d::parse(bytes, "bench.c3d");
     benchmark::DoNotOptimize(f.points.xyz.data());
   }
-  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations()) * static_cast<std::int64_t>(bytes.size()));
+  state.SetBytesProcessed(static_cast<std::int64_t>(state.iterations()) *
+                          static_cast<std::int64_t>(bytes.size()));
 }
 BENCHMARK(BM_C3dParse)->Unit(benchmark::kMillisecond)->UseRealTime();
 

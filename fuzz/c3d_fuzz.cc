@@ -47,7 +47,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     }
   }
   if (!file.analog.raw.empty()) {
-    check(std::memcmp(file.analog.raw.data(), back.analog.raw.data(), file.analog.raw.size() * sizeof(float)) == 0);
+    check(std::memcmp(file.analog.raw.data(), back.analog.raw.data(),
+                      file.analog.raw.size() * sizeof(float)) == 0);
   }
   // Every original group and parameter survives, in order.
   std::size_t named = 0;

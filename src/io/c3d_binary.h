@@ -53,8 +53,10 @@ struct Decoder {
   std::int16_t i16(const unsigned char* p) const { return static_cast<std::int16_t>(u16(p)); }
   float f32(const unsigned char* p) const {
     switch (processor) {
-      case Processor::kIntel: return std::bit_cast<float>(load_u32_le(p));
-      case Processor::kSgi: return std::bit_cast<float>(load_u32_be(p));
+      case Processor::kIntel:
+        return std::bit_cast<float>(load_u32_le(p));
+      case Processor::kSgi:
+        return std::bit_cast<float>(load_u32_be(p));
       case Processor::kDec: {
         // Two little-endian 16-bit words, the high-order word first.
         const std::uint32_t bits = (static_cast<std::uint32_t>(load_u16_le(p)) << 16) | load_u16_le(p + 2);

@@ -49,9 +49,12 @@ int Parameter::as_int(std::size_t i) const {
   check_index(*this, i);
   switch (type) {
     case ParameterType::kChar:
-    case ParameterType::kByte: return static_cast<std::int8_t>(data[i]);
-    case ParameterType::kInt16: return host_i16(&data[2 * i]);
-    case ParameterType::kFloat: return clamp_to_int(host_f32(&data[4 * i]));
+    case ParameterType::kByte:
+      return static_cast<std::int8_t>(data[i]);
+    case ParameterType::kInt16:
+      return host_i16(&data[2 * i]);
+    case ParameterType::kFloat:
+      return clamp_to_int(host_f32(&data[4 * i]));
   }
   return 0;
 }
@@ -60,8 +63,10 @@ std::uint32_t Parameter::as_uint(std::size_t i) const {
   check_index(*this, i);
   switch (type) {
     case ParameterType::kChar:
-    case ParameterType::kByte: return data[i];
-    case ParameterType::kInt16: return static_cast<std::uint16_t>(host_i16(&data[2 * i]));
+    case ParameterType::kByte:
+      return data[i];
+    case ParameterType::kInt16:
+      return static_cast<std::uint16_t>(host_i16(&data[2 * i]));
     case ParameterType::kFloat: {
       const float f = host_f32(&data[4 * i]);
       if (!(f > 0.0f)) return 0;
@@ -76,9 +81,12 @@ double Parameter::as_number(std::size_t i) const {
   check_index(*this, i);
   switch (type) {
     case ParameterType::kChar:
-    case ParameterType::kByte: return static_cast<std::int8_t>(data[i]);
-    case ParameterType::kInt16: return host_i16(&data[2 * i]);
-    case ParameterType::kFloat: return host_f32(&data[4 * i]);
+    case ParameterType::kByte:
+      return static_cast<std::int8_t>(data[i]);
+    case ParameterType::kInt16:
+      return host_i16(&data[2 * i]);
+    case ParameterType::kFloat:
+      return host_f32(&data[4 * i]);
   }
   return 0.0;
 }
@@ -91,13 +99,16 @@ std::size_t Parameter::string_count() const {
 }
 
 std::string Parameter::as_string(std::size_t i) const {
-  if (type != ParameterType::kChar) throw Error(fmt::format("C3D parameter {} is not a character array", name));
+  if (type != ParameterType::kChar)
+    throw Error(fmt::format("C3D parameter {} is not a character array", name));
   if (i >= string_count()) {
-    throw Error(fmt::format("C3D parameter {}: string {} out of range ({} strings)", name, i, string_count()));
+    throw Error(
+        fmt::format("C3D parameter {}: string {} out of range ({} strings)", name, i, string_count()));
   }
   const std::size_t width = dimensions.empty() ? 1 : static_cast<std::size_t>(dimensions[0]);
   const std::size_t begin = i * width;
-  if (begin + width > data.size()) throw Error(fmt::format("C3D parameter {}: data shorter than dimensions", name));
+  if (begin + width > data.size())
+    throw Error(fmt::format("C3D parameter {}: data shorter than dimensions", name));
   return trim_right(std::string(reinterpret_cast<const char*>(data.data()) + begin, width));
 }
 

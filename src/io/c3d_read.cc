@@ -28,7 +28,10 @@ constexpr std::size_t kBlock = 512;
 class Reader {
  public:
   Reader(std::string_view bytes, const std::string& name, Diagnostics* diag)
-      : b_(reinterpret_cast<const unsigned char*>(bytes.data())), size_(bytes.size()), name_(name), diag_(diag) {}
+      : b_(reinterpret_cast<const unsigned char*>(bytes.data())),
+        size_(bytes.size()),
+        name_(name),
+        diag_(diag) {}
 
   C3dFile run();
 
@@ -61,16 +64,17 @@ class Reader {
   const std::string& name_;
   Diagnostics* diag_;
   Decoder dec_;
-  std::size_t param_start_ = 0;  // byte offset of the parameter section
-  std::size_t param_end_ = 0;    // end of the last record read
-  std::size_t data_offset_ = 0;  // byte offset of the data section
+  std::size_t param_start_ = 0;   // byte offset of the parameter section
+  std::size_t param_end_ = 0;     // end of the last record read
+  std::size_t data_offset_ = 0;   // byte offset of the data section
   std::size_t analog_words_ = 0;  // analog words per frame in the file (decoded or skipped)
   bool analog_unsigned_ = false;
 };
 
 C3dFile Reader::run() {
   if (size_ == 0) fail(0, "file is empty: expected a C3D header of 512 bytes");
-  if (size_ < kBlock) fail(0, fmt::format("file is {} bytes: expected at least a 512-byte C3D header", size_));
+  if (size_ < kBlock)
+    fail(0, fmt::format("file is {} bytes: expected at least a 512-byte C3D header", size_));
   if (b_[1] != 0x50) {
     fail(1, fmt::format("not a C3D file: expected 0x50 at byte 1 of the header, found 0x{:02x}", b_[1]));
   }
@@ -83,8 +87,8 @@ C3dFile Reader::run() {
   }
   const int proc = b_[param_start_ + 3];
   if (proc < 84 || proc > 86) {
-    fail(param_start_ + 3, fmt::format("unknown processor type {} (expected 84 Intel, 85 DEC or 86 SGI/MIPS)",
-                                       proc));
+    fail(param_start_ + 3,
+         fmt::format("unknown processor type {} (expected 84 Intel, 85 DEC or 86 SGI/MIPS)", proc));
   }
   C3dFile file;
   file.processor = static_cast<Processor>(proc);
@@ -107,7 +111,8 @@ void Reader::warn_duplicate_labels(const C3dFile& file) const {
   for (int i = 0; i < static_cast<int>(labels.size()); ++i) {
     if (labels[i].empty()) continue;
     auto [it, inserted] = first.emplace(labels[i], i);
-    if (!inserted && count++ < 10) dups += fmt::format(" {} (points {} and {})", labels[i], it->second + 1, i + 1);
+    if (!inserted && count++ < 10)
+      dups += fmt::format(" {} (points {} and {})", labels[i], it->second + 1, i + 1);
   }
   if (count > 0) warn(fmt::format("{} duplicate point labels, kept as they are:{}", count, dups));
 }
@@ -166,7 +171,8 @@ std::size_t Reader::natural_end(int id, std::size_t body, std::size_t limit) con
 bool Reader::looks_like_record(std::size_t at, std::size_t limit) const {
   if (at + 2 > limit) return false;
   if (b_[at] == 0) return true;
-  const std::size_t len = static_cast<std::size_t>(std::abs(static_cast<int>(static_cast<std::int8_t>(b_[at]))));
+  const std::size_t len =
+      static_cast<std::size_t>(std::abs(static_cast<int>(static_cast<std::int8_t>(b_[at]))));
   if (b_[at + 1] == 0 || at + 2 + len + 2 > limit) return false;
   for (std::size_t i = 0; i < len; ++i) {
     const unsigned char c = b_[at + 2 + i];
@@ -191,14 +197,14 @@ void Reader::read_parameters(C3dFile& file, std::size_t start) {
   const std::size_t declared_end = start + static_cast<std::size_t>(blocks) * kBlock;
   // Records may run past the declared section (some writers miscount) but never into the data.
   std::size_t limit = size_;
-  const std::size_t header_data = file.header.data_start > 0
-                                      ? (static_cast<std::size_t>(file.header.data_start) - 1) * kBlock
-                                      : 0;
+  const std::size_t header_data =
+      file.header.data_start > 0 ? (static_cast<std::size_t>(file.header.data_start) - 1) * kBlock : 0;
   if (header_data > start && header_data < limit) limit = header_data;
-  if (declared_end > size_) warn(start + 2, fmt::format("parameter section of {} blocks runs past the end of the file", blocks));
+  if (declared_end > size_)
+    warn(start + 2, fmt::format("parameter section of {} blocks runs past the end of the file", blocks));
 
-  std::map<int, std::size_t> group_index;     // id -> first group with that id
-  std::vector<Parameter> orphans;             // parameters seen before (or without) their group
+  std::map<int, std::size_t> group_index;  // id -> first group with that id
+  std::vector<Parameter> orphans;          // parameters seen before (or without) their group
   bool past_warned = false;
   std::size_t pos = start + 4;
   for (int guard = 0; pos + 2 <= limit && guard < 1 << 20; ++guard) {
@@ -225,9 +231,9 @@ void Reader::read_parameters(C3dFile& file, std::size_t start) {
     if (!last && (offset < 0 || next < min_body || next > limit)) {
       // A pointer backwards, into its own record or past the section. Some writers got the byte
       // order of an offset wrong; else the record's own contents tell where it ends.
-      const int swapped = static_cast<std::int16_t>(dec_.processor == Processor::kSgi
-                                                        ? detail::load_u16_le(b_ + off_pos)
-                                                        : detail::load_u16_be(b_ + off_pos));
+      const int swapped =
+          static_cast<std::int16_t>(dec_.processor == Processor::kSgi ? detail::load_u16_le(b_ + off_pos)
+                                                                      : detail::load_u16_be(b_ + off_pos));
       const std::size_t by_swap = swapped > 0 ? off_pos + static_cast<std::size_t>(swapped) : 0;
       const std::size_t by_content = natural_end(id, body, limit);
       std::size_t recovered = 0;
@@ -242,15 +248,18 @@ void Reader::read_parameters(C3dFile& file, std::size_t start) {
       if (recovered == 0) {
         if (offset > 0 && next > limit && limit == header_data) {
           warn(pos, fmt::format("record {} runs into the data section (byte {}): ignoring it and the rest of "
-                                "the parameter section", name, limit));
+                                "the parameter section",
+                                name, limit));
         } else {
           warn(off_pos, fmt::format("record {} has an impossible offset {} to the next record: "
-                                    "ignoring it and the rest of the parameter section", name, offset));
+                                    "ignoring it and the rest of the parameter section",
+                                    name, offset));
         }
         break;
       }
       warn(off_pos, fmt::format("record {} has an impossible offset {} to the next record: continuing at "
-                                "byte {} given by {}", name, offset, recovered, how));
+                                "byte {} given by {}",
+                                name, offset, recovered, how));
       next = recovered;
     }
     const std::size_t rec_end = last ? limit : next;
@@ -307,7 +316,8 @@ void Reader::read_parameters(C3dFile& file, std::size_t start) {
         const int type = static_cast<std::int8_t>(b_[body]);
         const int ndims = b_[body + 1];
         if (type != -1 && type != 1 && type != 2 && type != 4) {
-          warn(body, fmt::format("parameter {}: unknown type {} (expected -1, 1, 2 or 4): skipped", p.name, type));
+          warn(body,
+               fmt::format("parameter {}: unknown type {} (expected -1, 1, 2 or 4): skipped", p.name, type));
           ok = false;
         } else if (ndims > 7) {
           warn(body + 1, fmt::format("parameter {}: {} dimensions (at most 7): skipped", p.name, ndims));
@@ -325,7 +335,8 @@ void Reader::read_parameters(C3dFile& file, std::size_t start) {
           data_at = body + 2 + static_cast<std::size_t>(ndims);
           if (data_at + data_bytes > rec_end) {
             warn(data_at, fmt::format("parameter {}: {} bytes of data run past the record (next record at "
-                                      "byte {}): skipped", p.name, data_bytes, rec_end));
+                                      "byte {}): skipped",
+                                      p.name, data_bytes, rec_end));
             ok = false;
           }
         }
@@ -364,8 +375,10 @@ void Reader::read_parameters(C3dFile& file, std::size_t start) {
   for (auto& p : orphans) {
     auto it = group_index.find(p.group_id);
     if (it == group_index.end()) {
-      warn(fmt::format("parameter {} belongs to group id {} which has no group record: "
-                       "kept in an unnamed group", p.name, p.group_id));
+      warn(
+          fmt::format("parameter {} belongs to group id {} which has no group record: "
+                      "kept in an unnamed group",
+                      p.name, p.group_id));
       group_index[p.group_id] = file.groups.size();
       file.groups.push_back(Group{"", "", false, p.group_id, {}});
       it = group_index.find(p.group_id);
@@ -452,7 +465,8 @@ void Reader::settle_layout(C3dFile& file) {
     const double pr = p->as_float();
     if (pr > 0.0 && std::isfinite(pr)) {
       if (std::abs(pr - h.frame_rate) > 1e-3 * pr) {
-        warn(20, fmt::format("POINT:RATE {} differs from the header rate {}: using POINT:RATE", pr, h.frame_rate));
+        warn(20, fmt::format("POINT:RATE {} differs from the header rate {}: using POINT:RATE", pr,
+                             h.frame_rate));
       }
       rate = pr;
     }
@@ -469,7 +483,8 @@ void Reader::settle_layout(C3dFile& file) {
   const int ds = ds_param ? static_cast<int>(ds_param->as_uint()) : 0;
   if (!ds_param) missing("POINT:DATA_START", fmt::format("block {}", h.data_start));
   if (data_start < min_block && ds >= min_block) {
-    warn(16, fmt::format("header data start block {} is impossible: using POINT:DATA_START {}", data_start, ds));
+    warn(16,
+         fmt::format("header data start block {} is impossible: using POINT:DATA_START {}", data_start, ds));
     data_start = ds;
   } else if (ds_param && ds != data_start) {
     warn(16, fmt::format("POINT:DATA_START {} differs from the header's block {}: using the header", ds,
@@ -481,8 +496,8 @@ void Reader::settle_layout(C3dFile& file) {
   }
   data_offset_ = (static_cast<std::size_t>(data_start) - 1) * kBlock;
   if (data_offset_ < param_end_) {
-    warn(16, fmt::format("data section (byte {}) overlaps the parameter records (up to byte {})", data_offset_,
-                         param_end_));
+    warn(16, fmt::format("data section (byte {}) overlaps the parameter records (up to byte {})",
+                         data_offset_, param_end_));
   }
 
   // Frames: header count unless it saturates; parameters for long takes.
@@ -508,7 +523,8 @@ void Reader::settle_layout(C3dFile& file) {
       if (s != first) {
         if (h.last_frame < 65535) {
           warn(6, fmt::format("TRIAL:ACTUAL_START_FIELD {} differs from the header's first frame {}: "
-                              "using the header", s, first));
+                              "using the header",
+                              s, first));
         } else {
           first = s;
         }
@@ -569,12 +585,15 @@ void Reader::settle_layout(C3dFile& file) {
     }
   } else if (per_frame > 0 && hs > 0 && per_frame % hs == 0) {
     layouts.push_back(decoded(per_frame / hs, hs, "header words 3 and 10"));
-    if (have_params) warn(fmt::format("ANALOG:USED missing: using {} channels from the header", per_frame / hs));
+    if (have_params)
+      warn(fmt::format("ANALOG:USED missing: using {} channels from the header", per_frame / hs));
   }
   if (layouts.empty() && per_frame > 0) {
     layouts.push_back({0, 0, static_cast<std::size_t>(per_frame), "header word 3 (channel split unknown)"});
   }
-  auto frame_bytes_of = [&](const Layout& l) { return (4 * static_cast<std::size_t>(points) + l.words) * word; };
+  auto frame_bytes_of = [&](const Layout& l) {
+    return (4 * static_cast<std::size_t>(points) + l.words) * word;
+  };
   Layout layout{0, 0, 0, "none"};
   if (!layouts.empty()) {
     layout = layouts.front();
@@ -602,15 +621,15 @@ void Reader::settle_layout(C3dFile& file) {
   // Without a usable channel split the header total is still skipped in every frame.
   const std::size_t analog_words = layout.words;
   if (channels == 0 && layout.words > 0) {
-    warn(4, fmt::format("header says {} analog values per frame but {}: analog data not read",
-                        per_frame, analog_used ? "ANALOG:USED is 0" : "their channel split is unknown"));
+    warn(4, fmt::format("header says {} analog values per frame but {}: analog data not read", per_frame,
+                        analog_used ? "ANALOG:USED is 0" : "their channel split is unknown"));
   }
   file.analog_rate = rate * spf;
   if (channels > 0 && analog_rate) {
     const double ar = analog_rate->as_number();
     if (std::abs(ar - file.analog_rate) > 1e-3 * std::max(ar, 1.0)) {
-      warn(fmt::format("ANALOG:RATE {} disagrees with point rate x samples per frame = {} Hz: using {} Hz", ar,
-                       file.analog_rate, file.analog_rate));
+      warn(fmt::format("ANALOG:RATE {} disagrees with point rate x samples per frame = {} Hz: using {} Hz",
+                       ar, file.analog_rate, file.analog_rate));
     }
   } else if (channels > 0 && have_params) {
     warn(fmt::format("ANALOG:RATE missing: using point rate x samples per frame = {} Hz", file.analog_rate));
@@ -640,7 +659,8 @@ void Reader::settle_layout(C3dFile& file) {
   file.analog.samples_per_frame = spf;
   analog_words_ = analog_words;
 
-  if (const Parameter* p = file.find("POINT", "UNITS"); p && p->type == ParameterType::kChar && p->string_count()) {
+  if (const Parameter* p = file.find("POINT", "UNITS");
+      p && p->type == ParameterType::kChar && p->string_count()) {
     file.point_units = p->as_string(0);
   } else if (points > 0) {
     if (have_params) warn("POINT:UNITS missing: assuming mm");
@@ -670,8 +690,10 @@ inline std::int32_t float_word4(float w) {
 template <Processor P, Storage S>
 struct FrameDecoder {
   static std::uint16_t u16(const unsigned char* p) {
-    if constexpr (P == Processor::kSgi) return detail::load_u16_be(p);
-    else return detail::load_u16_le(p);
+    if constexpr (P == Processor::kSgi)
+      return detail::load_u16_be(p);
+    else
+      return detail::load_u16_le(p);
   }
   static float f32(const unsigned char* p) {
     if constexpr (P == Processor::kIntel) {
@@ -774,7 +796,8 @@ void Reader::read_data(C3dFile& file) {
                      channels));
   }
   if (scale.size() < channels) {
-    warn(fmt::format("ANALOG:SCALE has {} values for {} channels: the others get scale 1", scale.size(), channels));
+    warn(fmt::format("ANALOG:SCALE has {} values for {} channels: the others get scale 1", scale.size(),
+                     channels));
   }
   offset.resize(channels, 0.0);
   scale.resize(channels, 1.0);

@@ -18,9 +18,12 @@ bool finite3(const float* p) { return std::isfinite(p[0]) && std::isfinite(p[1])
 bool zero_is_missing(const C3dFile& file, const TakeOptions& options, std::size_t* zeros) {
   *zeros = count_zero_samples(file);
   switch (options.zero_gaps) {
-    case ZeroGaps::kAuto: return *zeros > 0;
-    case ZeroGaps::kMissing: return true;
-    case ZeroGaps::kValid: return false;
+    case ZeroGaps::kAuto:
+      return *zeros > 0;
+    case ZeroGaps::kMissing:
+      return true;
+    case ZeroGaps::kValid:
+      return false;
   }
   return false;
 }
@@ -160,15 +163,17 @@ C3dFile from_marker_take(const MarkerTake& take) {
   // Header fields (serialize() recomputes them; kept consistent for callers).
   f.header.point_count = markers;
   f.header.first_frame = std::min(take.first_frame, 65535);
-  f.header.last_frame = static_cast<int>(std::clamp<long>(static_cast<long>(take.first_frame) + frames - 1, 0, 65535));
+  f.header.last_frame =
+      static_cast<int>(std::clamp<long>(static_cast<long>(take.first_frame) + frames - 1, 0, 65535));
   f.header.scale = f.point_scale;
   f.header.frame_rate = static_cast<float>(take.rate);
 
   // Labels padded with generated names; LABELS holds 255, then LABELS2, LABELS3, ...
   std::vector<std::string> labels(static_cast<std::size_t>(markers));
   for (int m = 0; m < markers; ++m) {
-    labels[m] = static_cast<std::size_t>(m) < take.labels.size() && !take.labels[m].empty() ? take.labels[m]
-                                                                                            : fmt::format("P{}", m + 1);
+    labels[m] = static_cast<std::size_t>(m) < take.labels.size() && !take.labels[m].empty()
+                    ? take.labels[m]
+                    : fmt::format("P{}", m + 1);
   }
   f.set_parameter("POINT", Parameter::ints("USED", {markers}, true));
   f.set_parameter("POINT", Parameter::floats("SCALE", {f.point_scale}, true));
@@ -193,8 +198,8 @@ C3dFile from_marker_take(const MarkerTake& take) {
   f.set_parameter("ANALOG", Parameter::ints("USED", {0}, true));
   if (frames > 65535) {
     const long last = static_cast<long>(take.first_frame) + frames - 1;
-    f.set_parameter("TRIAL", Parameter::ints("ACTUAL_START_FIELD", {take.first_frame & 0xFFFF,
-                                                                    (take.first_frame >> 16) & 0xFFFF}));
+    f.set_parameter("TRIAL", Parameter::ints("ACTUAL_START_FIELD",
+                                             {take.first_frame & 0xFFFF, (take.first_frame >> 16) & 0xFFFF}));
     f.set_parameter("TRIAL", Parameter::ints("ACTUAL_END_FIELD", {static_cast<int>(last & 0xFFFF),
                                                                   static_cast<int>((last >> 16) & 0xFFFF)}));
   }

@@ -25,7 +25,8 @@ long count_of(const Parameter* p) { return p && p->size() > 0 ? static_cast<long
 // Sets GROUP:NAME to an int16 (unsigned) value unless it already reads as that value.
 void ensure_count(C3dFile& f, const char* group, const char* name, long value) {
   if (count_of(f.find(group, name)) == value) return;
-  if (value > 65535) throw Error(fmt::format("C3D write: {}:{} = {} does not fit 16 bits", group, name, value));
+  if (value > 65535)
+    throw Error(fmt::format("C3D write: {}:{} = {} does not fit 16 bits", group, name, value));
   f.set_parameter(group, Parameter::ints(name, {static_cast<int>(value)}, true));
 }
 
@@ -70,7 +71,9 @@ void refresh_parameters(C3dFile& f) {
   }
 }
 
-std::size_t record_size(const Group& g) { return 2 + g.name.size() + 2 + 1 + std::min<std::size_t>(g.description.size(), 255); }
+std::size_t record_size(const Group& g) {
+  return 2 + g.name.size() + 2 + 1 + std::min<std::size_t>(g.description.size(), 255);
+}
 std::size_t record_size(const Parameter& p) {
   return 2 + p.name.size() + 2 + 2 + p.dimensions.size() + p.data.size() + 1 +
          std::min<std::size_t>(p.description.size(), 255);
@@ -134,7 +137,8 @@ void write_parameters(std::string& out, const C3dFile& f, std::size_t blocks) {
       for (int d : p.dimensions) o.byte(d);
       // Host order to little-endian.
       if (p.type == ParameterType::kInt16) {
-        for (std::size_t i = 0; i + 1 < p.data.size(); i += 2) o.u16(static_cast<std::uint16_t>(detail::host_i16(&p.data[i])));
+        for (std::size_t i = 0; i + 1 < p.data.size(); i += 2)
+          o.u16(static_cast<std::uint16_t>(detail::host_i16(&p.data[i])));
       } else if (p.type == ParameterType::kFloat) {
         for (std::size_t i = 0; i + 3 < p.data.size(); i += 4) {
           unsigned char b[4];
@@ -155,14 +159,17 @@ void check_sizes(const C3dFile& f) {
   if (p.frames < 0 || p.points < 0 || p.points > 65535) throw Error("C3D write: bad point counts");
   const std::size_t n = static_cast<std::size_t>(p.frames) * p.points;
   if (p.xyz.size() != 3 * n || p.residual.size() != n || p.cameras.size() != n) {
-    throw Error(fmt::format("C3D write: point arrays do not match {} frames x {} points", p.frames, p.points));
+    throw Error(
+        fmt::format("C3D write: point arrays do not match {} frames x {} points", p.frames, p.points));
   }
   const auto& a = f.analog;
   if (a.channels < 0 || a.samples_per_frame < 0) throw Error("C3D write: bad analog counts");
   const std::size_t per_frame = static_cast<std::size_t>(a.channels) * a.samples_per_frame;
   if (per_frame > 65535) throw Error("C3D write: more than 65535 analog values per frame");
-  if (a.raw.size() != per_frame * static_cast<std::size_t>(p.frames) || (per_frame > 0 && a.frames != p.frames)) {
-    throw Error(fmt::format("C3D write: analog array does not match {} frames x {} values", p.frames, per_frame));
+  if (a.raw.size() != per_frame * static_cast<std::size_t>(p.frames) ||
+      (per_frame > 0 && a.frames != p.frames)) {
+    throw Error(
+        fmt::format("C3D write: analog array does not match {} frames x {} values", p.frames, per_frame));
   }
 }
 
@@ -185,7 +192,8 @@ std::string serialize(const C3dFile& input) {
   // Parameter section size, then the data start it implies.
   std::size_t records = 4 + 2;  // section header + a trailing zero pair
   for (const auto& g : f.groups) {
-    if (g.id < 1 || g.id > 128) throw Error(fmt::format("C3D write: group {} has id {} (1 to 128)", g.name, g.id));
+    if (g.id < 1 || g.id > 128)
+      throw Error(fmt::format("C3D write: group {} has id {} (1 to 128)", g.name, g.id));
     if (!g.name.empty()) {
       check_record(g.name, record_size(g));
       records += record_size(g);
@@ -196,7 +204,8 @@ std::string serialize(const C3dFile& input) {
     }
   }
   const std::size_t blocks = (records + kBlock - 1) / kBlock;
-  if (blocks > 255) throw Error(fmt::format("C3D write: parameter section needs {} blocks (at most 255)", blocks));
+  if (blocks > 255)
+    throw Error(fmt::format("C3D write: parameter section needs {} blocks (at most 255)", blocks));
   const int data_start = static_cast<int>(2 + blocks);
   {
     Parameter& ds = *f.find("POINT", "DATA_START");
@@ -206,7 +215,8 @@ std::string serialize(const C3dFile& input) {
 
   const std::size_t frames = static_cast<std::size_t>(f.points.frames);
   const std::size_t points = static_cast<std::size_t>(f.points.points);
-  const std::size_t analog_per_frame = static_cast<std::size_t>(f.analog.channels) * f.analog.samples_per_frame;
+  const std::size_t analog_per_frame =
+      static_cast<std::size_t>(f.analog.channels) * f.analog.samples_per_frame;
   const std::size_t data_bytes = frames * (4 * points + analog_per_frame) * 4;
   std::string out;
   detail::reserve_large(out, (data_start - 1) * kBlock + data_bytes + kBlock);
@@ -239,8 +249,8 @@ std::string serialize(const C3dFile& input) {
       store_f32_le(hb + 304 + 4 * i, i < ne ? static_cast<float>(events[i].time) : 0.0f);
       hb[376 + i] = i < ne ? (events[i].displayed ? 0 : 1) : 0;
       for (std::size_t k = 0; k < 4; ++k) {
-        hb[396 + 4 * i + k] = i < ne && k < events[i].label.size() ? static_cast<unsigned char>(events[i].label[k])
-                                                                     : ' ';
+        hb[396 + 4 * i + k] =
+            i < ne && k < events[i].label.size() ? static_cast<unsigned char>(events[i].label[k]) : ' ';
       }
     }
   }
@@ -275,7 +285,8 @@ std::string serialize(const C3dFile& input) {
   return out;
 }
 
-void write(const std::filesystem::path& path, const C3dFile& file, const std::vector<std::filesystem::path>& inputs) {
+void write(const std::filesystem::path& path, const C3dFile& file,
+           const std::vector<std::filesystem::path>& inputs) {
   const std::string bytes = serialize(file);
   write_file_atomically(path, bytes, inputs);
 }

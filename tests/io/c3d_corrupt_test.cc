@@ -39,7 +39,8 @@ TEST(C3dCorrupt, EveryPrefixOfASmallFileParsesOrThrowsFileError) {
   const std::string bytes = read_file(data_file("c3d/btk/others/MyCube.c3d"));
   ASSERT_EQ(bytes.size(), 1760u);
   int read_ok = 0;
-  for (std::size_t n = 0; n <= bytes.size(); ++n) read_ok += parse_or_file_error(bytes.substr(0, n), "prefix " + std::to_string(n));
+  for (std::size_t n = 0; n <= bytes.size(); ++n)
+    read_ok += parse_or_file_error(bytes.substr(0, n), "prefix " + std::to_string(n));
   // The single frame (14 points x 16 bytes) starts at byte 1536 and ends at 1760.
   EXPECT_EQ(read_ok, 1);
 }
@@ -52,15 +53,18 @@ TEST(C3dCorrupt, PrefixesOfLargerFilesReadTheWholeFramesThere) {
     const C3dFile full = parse(bytes, name);
     const std::size_t data = (full.header.data_start - 1) * 512;
     const std::size_t word = full.storage == Storage::kFloat ? 4 : 2;
-    const std::size_t frame = (4 * full.points.points + full.analog.channels * full.analog.samples_per_frame) * word;
+    const std::size_t frame =
+        (4 * full.points.points + full.analog.channels * full.analog.samples_per_frame) * word;
     const std::size_t step = bytes.size() / 120 + 1;  // about 120 cuts per file
     for (std::size_t n = 0; n < bytes.size(); n += step) {
-      const bool ok = parse_or_file_error(bytes.substr(0, n), std::string(name) + " prefix " + std::to_string(n));
+      const bool ok =
+          parse_or_file_error(bytes.substr(0, n), std::string(name) + " prefix " + std::to_string(n));
       if (n >= data + frame) {
         EXPECT_TRUE(ok) << name << " " << n;
         Diagnostics diag;
         const C3dFile f = parse(bytes.substr(0, n), "cut.c3d", &diag);
-        EXPECT_EQ(static_cast<std::size_t>(f.points.frames), std::min<std::size_t>((n - data) / frame, full.points.frames));
+        EXPECT_EQ(static_cast<std::size_t>(f.points.frames),
+                  std::min<std::size_t>((n - data) / frame, full.points.frames));
         bool warned = false;
         for (const auto& w : diag.warnings) warned |= w.message.find("truncated") != std::string::npos;
         EXPECT_TRUE(warned || f.points.frames == full.points.frames);

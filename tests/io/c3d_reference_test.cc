@@ -96,8 +96,8 @@ std::vector<fs::path> all_c3d_files() {
 std::string data_relative(const fs::path& p) { return fs::relative(p, data_dir()).generic_string(); }
 
 void expect_rel(double ours, double theirs, double tol, const std::string& what) {
-  EXPECT_LE(std::fabs(ours - theirs), tol * std::max(std::fabs(theirs), 1.0)) << what << ": ours " << ours
-                                                                              << ", ezc3d " << theirs;
+  EXPECT_LE(std::fabs(ours - theirs), tol * std::max(std::fabs(theirs), 1.0))
+      << what << ": ours " << ours << ", ezc3d " << theirs;
 }
 
 // ezc3d adds the parameters it considers mandatory when a file lacks them, so its counts are
@@ -105,8 +105,8 @@ void expect_rel(double ours, double theirs, double tol, const std::string& what)
 const std::map<std::string, std::vector<std::string>>& ezc3d_mandatory() {
   static const std::map<std::string, std::vector<std::string>> m = {
       {"POINT", {"USED", "SCALE", "RATE", "FRAMES", "LABELS", "DESCRIPTIONS", "UNITS", "DATA_START"}},
-      {"ANALOG", {"USED", "LABELS", "DESCRIPTIONS", "GEN_SCALE", "SCALE", "OFFSET", "UNITS", "RATE", "FORMAT",
-                  "BITS"}},
+      {"ANALOG",
+       {"USED", "LABELS", "DESCRIPTIONS", "GEN_SCALE", "SCALE", "OFFSET", "UNITS", "RATE", "FORMAT", "BITS"}},
       {"FORCE_PLATFORM", {"USED", "TYPE", "ZERO", "CORNERS", "ORIGIN", "CHANNEL", "CAL_MATRIX"}},
   };
   return m;
@@ -211,7 +211,8 @@ TEST(C3dReference, EveryDataFileAgreesWithEzc3dOrIsExplained) {
     expect_rel(f.point_rate, r["rate"], 1e-6, "rate");
     EXPECT_EQ(f.analog.channels, r["analogs"].get<int>());
     // ezc3d's "analog_rate" is analog rate / channels (e.g. 1000 Hz / 38 = 26.3158 for PiG).
-    if (f.analog.channels > 0) expect_rel(f.analog_rate / f.analog.channels, r["analog_rate"], 1e-5, "analog_rate");
+    if (f.analog.channels > 0)
+      expect_rel(f.analog_rate / f.analog.channels, r["analog_rate"], 1e-5, "analog_rate");
     EXPECT_EQ(c.valid, r["valid"].get<long>());
     EXPECT_EQ(c.invalid, r["invalid"].get<long>());
     EXPECT_EQ(c.zero, r["zero"].get<long>());
@@ -272,8 +273,8 @@ TEST(C3dReferenceRefused, FilesEzc3dRefusesAreReadWithTheirCounts) {
       {"c3d/btk/c3d.org/sample01/Eb015sr.c3d", 26, 450, 16},
       {"c3d/btk/c3d.org/sample02/sgi_int.c3d", 36, 89, 16},
       {"c3d/btk/c3d.org/sample02/sgi_real.c3d", 36, 89, 16},
-      {"c3d/btk/c3d.org/sample06/MACsample.c3d", 33, 180, 16},   // SGI int, 17 samples per frame
-      {"c3d/btk/c3d.org/sample13/Dance.c3d", 40, 499, 8},        // float ANALOG:OFFSET, DATA_START 0
+      {"c3d/btk/c3d.org/sample06/MACsample.c3d", 33, 180, 16},  // SGI int, 17 samples per frame
+      {"c3d/btk/c3d.org/sample13/Dance.c3d", 40, 499, 8},       // float ANALOG:OFFSET, DATA_START 0
       {"c3d/btk/c3d.org/sample13/golfswing.c3d", 29, 514, 8},
       {"c3d/btk/c3d.org/sample18/bad_parameter_section.c3d", 45, 332, 32},  // corrupt last group
       {"c3d/btk/c3d.org/sample22/BKINtechnologies.c3d", 2, 5065, 20},

@@ -17,9 +17,15 @@ using kinrepair::testing::data_dir;
 
 // Parameters the writer sets from the data (docs/c3d.md "Writing").
 bool written_by_us(const std::string& group, const std::string& name) {
-  static const std::set<std::string> w = {"POINT:USED",       "POINT:FRAMES",     "POINT:SCALE",
-                                          "POINT:RATE",       "POINT:DATA_START", "POINT:LONG_FRAMES",
-                                          "ANALOG:USED",      "ANALOG:RATE",      "TRIAL:ACTUAL_START_FIELD",
+  static const std::set<std::string> w = {"POINT:USED",
+                                          "POINT:FRAMES",
+                                          "POINT:SCALE",
+                                          "POINT:RATE",
+                                          "POINT:DATA_START",
+                                          "POINT:LONG_FRAMES",
+                                          "ANALOG:USED",
+                                          "ANALOG:RATE",
+                                          "TRIAL:ACTUAL_START_FIELD",
                                           "TRIAL:ACTUAL_END_FIELD"};
   return w.count(group + ":" + name) > 0;
 }
@@ -200,7 +206,8 @@ std::size_t parameter_data_offset(const std::string& bytes, const C3dFile& f, co
     if (len == 0) return 0;
     std::uint16_t off;
     std::memcpy(&off, &bytes[pos + 2 + len], 2);
-    if (id == g->id && bytes.compare(pos + 2, len, name) == 0 && static_cast<std::size_t>(len) == name.size()) {
+    if (id == g->id && bytes.compare(pos + 2, len, name) == 0 &&
+        static_cast<std::size_t>(len) == name.size()) {
       if (name_at) *name_at = pos + 2;
       const std::size_t body = pos + 2 + len + 2;
       return body + 2 + static_cast<unsigned char>(bytes[body + 1]);
@@ -225,7 +232,7 @@ TEST(C3dLongTake, MoreThan65535FramesRoundTrip) {
   ASSERT_TRUE(end);
   EXPECT_EQ(end->as_uint(0) + 65536u * end->as_uint(1), static_cast<std::uint32_t>(frames));
   EXPECT_FLOAT_EQ(b.points.position(frames - 1, 0)[0], (frames - 1) * 1.0f);  // mm
-  EXPECT_FALSE(b.points.valid(70000, 1));  // 70000 % 7 == 0
+  EXPECT_FALSE(b.points.valid(70000, 1));                                     // 70000 % 7 == 0
   EXPECT_TRUE(b.points.valid(69999, 1));
 }
 

@@ -180,8 +180,8 @@ TEST(C3dTake, FromMarkerTakeMakesAValidMinimalFile) {
   Diagnostics diag;
   const C3dFile b = parse(serialize(c), "new.c3d", &diag);
   EXPECT_TRUE(diag.empty()) << diag.warnings.front().message;
-  for (const char* name : {"USED", "SCALE", "RATE", "DATA_START", "FRAMES", "LABELS", "LABELS2", "DESCRIPTIONS",
-                           "UNITS"}) {
+  for (const char* name :
+       {"USED", "SCALE", "RATE", "DATA_START", "FRAMES", "LABELS", "LABELS2", "DESCRIPTIONS", "UNITS"}) {
     EXPECT_TRUE(b.find("POINT", name)) << name;
   }
   EXPECT_EQ(b.find("POINT", "LABELS")->string_count(), 255u);

@@ -54,7 +54,8 @@ void expect_same_trial(const C3dFile& a, const C3dFile& b, double tolerance, con
       if (a.points.cameras[i] != b.points.cameras[i]) ++mismatched_cameras;
       if (std::abs(a.points.residual[i] - b.points.residual[i]) > 1e-5) ++mismatched_residual;
       for (int k = 0; k < 3; ++k) {
-        worst = std::max(worst, std::abs(static_cast<double>(a.points.position(f, p)[k]) - b.points.position(f, p)[k]));
+        worst = std::max(
+            worst, std::abs(static_cast<double>(a.points.position(f, p)[k]) - b.points.position(f, p)[k]));
       }
     }
   }
@@ -92,7 +93,8 @@ void expect_same_trial(const C3dFile& a, const C3dFile& b, double tolerance, con
       if (pa.name == "SCALE" && a.groups[g].name == "POINT") continue;  // sign differs (int/float)
       if (pa.type == ParameterType::kFloat) {
         for (std::size_t i = 0; i < pa.size() && i < pb.size(); ++i) {
-          EXPECT_FLOAT_EQ(pa.as_float(i), pb.as_float(i)) << a.groups[g].name << ":" << pa.name << "[" << i << "]";
+          EXPECT_FLOAT_EQ(pa.as_float(i), pb.as_float(i))
+              << a.groups[g].name << ":" << pa.name << "[" << i << "]";
         }
       } else {
         EXPECT_EQ(pa.data, pb.data) << a.groups[g].name << ":" << pa.name;
@@ -170,7 +172,8 @@ TEST(C3dEvents, HeaderEventsMatchTheRawHeaderWords) {
     float t;
     std::memcpy(&t, bytes.data() + 304 + 4 * i, 4);  // Intel file on a little-endian host
     EXPECT_EQ(f.header.events[i].time, t);
-    EXPECT_EQ(f.header.events[i].label, std::string(bytes.data() + 396 + 4 * i, 4).substr(0, f.header.events[i].label.size()));
+    EXPECT_EQ(f.header.events[i].label,
+              std::string(bytes.data() + 396 + 4 * i, 4).substr(0, f.header.events[i].label.size()));
     EXPECT_GE(f.header.events[i].time, 0.0);
     EXPECT_LE(f.header.events[i].time, 450 / 50.0);
     EXPECT_TRUE(f.header.events[i].from_header);

@@ -40,10 +40,10 @@ enum class ParameterType : int { kChar = -1, kByte = 1, kInt16 = 2, kFloat = 4 }
 struct Parameter {
   std::string name;
   std::string description;
-  bool locked = false;           // name length was negative in the file
-  int group_id = 0;              // id of the owning group (positive), as in the file
+  bool locked = false;  // name length was negative in the file
+  int group_id = 0;     // id of the owning group (positive), as in the file
   ParameterType type = ParameterType::kInt16;
-  std::vector<int> dimensions;   // 0..7 dimensions, each 0..255; none = a scalar
+  std::vector<int> dimensions;     // 0..7 dimensions, each 0..255; none = a scalar
   std::vector<std::uint8_t> data;  // element_count() * element_size() bytes, host order
 
   // Bytes per element: 1 (char, byte), 2 (int16) or 4 (float).
@@ -84,22 +84,22 @@ struct Group {
   std::string name;
   std::string description;
   bool locked = false;
-  int id = 0;                    // positive group id (the file stores -id)
+  int id = 0;  // positive group id (the file stores -id)
   std::vector<Parameter> parameters;
 
-  Parameter* find(std::string_view parameter_name);              // case-insensitive, or nullptr
+  Parameter* find(std::string_view parameter_name);  // case-insensitive, or nullptr
   const Parameter* find(std::string_view parameter_name) const;
 };
 
 // Event from the header (words 150-234) or the EVENT group.
 struct Event {
   std::string label;
-  std::string context;           // EVENT:CONTEXTS ("Left", "Right", ...); empty for header events
+  std::string context;  // EVENT:CONTEXTS ("Left", "Right", ...); empty for header events
   std::string description;
   std::string subject;
-  double time = 0.0;             // seconds (EVENT:TIMES minutes * 60 + seconds)
-  bool from_header = false;      // header event (label <= 4 characters)
-  bool displayed = true;         // header display flag (0 = on)
+  double time = 0.0;         // seconds (EVENT:TIMES minutes * 60 + seconds)
+  bool from_header = false;  // header event (label <= 4 characters)
+  bool displayed = true;     // header display flag (0 = on)
 };
 
 // The 512-byte header block. `words` holds all 256 16-bit words converted to host order (so
@@ -107,27 +107,27 @@ struct Event {
 // rewrites the decoded fields and keeps every other word.
 struct Header {
   std::array<std::uint16_t, 256> words{};
-  int parameter_block = 2;        // byte 1: first block of the parameter section (1-based)
-  int point_count = 0;            // word 2
-  int analog_per_frame = 0;       // word 3: analog channels x samples per frame
-  int first_frame = 1;            // word 4 (1-based, unsigned, saturates at 65535)
-  int last_frame = 0;             // word 5
-  int max_gap = 0;                // word 6: maximum interpolation gap
-  float scale = -1.0f;            // words 7-8: POINT scale; negative = float storage
-  int data_start = 0;             // word 9: first block of the data section
+  int parameter_block = 2;           // byte 1: first block of the parameter section (1-based)
+  int point_count = 0;               // word 2
+  int analog_per_frame = 0;          // word 3: analog channels x samples per frame
+  int first_frame = 1;               // word 4 (1-based, unsigned, saturates at 65535)
+  int last_frame = 0;                // word 5
+  int max_gap = 0;                   // word 6: maximum interpolation gap
+  float scale = -1.0f;               // words 7-8: POINT scale; negative = float storage
+  int data_start = 0;                // word 9: first block of the data section
   int analog_samples_per_frame = 0;  // word 10
-  float frame_rate = 0.0f;        // words 11-12
-  bool events_key = false;        // word 150 == 12345 (4-character event labels)
-  std::vector<Event> events;      // header events (at most 18)
+  float frame_rate = 0.0f;           // words 11-12
+  bool events_key = false;           // word 150 == 12345 (4-character event labels)
+  std::vector<Event> events;         // header events (at most 18)
 };
 
 // Point data, frame-major: sample (f, p) is at f * points + p.
 struct PointData {
   int frames = 0;
   int points = 0;
-  std::vector<float> xyz;               // 3 per sample, FILE units (integer files: int16 x scale)
-  std::vector<float> residual;          // file units (low byte of word 4 x |scale|); -1 = missing
-  std::vector<std::uint8_t> cameras;    // camera mask (high byte of word 4)
+  std::vector<float> xyz;             // 3 per sample, FILE units (integer files: int16 x scale)
+  std::vector<float> residual;        // file units (low byte of word 4 x |scale|); -1 = missing
+  std::vector<std::uint8_t> cameras;  // camera mask (high byte of word 4)
 
   std::size_t index(int f, int p) const { return static_cast<std::size_t>(f) * points + p; }
   // The "valid" bit of the file: word 4 non-negative (residual >= 0).
@@ -162,18 +162,18 @@ struct AnalogData {
 // A whole C3D file.
 struct C3dFile {
   Header header;
-  Processor processor = Processor::kIntel;   // as read
-  Storage storage = Storage::kFloat;         // as read
-  std::vector<Group> groups;                 // file order, unknown ones included
+  Processor processor = Processor::kIntel;  // as read
+  Storage storage = Storage::kFloat;        // as read
+  std::vector<Group> groups;                // file order, unknown ones included
   PointData points;
   AnalogData analog;
-  std::vector<Event> events;                 // header events, then EVENT group events
+  std::vector<Event> events;  // header events, then EVENT group events
   // Values the reader settled on (see docs/c3d.md for the precedence rules).
-  int first_frame = 1;                       // number of frame 0 as the file counts (1-based)
-  double point_rate = 0.0;                   // Hz
-  double analog_rate = 0.0;                  // Hz = point_rate * analog.samples_per_frame
-  float point_scale = -1.0f;                 // POINT:SCALE (or header); |scale| scales residuals
-  std::string point_units = "mm";            // POINT:UNITS
+  int first_frame = 1;             // number of frame 0 as the file counts (1-based)
+  double point_rate = 0.0;         // Hz
+  double analog_rate = 0.0;        // Hz = point_rate * analog.samples_per_frame
+  float point_scale = -1.0f;       // POINT:SCALE (or header); |scale| scales residuals
+  std::string point_units = "mm";  // POINT:UNITS
 
   Group* find_group(std::string_view name);  // case-insensitive, or nullptr
   const Group* find_group(std::string_view name) const;
