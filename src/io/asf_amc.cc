@@ -247,6 +247,7 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
         asf.documentation += line;
       }
     } else if (section == ":root") {
+      // order (the AMC root values), axis (order of the orientation angles), position, orientation.
       have_root = true;
       for (; in_section(); pending = lines.next(line)) {
         Tokens r(line);
@@ -283,6 +284,7 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
         }
       }
     } else if (section == ":bonedata") {
+      // "begin ... end" blocks, one per bone; keywords in any order.
       have_bonedata = true;
       while (in_section()) {
         if (lower(line) != "begin")
@@ -386,6 +388,7 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
           }
           pending = lines.next(line);
         }
+        // The block is complete: check it and register the name.
         if (!closed) lines.fail_at(bone.line, "bone block has no 'end'");
         if (!have_name) lines.fail_at(bone.line, "bone without a name");
         if (lower(bone.name) == "root") lines.fail_at(bone.line, "a bone may not be called 'root'");
@@ -394,6 +397,7 @@ AsfSkeleton parse_asf(std::string_view text, const std::string& path, Diagnostic
         bones.push_back(std::move(bone));
       }
     } else if (section == ":hierarchy") {
+      // Kept as text until every bone is known; resolved below.
       have_hierarchy = true;
       if (!in_section() || lower(line) != "begin") lines.fail("expected 'begin' after :hierarchy");
       bool closed = false;
