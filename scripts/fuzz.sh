@@ -7,6 +7,14 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
 # Seed files per target: the data folder's files of that format, small ones only (fast fuzzing).
+# Longest input per target: C3D seeds are whole files of up to a few hundred KB.
+max_len() {
+  case $1 in
+    c3d_fuzz) echo 400000 ;;
+    *) echo 65536 ;;
+  esac
+}
+
 seed_pattern() {
   case $1 in
     c3d_fuzz) echo '*.[cC]3[dD]' ;;
@@ -26,10 +34,10 @@ for fuzzer in "$build_dir"/fuzz/*_fuzz; do
   mkdir -p "$corpus"
   pattern=$(seed_pattern "$name")
   if [[ -n "$pattern" && -d "$data_dir" ]]; then
-    find "$data_dir" -name "$pattern" -size -200k -print0 | head -z -n 40 | xargs -0 -r cp -t "$corpus" 2>/dev/null || true
+    find "$data_dir" -name "$pattern" -size -400k -print0 | head -z -n 40 | xargs -0 -r cp -t "$corpus" 2>/dev/null || true
   fi
   echo "-- $name: $(ls "$corpus" | wc -l) seeds, ${seconds} s"
-  if ! ASAN_OPTIONS=detect_leaks=1 "$fuzzer" "$corpus" -max_total_time="$seconds" -max_len=65536 \
+  if ! ASAN_OPTIONS=detect_leaks=1 "$fuzzer" "$corpus" -max_total_time="$seconds" -max_len="$(max_len "$name")" \
         -rss_limit_mb=2048 -timeout=10 -print_final_stats=0 -artifact_prefix="$work/" >"$work/$name.log" 2>&1; then
     echo "FAILED: $name"; tail -n 40 "$work/$name.log"
     mkdir -p fuzz-artifacts && cp "$work"/crash-* "$work"/leak-* "$work"/timeout-* "$work"/oom-* fuzz-artifacts/ 2>/dev/null || true

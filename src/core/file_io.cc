@@ -16,12 +16,20 @@ namespace kinrepair {
 std::string read_file(const std::filesystem::path& path) {
   std::FILE* f = std::fopen(path.c_str(), "rb");
   if (!f) throw FileError(path.string(), {}, fmt::format("cannot open: {}", std::strerror(errno)));
+  // Size the buffer once from the file size (one read call, no regrowth); keep reading past it
+  // in case the file grew or is not a regular file.
   std::string data;
+  std::error_code ec;
+  const auto size = std::filesystem::file_size(path, ec);
+  if (!ec && size > 0) {
+    data.resize(static_cast<std::size_t>(size));
+    data.resize(std::fread(data.data(), 1, data.size(), f));
+  }
   char buffer[1 << 16];
-  for (;;) {
+  while (!std::ferror(f) && !std::feof(f)) {
     const std::size_t got = std::fread(buffer, 1, sizeof buffer, f);
     data.append(buffer, got);
-    if (got < sizeof buffer) break;
+    if (got == 0) break;
   }
   const bool failed = std::ferror(f) != 0;
   std::fclose(f);
