@@ -20,6 +20,8 @@ namespace {
 
 using Eigen::Matrix3d;
 using Eigen::Vector3d;
+using Vec7 = Eigen::Matrix<double, 7, 1>;
+using Mat7 = Eigen::Matrix<double, 7, 7>;
 
 // Markers far worse than this weigh less in the lab-transform fit (see the header).
 constexpr double kWeightScale = 0.03;
@@ -34,6 +36,8 @@ struct Sample {
 struct Fit {
   int j1 = 0, j2 = -1;
   double w1 = 1.0;
+  // Parent-child blends: the weight is not identifiable (see blend_fit) and stays at 0.5.
+  bool fixed_weight = false;
   Vector3d z1 = Vector3d::Zero(), z2 = Vector3d::Zero();  // skeleton units
   bool operator==(const Fit& o) const { return j1 == o.j1 && j2 == o.j2; }
 };
@@ -46,18 +50,18 @@ struct Problem {
   const RigidTransform* frame_globals(int i) const {
     return globals.data() + static_cast<std::size_t>(i) * num_joints;
   }
-  // Blends are tried only between a joint and its parent (skipping joints without channels, which
-  // move rigidly with their parent): near[a][b].
+  // Blends are tried only between an ancestor and a descendant one or two moving joints apart
+  // (joints without channels move rigidly with their parent and do not count): near(a, b) = 1 or 2.
   std::vector<std::vector<std::uint8_t>> near_table;
-  bool near(int a, int b) const { return near_table[a][b] != 0; }
+  int near(int a, int b) const { return near_table[a][b]; }
   void build_near() {
     near_table.assign(num_joints, std::vector<std::uint8_t>(num_joints, 0));
     for (int b = 0; b < num_joints; ++b) {
       int steps = 0;
-      for (int c = b; skeleton->joint(c).parent >= 0 && steps <= 1; c = skeleton->joint(c).parent) {
+      for (int c = b; skeleton->joint(c).parent >= 0 && steps <= 2; c = skeleton->joint(c).parent) {
         steps += skeleton->joint(c).num_channels() > 0 ? 1 : 0;
         const int a = skeleton->joint(c).parent;
-        if (steps == 1) near_table[a][b] = near_table[b][a] = 1;
+        if (steps >= 1 && steps <= 2) near_table[a][b] = near_table[b][a] = static_cast<std::uint8_t>(steps);
       }
     }
   }
@@ -88,13 +92,13 @@ double single_fit(const Problem& p, const std::vector<Vector3d>& x, const std::v
   return std::max(0.0, sq - n * mean.squaredNorm());
 }
 
-// Best blend of joints j1, j2 with the lab transform fixed: x - T2 = R1 a + R2 b + w1 (T1 - T2),
-// a = w1 z1, b = w2 z2, linear least squares. Returns the cost (infinite when w1 is outside
-// [wmin, 1 - wmin]).
+// Best blend of joints j1 (ancestor) and j2 with the lab transform fixed:
+//   x - T2 = R1 a + R2 b + w1 (T1 - T2),  a = w1 z1, b = w2 z2,  linear least squares.
+// For a parent and its child T1 - T2 = -R1 o (o the child's constant offset), so w1 (T1 - T2) is
+// absorbed by a and any weight fits equally well: such blends get w1 = 0.5 (`fixed`). Otherwise a
+// weight outside [wmin, 1 - wmin] means the data want an extrapolation: no blend (infinite cost).
 double blend_fit(const Problem& p, const std::vector<Vector3d>& x, const std::vector<Sample>& s, int j1, int j2,
-                 double wmin, Fit* out) {
-  using Mat7 = Eigen::Matrix<double, 7, 7>;
-  using Vec7 = Eigen::Matrix<double, 7, 1>;
+                 bool fixed, double wmin, Fit* out) {
   Mat7 h = Mat7::Zero();
   Vec7 g = Vec7::Zero();
   double bb = 0.0;
@@ -102,19 +106,31 @@ double blend_fit(const Problem& p, const std::vector<Vector3d>& x, const std::ve
     const RigidTransform* gl = p.frame_globals(s[i].frame);
     Eigen::Matrix<double, 3, 7> a;
     a << gl[j1].rotation, gl[j2].rotation, gl[j1].translation - gl[j2].translation;
-    const Vector3d b = x[i] - gl[j2].translation;
+    Vector3d b = x[i] - gl[j2].translation;
+    if (fixed) {
+      b -= 0.5 * a.col(6);
+      a.col(6).setZero();
+    }
     h.noalias() += a.transpose() * a;
     g.noalias() += a.transpose() * b;
     bb += b.squaredNorm();
   }
-  // Rigidly linked joints make h singular: the pseudo-inverse then gives no gain, and no blend.
+  // Where T1 - T2 stays in the span of R1 and R2 for other reasons (a bone along a hinge axis) the
+  // weight is not determined either: its Schur complement in h vanishes. Then w1 = 0.5 as well.
+  if (!fixed) {
+    const double h66 = h(6, 6);
+    const Eigen::Matrix<double, 6, 1> c = h.block<6, 1>(0, 6);
+    const double schur = h66 - c.dot(h.topLeftCorner<6, 6>().completeOrthogonalDecomposition().solve(c));
+    if (!(schur > 1e-9 * h66)) return blend_fit(p, x, s, j1, j2, true, wmin, out);
+  }
+  // Hinges leave one direction of (a, b) undetermined: the minimum-norm solution.
   Vec7 theta = h.completeOrthogonalDecomposition().solve(g);
-  // A weight outside [wmin, 1 - wmin] means the data want an extrapolation, not a blend: no blend.
-  const double w1 = theta[6];
+  const double w1 = fixed ? 0.5 : theta[6];
   if (!(w1 >= wmin && w1 <= 1.0 - wmin)) return std::numeric_limits<double>::infinity();
   out->j1 = j1;
   out->j2 = j2;
   out->w1 = w1;
+  out->fixed_weight = fixed;
   out->z1 = theta.head<3>() / w1;
   out->z2 = theta.segment<3>(3) / (1.0 - w1);
   return std::max(0.0, bb - 2.0 * theta.dot(g) + theta.dot(h * theta));
@@ -154,7 +170,7 @@ Selection select_attachment(const Problem& p, const std::vector<Sample>& s, cons
   double best_cost = std::numeric_limits<double>::infinity();
   for (const auto& [ja, jb] : pairs) {
     Fit f;
-    const double c = blend_fit(p, x, s, ja, jb, o.min_blend_weight, &f);
+    const double c = blend_fit(p, x, s, ja, jb, p.near(ja, jb) == 1, o.min_blend_weight, &f);
     if (c < best_cost) best_cost = c, best = f;
   }
   // Keep the blend only when it lowers the RMS clearly (relative and absolute gain, in metres).
@@ -297,6 +313,10 @@ void accumulate(const Problem& p, const std::vector<Sample>& s, const Fit& fit, 
     } else {
       a << g[fit.j1].rotation, g[fit.j2].rotation, g[fit.j1].translation - g[fit.j2].translation;
       c = g[fit.j2].translation;
+      if (fit.fixed_weight) {
+        c += fit.w1 * a.col(6);
+        a.col(6).setZero();
+      }
     }
     Eigen::Matrix<double, 3, 4> b;
     b << c, Matrix3d::Identity();
@@ -353,6 +373,11 @@ void linear_step(const Problem& p, std::vector<Fit>& fits, const std::vector<dou
       f.z1 = th / s;
     } else {
       const Eigen::Matrix<double, 7, 1> th = inv[m] * (blends[m].bm - blends[m].hmg * glob);
+      if (f.fixed_weight) {
+        f.z1 = th.head<3>() / (s * f.w1);
+        f.z2 = th.segment<3>(3) / (s * (1.0 - f.w1));
+        continue;
+      }
       const double w1 = th[6] / s;
       if (!(w1 > 0.0 && w1 < 1.0)) continue;  // keep the previous offsets rather than a broken blend
       f.w1 = w1;
@@ -376,6 +401,106 @@ void similarity_step(const Problem& p, const std::vector<Fit>& fits, const std::
   }
   const LabTransform next = umeyama(pts, obs, w);
   if (next.rotation.allFinite() && next.scale > 0.0 && std::isfinite(next.scale)) lab = next;
+}
+
+// Levenberg-Marquardt on every parameter at once, attachments fixed: the alternation above
+// converges only linearly where scale, rotation and offsets trade off. Globals (rotation increment,
+// s, t) and each marker's (z) or (z1, z2, w1) form a block-arrow system, solved by a Schur complement.
+template <int D>
+void lm_accumulate(const Problem& p, const std::vector<Sample>& s, const Fit& f, const LabTransform& lab, double w,
+                   Eigen::Matrix<double, D, D>& hmm, Eigen::Matrix<double, D, 7>& hmg,
+                   Eigen::Matrix<double, D, 1>& bm, Mat7& hgg, Vec7& bg) {
+  const Matrix3d sr = lab.scale * lab.rotation;
+  for (const Sample& smp : s) {
+    const RigidTransform* g = p.frame_globals(smp.frame);
+    Eigen::Matrix<double, 3, D> jm;
+    Vector3d pt;
+    if constexpr (D == 3) {
+      pt = g[f.j1].apply(f.z1);
+      jm = sr * g[f.j1].rotation;
+    } else {
+      const Vector3d a = g[f.j1].apply(f.z1), b = g[f.j2].apply(f.z2);
+      pt = f.w1 * a + (1.0 - f.w1) * b;
+      jm << f.w1 * sr * g[f.j1].rotation, (1.0 - f.w1) * sr * g[f.j2].rotation, sr * (a - b);
+      if (f.fixed_weight) jm.col(6).setZero();
+    }
+    const Vector3d q = lab.rotation * pt;
+    const Vector3d e = lab.scale * q + lab.translation - smp.y;
+    Eigen::Matrix<double, 3, 7> jg;
+    Matrix3d cross;
+    const Vector3d sq = lab.scale * q;
+    cross << 0, sq.z(), -sq.y(), -sq.z(), 0, sq.x(), sq.y(), -sq.x(), 0;  // d(exp(d) sq)/dd = -[sq]x
+    jg << cross, q, Matrix3d::Identity();
+    hmm.noalias() += w * jm.transpose() * jm;
+    hmg.noalias() += w * jm.transpose() * jg;
+    bm.noalias() += w * jm.transpose() * e;
+    hgg.noalias() += w * jg.transpose() * jg;
+    bg.noalias() += w * jg.transpose() * e;
+  }
+}
+
+struct LmSystem {
+  Mat7 hgg = Mat7::Zero();
+  Vec7 bg = Vec7::Zero();
+  std::vector<Eigen::MatrixXd> hmm, hmg;
+  std::vector<Eigen::VectorXd> bm;
+};
+
+LmSystem lm_build(const Problem& p, const std::vector<Fit>& fits, const std::vector<double>& weights,
+                  const LabTransform& lab) {
+  LmSystem sys;
+  sys.hmm.resize(fits.size());
+  sys.hmg.resize(fits.size());
+  sys.bm.resize(fits.size());
+  for (std::size_t m = 0; m < fits.size(); ++m) {
+    if (fits[m].j2 < 0) {
+      Matrix3d hmm = Matrix3d::Zero();
+      Eigen::Matrix<double, 3, 7> hmg = Eigen::Matrix<double, 3, 7>::Zero();
+      Vector3d bm = Vector3d::Zero();
+      lm_accumulate<3>(p, p.samples[m], fits[m], lab, weights[m], hmm, hmg, bm, sys.hgg, sys.bg);
+      sys.hmm[m] = hmm, sys.hmg[m] = hmg, sys.bm[m] = bm;
+    } else {
+      Mat7 hmm = Mat7::Zero(), hmg = Mat7::Zero();
+      Vec7 bm = Vec7::Zero();
+      lm_accumulate<7>(p, p.samples[m], fits[m], lab, weights[m], hmm, hmg, bm, sys.hgg, sys.bg);
+      sys.hmm[m] = hmm, sys.hmg[m] = hmg, sys.bm[m] = bm;
+    }
+  }
+  return sys;
+}
+
+// The damped step applied to copies of the parameters.
+void lm_apply(const LmSystem& sys, double lambda, const std::vector<Fit>& fits, const LabTransform& lab,
+              std::vector<Fit>& fits_out, LabTransform& lab_out) {
+  Mat7 schur = sys.hgg;
+  schur.diagonal() *= 1.0 + lambda;
+  Vec7 rhs = -sys.bg;
+  std::vector<Eigen::MatrixXd> inv(fits.size());
+  for (std::size_t m = 0; m < fits.size(); ++m) {
+    Eigen::MatrixXd h = sys.hmm[m];
+    h.diagonal() *= 1.0 + lambda;
+    // Pseudo-inverse: a fixed weight or a hinge leaves a block singular.
+    inv[m] = h.completeOrthogonalDecomposition().pseudoInverse();
+    schur -= sys.hmg[m].transpose() * inv[m] * sys.hmg[m];
+    rhs += sys.hmg[m].transpose() * inv[m] * sys.bm[m];
+  }
+  const Vec7 dg = schur.ldlt().solve(rhs);
+  lab_out = lab;
+  const Vector3d dth = dg.head<3>();
+  if (dth.norm() > 0.0)
+    lab_out.rotation = Eigen::AngleAxisd(dth.norm(), dth.normalized()).toRotationMatrix() * lab.rotation;
+  lab_out.scale = lab.scale + dg[3];
+  lab_out.translation = lab.translation + dg.tail<3>();
+  fits_out = fits;
+  for (std::size_t m = 0; m < fits.size(); ++m) {
+    const Eigen::VectorXd dm = -inv[m] * (sys.bm[m] + sys.hmg[m] * dg);
+    Fit& f = fits_out[m];
+    f.z1 += dm.head<3>();
+    if (f.j2 >= 0) {
+      f.z2 += dm.segment<3>(3);
+      if (!f.fixed_weight) f.w1 = std::clamp(f.w1 + dm[6], 1e-3, 1.0 - 1e-3);
+    }
+  }
 }
 
 // Per-marker sum of squared errors (metres^2) and the largest error.
@@ -518,19 +643,42 @@ Calibration calibrate_from_motion(const MarkerTake& take, const Skeleton& skelet
       weights[m] = 1.0 / (1.0 + (rms / kWeightScale) * (rms / kWeightScale));
     }
     double cost = weighted_cost(sse, weights);
-    rep.converged = false;
-    for (int round = 0; round < options.max_rounds; ++round) {
+    // A few alternation rounds to get close, then Levenberg-Marquardt on everything.
+    for (int round = 0; round < 3; ++round) {
       similarity_step(p, fits, weights, lab);
       linear_step(p, fits, weights, lab);
-      residuals(p, fits, lab, sse, max_err);
-      const double next = weighted_cost(sse, weights);
+    }
+    residuals(p, fits, lab, sse, max_err);
+    cost = weighted_cost(sse, weights);
+    rep.converged = cost < 1e-28;
+    double lambda = 1e-6;
+    for (int round = 0; round < options.max_rounds && !rep.converged; ++round) {
       ++rep.rounds;
-      const bool done = next >= cost * (1.0 - options.tolerance) || next < 1e-28;
-      cost = std::min(cost, next);
-      if (done) {
-        rep.converged = true;
-        break;
+      const LmSystem sys = lm_build(p, fits, weights, lab);
+      bool accepted = false;
+      for (int tries = 0; tries < 10 && !accepted; ++tries) {
+        std::vector<Fit> trial_fits;
+        LabTransform trial_lab;
+        lm_apply(sys, lambda, fits, lab, trial_fits, trial_lab);
+        if (!(trial_lab.scale > 0.0) || !trial_lab.rotation.allFinite()) {
+          lambda *= 10.0;
+          continue;
+        }
+        residuals(p, trial_fits, trial_lab, sse, max_err);
+        const double next = weighted_cost(sse, weights);
+        if (next <= cost) {
+          accepted = true;
+          const bool done = next >= cost * (1.0 - options.tolerance) || next < 1e-28;
+          fits = std::move(trial_fits);
+          lab = trial_lab;
+          cost = next;
+          lambda = std::max(lambda * 0.1, 1e-12);
+          rep.converged = done;
+        } else {
+          lambda *= 10.0;
+        }
       }
+      if (!accepted) rep.converged = true;  // no step lowers the cost: a minimum to rounding
     }
   }
 

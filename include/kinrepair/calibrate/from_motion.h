@@ -57,9 +57,10 @@ struct CalibrateOptions {
   double blend_min_gain_m = 0.001;   // absolute RMS decrease, metres
   double min_blend_weight = 0.05;
 
-  // Rounds of step 3; stop when the weighted cost decreases by less than this fraction.
-  int max_rounds = 200;
-  double tolerance = 1e-14;
+  // Rounds of step 3 (per choice of attachments); stop when a round lowers the weighted cost by less
+  // than this fraction (or the cost is below 1e-28 m^2: exact data).
+  int max_rounds = 100;
+  double tolerance = 1e-10;
   // Frames (evenly spread) used to score the initial rotations.
   int search_frames = 300;
 
