@@ -26,6 +26,8 @@ int main(int argc, char** argv) {
   kinrepair::cli::add_info_command(app);
   kinrepair::cli::add_convert_command(app);
   kinrepair::cli::add_synth_command(app);
+  kinrepair::cli::add_calibrate_command(app);
+  kinrepair::cli::add_solve_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

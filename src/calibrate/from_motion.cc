@@ -54,6 +54,21 @@ struct Problem {
   // (joints without channels move rigidly with their parent and do not count): near(a, b) = 1 or 2.
   std::vector<std::vector<std::uint8_t>> near_table;
   int near(int a, int b) const { return near_table[a][b]; }
+  // Distance of a point in joint j's frame (skeleton units) to j's bone segments: from its origin
+  // to each child's origin (or to its end site), the origin alone for a leaf without one.
+  double bone_distance(int j, const Vector3d& z) const {
+    auto seg = [&](const Vector3d& end) {
+      const double len2 = end.squaredNorm();
+      const double u = len2 > 0.0 ? std::clamp(z.dot(end) / len2, 0.0, 1.0) : 0.0;
+      return (z - u * end).norm();
+    };
+    double d = skeleton->joint(j).end_site ? seg(*skeleton->joint(j).end_site) : z.norm();
+    for (int c : skeleton->children(j)) {
+      const Joint& cj = skeleton->joint(c);
+      d = std::min(d, seg(cj.offset));
+    }
+    return d;
+  }
   void build_near() {
     near_table.assign(num_joints, std::vector<std::uint8_t>(num_joints, 0));
     for (int b = 0; b < num_joints; ++b) {
@@ -150,6 +165,19 @@ Selection select_attachment(const Problem& p, const std::vector<Sample>& s, cons
   std::vector<Vector3d> offsets(static_cast<std::size_t>(p.num_joints));
   for (int j = 0; j < p.num_joints; ++j) costs.emplace_back(single_fit(p, x, s, j, 1, &offsets[j]), j);
   std::sort(costs.begin(), costs.end());
+  // Near-ties (a loose solve leaves several joints within a few percent): the marker rides on the
+  // bone it is closest to, measured from its offset to the joint's bone segments.
+  const double n_s = static_cast<double>(s.size());
+  const double best_rms = lab.scale * std::sqrt(costs[0].first / n_s);
+  double best_dist = std::numeric_limits<double>::infinity();
+  std::size_t pick = 0;
+  for (std::size_t i = 0; i < costs.size(); ++i) {
+    const double rms = lab.scale * std::sqrt(costs[i].first / n_s);
+    if (rms > o.tie_ratio * best_rms + o.tie_margin_m) break;
+    const double d = p.bone_distance(costs[i].second, offsets[static_cast<std::size_t>(costs[i].second)]);
+    if (d < best_dist) best_dist = d, pick = i;
+  }
+  std::swap(costs[0], costs[pick]);
   Selection sel;
   sel.fit.j1 = costs[0].second;
   sel.fit.z1 = offsets[static_cast<std::size_t>(sel.fit.j1)];

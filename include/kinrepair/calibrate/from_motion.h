@@ -15,7 +15,9 @@
 //      single-joint fit of every marker; t from the centroids.
 //   2. Attachments with (s, R, t) fixed: for every marker and joint the offset is the linear least
 //      squares solution over all frames where the marker is valid (closed form, R_j orthonormal);
-//      the best joint wins. For the pairs among the best `blend_candidates` joints the blend
+//      the best joint wins, except that near-ties (RMS within tie_ratio * best + tie_margin_m, as a
+//      loose solve leaves them, e.g. a shoulder marker fitting either clavicle) go to the joint whose
+//      bone segments (origin to each child, or to the end site) pass closest to the marker's offset. For the pairs among the best `blend_candidates` joints the blend
 //        x = w1 (G1 z1) + w2 (G2 z2),  w2 = 1 - w1
 //      is linear in (w1 z1, w2 z2, w1): x - T2 = R1 (w1 z1) + R2 (w2 z2) + w1 (T1 - T2). A blend is
 //      kept only when it lowers the marker's RMS clearly: by at least blend_min_gain (relative) AND
@@ -49,6 +51,11 @@ struct CalibrateOptions {
   // Labels (with or without subject prefix) left out. Unlabelled points (labels starting with '*',
   // e.g. Vicon's "*0") are always left out, with a warning.
   std::vector<std::string> exclude;
+
+  // Joint choice: among the joints whose single-joint RMS is within tie_ratio * best + tie_margin_m,
+  // the one whose bone segments pass closest to the marker wins (see the file comment).
+  double tie_ratio = 1.1;
+  double tie_margin_m = 0.002;
 
   // Two-joint blends (see the file comment).
   bool allow_blends = true;

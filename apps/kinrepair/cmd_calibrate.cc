@@ -1,0 +1,70 @@
+// kinrepair calibrate --markers TAKE --motion MOTION [--skeleton ASF] -o SUBJECT.json
+#include <cstdio>
+
+#include "commands.h"
+#include "kinrepair/calibrate/from_motion.h"
+#include "kinrepair/calibrate/inputs.h"
+#include "kinrepair/core/file_io.h"
+
+namespace kinrepair::cli {
+
+void add_calibrate_command(CLI::App& app) {
+  struct Args {
+    std::string markers, motion, skeleton, output, name;
+    std::vector<std::string> exclude;
+    int frame_offset = 0;
+    bool have_offset = false, skip_never_valid = false, no_blends = false;
+    double bvh_unit = 0.0;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand(
+      "calibrate", "Make a subject (lab transform, marker attachments) from a take and its existing solve");
+  sub->add_option("--markers", args->markers, "Labelled marker take (.c3d, .trc)")->required();
+  sub->add_option("--motion", args->motion, "Skeleton solve of the same take (.amc with --skeleton, or .bvh)")
+      ->required();
+  sub->add_option("--skeleton", args->skeleton, "ASF skeleton of an AMC motion");
+  sub->add_option("-o,--output", args->output, "Subject JSON to write (never one of the inputs)")->required();
+  auto* off = sub->add_option("--frame-offset", args->frame_offset,
+                              "Take frame = motion frame + N; calibrates on the overlap (needed when the frame "
+                              "counts differ)");
+  sub->add_flag("--skip-never-valid", args->skip_never_valid,
+                "Leave out markers that are (almost) never valid, with a warning, instead of failing");
+  sub->add_option("--exclude", args->exclude, "Labels to leave out (repeatable)");
+  sub->add_flag("--no-blends", args->no_blends, "Attach every marker to a single joint");
+  sub->add_option("--bvh-unit", args->bvh_unit, "Metres per unit of a BVH motion (default: estimated)");
+  sub->add_option("--name", args->name, "Subject name (default: the skeleton file's stem)");
+  sub->footer(
+      "Estimates the lab transform (scale, rotation, translation) and, per marker, the joint(s) it rides on\n"
+      "with their offsets and blend weights, so that the given solve skinned with the subject fits the\n"
+      "markers; prints the per-marker residual table. See docs/calibration.md.\n"
+      "Example:\n  kinrepair calibrate --markers 135_02.c3d --motion 135_02.amc --skeleton 135.asf -o 135.json");
+  sub->callback([args, off] {
+    Diagnostics diag;
+    const MarkerTake take = read_marker_take(args->markers, &diag);
+    print_warnings(args->markers, diag);
+    Diagnostics mdiag;
+    const SkeletonMotion sm = read_skeleton_motion(args->motion, args->skeleton, args->bvh_unit, &mdiag);
+    print_warnings(args->motion, mdiag);
+
+    CalibrateOptions options;
+    if (off->count() > 0) options.frame_offset = args->frame_offset;
+    options.skip_never_valid = args->skip_never_valid;
+    options.exclude = args->exclude;
+    options.allow_blends = !args->no_blends;
+    options.name = !args->name.empty() ? args->name
+                   : std::filesystem::path(args->skeleton.empty() ? args->motion : args->skeleton).stem().string();
+    const Calibration cal = calibrate_from_motion(take, sm.skeleton, sm.motion, options);
+    for (const auto& w : cal.report.diagnostics.warnings)
+      std::fprintf(stderr, "kinrepair: warning: %s: %s\n", args->markers.c_str(), w.message.c_str());
+    std::fputs(cal.report.to_text(cal.subject).c_str(), stdout);
+    std::fflush(stdout);
+
+    std::vector<std::filesystem::path> inputs = {args->markers, args->motion};
+    if (!args->skeleton.empty()) inputs.emplace_back(args->skeleton);
+    write_file_atomically(args->output, subject_to_json(cal.subject).dump(2) + "\n", inputs);
+    std::fprintf(stderr, "wrote %s (%d markers, %d joints)\n", args->output.c_str(),
+                 cal.subject.layout.num_markers(), cal.subject.skeleton.num_joints());
+  });
+}
+
+}  // namespace kinrepair::cli

@@ -1,0 +1,130 @@
+// kinrepair solve TAKE (--subject S.json | --template NAME) -o OUT.bvh [--json STATS] [--threads N]
+#include <cstdio>
+
+#include <nlohmann/json.hpp>
+
+#include "commands.h"
+#include "kinrepair/calibrate/from_motion.h"
+#include "kinrepair/calibrate/inputs.h"
+#include "kinrepair/calibrate/template.h"
+#include "kinrepair/core/file_io.h"
+#include "kinrepair/io/bvh.h"
+#include "kinrepair/solve/solver.h"
+
+namespace kinrepair::cli {
+namespace {
+
+nlohmann::json flag_names(std::uint8_t flags) {
+  nlohmann::json out = nlohmann::json::array();
+  if (flags & kFrameBridged) out.push_back("bridged");
+  if (flags & kFrameNotConverged) out.push_back("not_converged");
+  if (flags & kFrameColdStart) out.push_back("cold_start");
+  return out;
+}
+
+}  // namespace
+
+void add_solve_command(CLI::App& app) {
+  struct Args {
+    std::string take, subject, template_name, output, json, compare_motion, compare_skeleton;
+    int threads = 0, compare_offset = 0;
+    bool allow_missing = false;
+  };
+  auto args = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand("solve", "Solve a skeleton motion from a labelled marker take");
+  sub->add_option("take", args->take, "Labelled marker take (.c3d, .trc)")->required();
+  auto* subj = sub->add_option("--subject", args->subject, "Subject JSON (kinrepair calibrate)");
+  auto* tmpl = sub->add_option("--template", args->template_name, "Built-in template instead, e.g. cmu41");
+  subj->excludes(tmpl);
+  sub->add_option("-o,--output", args->output, "BVH to write, in the skeleton's units (never an input)")->required();
+  sub->add_option("--json", args->json, "Statistics JSON to write (summary and per-frame residuals)");
+  sub->add_option("--threads", args->threads, "Worker threads (0: all; the result does not depend on it)")
+      ->check(CLI::NonNegativeNumber);
+  sub->add_flag("--allow-missing", args->allow_missing, "Treat subject markers absent from the take as unseen");
+  sub->add_option("--compare-motion", args->compare_motion,
+                  "Another solve of the take (.amc with --compare-skeleton, or .bvh) to compare with");
+  sub->add_option("--compare-skeleton", args->compare_skeleton, "ASF skeleton of --compare-motion");
+  sub->add_option("--compare-offset", args->compare_offset, "Take frame = compared motion frame + N");
+  sub->footer(
+      "Per-frame Levenberg-Marquardt solve (plain least squares, the solver's defaults) of the subject's\n"
+      "skeleton to the take's markers (labels matched with or without subject prefix).\n"
+      "A template's bone lengths and marker offsets are those of the person it was made from: without a\n"
+      "calibration of this person (kinrepair calibrate from an existing solve; calibration from markers\n"
+      "alone is not there yet) expect larger residuals on other people.\n"
+      "Example:\n  kinrepair solve 135_02.c3d --template cmu41 -o 135_02.bvh --json stats.json");
+  sub->callback([args] {
+    if (args->subject.empty() && args->template_name.empty()) throw Error("solve: give --subject or --template");
+    Diagnostics diag;
+    const MarkerTake take = read_marker_take(args->take, &diag);
+    print_warnings(args->take, diag);
+    const Subject subject = !args->subject.empty() ? read_subject(args->subject) : load_template(args->template_name);
+
+    SolveOptions options;
+    options.num_threads = args->threads;
+    options.allow_missing_markers = args->allow_missing;
+    const SolveResult result = solve_take(subject, take, options);
+    if (!result.match.missing.empty() || !result.match.extra.empty())
+      note(result.match.describe(subject.layout, take.labels));
+
+    std::vector<std::filesystem::path> inputs = {args->take};
+    if (!args->subject.empty()) inputs.emplace_back(args->subject);
+    if (!args->compare_motion.empty()) inputs.emplace_back(args->compare_motion);
+    write_bvh(args->output, subject.skeleton, result.motion, {}, inputs);
+    std::printf("%s\n", result.summary.to_string().c_str());
+
+    // Statistics: summary, per-marker and per-frame residuals.
+    const SolveSummary& s = result.summary;
+    nlohmann::json stats;
+    stats["summary"] = {{"marker_rms", s.marker_rms},       {"max_frame_rms", s.max_frame_rms},
+                        {"frames", s.frames},               {"bridged_frames", s.bridged_frames},
+                        {"unconverged_frames", s.unconverged_frames}, {"iterations", s.mean_iterations},
+                        {"seconds", s.seconds},             {"threads", s.threads},
+                        {"take", args->take},
+                        {"subject", !args->subject.empty() ? args->subject : "template:" + args->template_name}};
+    const SkinnedResiduals ours = skinned_residuals(subject, take, result.motion);
+    nlohmann::json markers = nlohmann::json::array();
+    for (int m = 0; m < subject.layout.num_markers(); ++m)
+      markers.push_back({{"label", subject.layout.markers[m].label},
+                         {"rms", ours.marker_rms[m]},
+                         {"samples", ours.marker_samples[m]}});
+    stats["markers"] = std::move(markers);
+    nlohmann::json frames = nlohmann::json::array();
+    for (int f = 0; f < s.frames; ++f)
+      frames.push_back(
+          {{"residual", result.rms[f]}, {"iterations", result.iterations[f]}, {"flags", flag_names(result.flags[f])}});
+    stats["frames"] = std::move(frames);
+
+    // Optional comparison with another solve of the same take (e.g. the commercial one).
+    if (!args->compare_motion.empty()) {
+      Diagnostics cdiag;
+      const SkeletonMotion ref = read_skeleton_motion(args->compare_motion, args->compare_skeleton, 0.0, &cdiag);
+      print_warnings(args->compare_motion, cdiag);
+      if (ref.skeleton.num_joints() != subject.skeleton.num_joints() ||
+          ref.skeleton.num_channels() != subject.skeleton.num_channels())
+        throw Error(args->compare_motion + ": its skeleton (" + std::to_string(ref.skeleton.num_joints()) +
+                    " joints) is not the subject's (" + std::to_string(subject.skeleton.num_joints()) + ")");
+      const SkinnedResiduals theirs = skinned_residuals(subject, take, ref.motion, args->compare_offset);
+      // Our motion over the same frames as the reference.
+      Motion mine(ref.motion.num_frames, ref.motion.num_channels, ref.motion.frame_time);
+      for (int k = 0; k < ref.motion.num_frames; ++k) {
+        const int f = std::clamp(k + args->compare_offset, 0, result.motion.num_frames - 1);
+        std::copy_n(result.motion.frame(f), mine.num_channels, mine.frame(k));
+      }
+      const MotionDifference d = compare_motions(subject.skeleton, mine, ref.motion, subject.lab.scale);
+      std::printf("compared with %s: its marker RMS %.2f mm (ours %.2f mm); joints differ by %.2f cm "
+                  "(max %.2f cm) and %.2f deg (max %.2f deg) on average\n",
+                  args->compare_motion.c_str(), 1e3 * theirs.rms, 1e3 * s.marker_rms, 100 * d.mean_position,
+                  100 * d.max_position, d.mean_angle * 180 / M_PI, d.max_angle * 180 / M_PI);
+      stats["comparison"] = {{"motion", args->compare_motion},
+                             {"reference_marker_rms", theirs.rms},
+                             {"mean_joint_position_difference", d.mean_position},
+                             {"max_joint_position_difference", d.max_position},
+                             {"mean_joint_angle_difference", d.mean_angle},
+                             {"max_joint_angle_difference", d.max_angle}};
+    }
+    if (!args->json.empty()) write_file_atomically(args->json, stats.dump(1) + "\n", inputs);
+    std::fprintf(stderr, "wrote %s\n", args->output.c_str());
+  });
+}
+
+}  // namespace kinrepair::cli
