@@ -41,6 +41,12 @@ std::string slurp(const std::filesystem::path& p) {
 }
 }  // namespace
 
+std::string quoted(const std::filesystem::path& path) {
+  std::string out = "'";
+  for (char c : path.string()) out += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return out + "'";
+}
+
 CliResult run_cli(const std::string& args) {
   TempDir tmp;
   const auto out = tmp / "stdout";

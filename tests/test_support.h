@@ -34,6 +34,9 @@ struct CliResult {
   std::string out;  // stdout
   std::string err;  // stderr
 };
+// A path quoted for the shell (single quotes; embedded single quotes escaped).
+std::string quoted(const std::filesystem::path& path);
+
 // Runs the built kinrepair executable with the given argument string (shell-quoted by the caller).
 CliResult run_cli(const std::string& args);
 

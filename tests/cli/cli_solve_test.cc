@@ -21,9 +21,9 @@ namespace {
 
 using testing::data_file;
 using testing::run_cli;
+using testing::quoted;
 using testing::TempDir;
 
-std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 
 // The first `frames` frames of a real take as a TRC, so that CLI tests stay fast.
 std::filesystem::path short_take(const TempDir& tmp, const std::string& c3d, int frames,

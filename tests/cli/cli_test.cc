@@ -14,9 +14,9 @@ namespace {
 
 using testing::data_file;
 using testing::run_cli;
+using testing::quoted;
 using testing::TempDir;
 
-std::string quoted(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
 
 int count_lines(const std::string& s) {
   int n = 0;

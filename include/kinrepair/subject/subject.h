@@ -45,7 +45,9 @@ struct LabTransform {
   }
 };
 
-// The lab rotation of CMU ASF skeletons (Y up) into their Z-up C3D labs: (x, y, z) -> (x, -z, y).
+// The rotation of a Y-up skeleton space (ASF/BVH) into a Z-up lab, (x, y, z) -> (x, -z, y): a
+// starting guess only. A take's real lab rotation also turns about the vertical (CMU 135_02: a
+// further 90 degrees), so calibration estimates it from the data (calibrate/from_motion.h).
 Eigen::Matrix3d y_up_to_z_up();
 
 struct Subject {
