@@ -8,7 +8,10 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include <Eigen/Geometry>
+
 #include "kinrepair/core/error.h"
+#include "kinrepair/skeleton/euler.h"
 #include "solve/workspace_impl.h"
 
 namespace kinrepair {
@@ -32,6 +35,8 @@ void SolveOptions::validate() const {
   if (!(smoothness_weight >= 0.0) || !std::isfinite(smoothness_weight))
     bad(fmt::format("smoothness_weight must be finite and >= 0, got {}", smoothness_weight));
   if (chunk_frames < 1) bad(fmt::format("chunk_frames must be >= 1, got {}", chunk_frames));
+  if (cold_start_candidates < 1)
+    bad(fmt::format("cold_start_candidates must be >= 1, got {}", cold_start_candidates));
   if (warmup_frames < 0) bad(fmt::format("warmup_frames must be >= 0, got {}", warmup_frames));
   if (num_threads < 0) bad(fmt::format("num_threads must be >= 0, got {}", num_threads));
 }
@@ -55,6 +60,172 @@ void gather(const MarkerTake& take, const std::vector<int>& column, int f, std::
     if (valid[m]) obs[m] = take.position(f, c);
   }
 }
+
+// The robust cold start of a chunk (SolveOptions::cold_start_candidates, cold_start_hierarchical): for
+// each root placement (initial_pose() turned about the lab vertical) a plain whole-body solve and a
+// hierarchical one (stages outward from the root, then the whole body); the lowest cost is kept, the
+// first on ties. Built once per chunk (the stage workspaces allocate there); solve() allocates nothing.
+class ColdStart {
+ public:
+  ColdStart(const Subject& subject, const SolveOptions& options, SolveWorkspace& ws) : s_(subject), o_(options) {
+    SolveWorkspace::Impl& w = ws.impl();
+    const Joint& root = subject.skeleton.joint(0);
+    // Root channels: three unfrozen Euler rotations and three unfrozen translations, or no candidates.
+    int nrot = 0, ntr = 0;
+    bool ok = true;
+    for (int c = 0; c < root.num_channels(); ++c) {
+      const Dof dof = root.channels[static_cast<std::size_t>(c)];
+      const int ch = root.first_channel + c;
+      ok = ok && w.var_of_channel[static_cast<std::size_t>(ch)] >= 0;
+      if (is_rotation(dof)) {
+        if (nrot < 3) {
+          order_[static_cast<std::size_t>(nrot)] = static_cast<Axis>(dof_axis(dof));
+          rot_[nrot] = ch;
+        }
+        ++nrot;
+      } else {
+        if (ntr < 3) tr_[ntr] = ch;
+        ++ntr;
+      }
+    }
+    root_ok_ = ok && nrot == 3 && ntr == 3 && is_valid_euler_order(order_);
+    if (root_ok_) {
+      bool axes[3] = {false, false, false};
+      for (int i = 0; i < 3; ++i) axes[dof_axis(subject.skeleton.channel_dof(tr_[i]))] = true;
+      root_ok_ = axes[0] && axes[1] && axes[2];
+    }
+    // Stages: stage d frees the channels of the joints at most d channelled joints above the root and
+    // fits the markers attached only to such joints (the rest frozen / ignored); the last stage is the
+    // ordinary whole-body solve.
+    const Skeleton& sk = subject.skeleton;
+    std::vector<int> depth(static_cast<std::size_t>(w.nj), 0);
+    for (int j = 1; j < w.nj; ++j)
+      depth[static_cast<std::size_t>(j)] = depth[static_cast<std::size_t>(sk.joint(j).parent)] + (sk.joint(j).num_channels() > 0 ? 1 : 0);
+    std::vector<int> mdepth(static_cast<std::size_t>(w.nm), 0);
+    int max_depth = 0;
+    for (int m = 0; m < w.nm; ++m) {
+      for (const auto& att : subject.layout.markers[static_cast<std::size_t>(m)].attachments)
+        mdepth[static_cast<std::size_t>(m)] = std::max(mdepth[static_cast<std::size_t>(m)], depth[static_cast<std::size_t>(att.joint)]);
+      max_depth = std::max(max_depth, mdepth[static_cast<std::size_t>(m)]);
+    }
+    if (root_ok_ && options.cold_start_hierarchical) {
+      for (int d = 0; d < max_depth; ++d) {
+        Stage st;
+        st.options = options;
+        st.options.smoothness_weight = 0.0;
+        st.options.frozen_channels.clear();
+        for (int c = 0; c < sk.num_channels(); ++c)
+          if (depth[static_cast<std::size_t>(sk.channel_joint(c))] > d || w.var_of_channel[static_cast<std::size_t>(c)] < 0)
+            st.options.frozen_channels.push_back(c);
+        st.options.marker_weights.assign(static_cast<std::size_t>(w.nm), 0.0);
+        int markers = 0;
+        for (int m = 0; m < w.nm; ++m) {
+          const std::size_t mu = static_cast<std::size_t>(m);
+          const double wm = options.marker_weights.empty() ? 1.0 : options.marker_weights[mu];
+          st.options.marker_weights[mu] = mdepth[mu] <= d ? wm : 0.0;
+          markers += st.options.marker_weights[mu] > 0.0 ? 1 : 0;
+        }
+        if (markers < 3) continue;
+        st.ws = std::make_unique<SolveWorkspace>(subject, st.options);
+        stages_.push_back(std::move(st));
+      }
+    }
+    const std::size_t nc = static_cast<std::size_t>(w.nc);
+    base_.assign(nc, 0.0);
+    cand_.assign(nc, 0.0);
+    best_.assign(nc, 0.0);
+  }
+
+  // Cold solve of one frame into q (num_channels values).
+  FrameSolve solve(std::span<const Eigen::Vector3d> obs, std::span<const std::uint8_t> valid, std::span<double> q,
+                   SolveWorkspace& ws) {
+    initial_pose(s_, obs, valid, base_, ws);
+    const int candidates = root_ok_ ? o_.cold_start_candidates : 1;
+    if (candidates <= 1 && stages_.empty()) return solve_frame_impl(ws.impl(), obs, valid, base_, q, o_, o_.cold_max_iterations, false);
+    // The base placement's root transform and the centroid of the valid markers (skeleton space).
+    ws.impl().cur.q = base_;
+    ws.impl().evaluate(ws.impl().cur);
+    const RigidTransform g0 = ws.impl().cur.globals[0];
+    Eigen::Vector3d centre = Eigen::Vector3d::Zero();
+    int count = 0;
+    for (std::size_t m = 0; m < valid.size(); ++m) {
+      if (!valid[m] || !obs[m].allFinite()) continue;
+      centre += s_.lab.to_skeleton(obs[m]);
+      ++count;
+    }
+    centre /= std::max(count, 1);
+    // The lab vertical (Z) in skeleton space.
+    const Eigen::Vector3d up = s_.lab.rotation.transpose() * Eigen::Vector3d::UnitZ();
+    FrameSolve best;
+    bool have = false;
+    for (int k = 0; k < candidates; ++k) {
+      // Candidate k: the base placement turned by k / candidates of a turn about the vertical.
+      const double yaw = 2.0 * 3.14159265358979323846 * k / candidates;
+      const Eigen::Matrix3d turn = Eigen::AngleAxisd(yaw, up).toRotationMatrix();
+      for (int pass = 0; pass < (stages_.empty() ? 1 : 2); ++pass) {
+        std::copy(base_.begin(), base_.end(), cand_.begin());
+        if (k > 0) set_root(turn * g0.rotation, turn * (g0.translation - centre) + centre, cand_);
+        if (pass == 1) {
+          for (Stage& st : stages_) {
+            int seen = 0;
+            for (std::size_t m = 0; m < valid.size(); ++m)
+              seen += valid[m] && st.options.marker_weights[m] > 0.0 && obs[m].allFinite() ? 1 : 0;
+            if (seen >= std::max(3, o_.min_valid_markers))
+              solve_frame_impl(st.ws->impl(), obs, valid, cand_, cand_, st.options, o_.cold_max_iterations, false);
+          }
+        }
+        const FrameSolve fs = solve_frame_impl(ws.impl(), obs, valid, cand_, cand_, o_, o_.cold_max_iterations, false);
+        // A later candidate must be clearly better (1 %): near-ties keep the plain solve.
+        if (!have || fs.cost < kBetter * best.cost) {
+          best = fs;
+          std::copy(cand_.begin(), cand_.end(), best_.begin());
+          // The root angles as the Euler triple nearest the standard placement (a turned start may end in
+          // an equivalent triple).
+          if (have) {
+            const Eigen::Vector3d a(best_[static_cast<std::size_t>(rot_[0])], best_[static_cast<std::size_t>(rot_[1])],
+                                    best_[static_cast<std::size_t>(rot_[2])]);
+            const Eigen::Vector3d near(base_[static_cast<std::size_t>(rot_[0])], base_[static_cast<std::size_t>(rot_[1])],
+                                       base_[static_cast<std::size_t>(rot_[2])]);
+            const Eigen::Vector3d b = matrix_to_euler(euler_to_matrix(order_, a), order_, &near);
+            for (int i = 0; i < 3; ++i) best_[static_cast<std::size_t>(rot_[i])] = b[i];
+          }
+          have = true;
+        }
+      }
+    }
+    std::copy(best_.begin(), best_.end(), q.begin());
+    return best;
+  }
+
+ private:
+  static constexpr double kBetter = 0.99;
+  struct Stage {
+    SolveOptions options;
+    std::unique_ptr<SolveWorkspace> ws;
+  };
+
+  // Sets q's root channels so that the root's global transform is (rotation, translation).
+  void set_root(const Eigen::Matrix3d& rotation, const Eigen::Vector3d& translation, std::span<double> q) const {
+    const Joint& root = s_.skeleton.joint(0);
+    const Eigen::Matrix3d e = root.pre_rotation.transpose() * rotation * root.post_rotation.transpose();
+    const Eigen::Vector3d near(q[static_cast<std::size_t>(rot_[0])], q[static_cast<std::size_t>(rot_[1])],
+                               q[static_cast<std::size_t>(rot_[2])]);
+    const Eigen::Vector3d angles = matrix_to_euler(e, order_, &near);
+    for (int i = 0; i < 3; ++i) q[static_cast<std::size_t>(rot_[i])] = angles[i];
+    for (int i = 0; i < 3; ++i) {
+      const int ax = dof_axis(s_.skeleton.channel_dof(tr_[i]));
+      q[static_cast<std::size_t>(tr_[i])] = translation[ax] - root.offset[ax];
+    }
+  }
+
+  const Subject& s_;
+  const SolveOptions& o_;
+  std::vector<Stage> stages_;
+  bool root_ok_ = false;
+  EulerOrder order_{};
+  int rot_[3] = {-1, -1, -1}, tr_[3] = {-1, -1, -1};
+  std::vector<double> base_, cand_, best_;
+};
 
 }  // namespace
 
@@ -85,6 +256,7 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
     const int begin = k * chunk, end = std::min(n, begin + chunk);
     const int start = std::max(0, begin - options.warmup_frames);
     SolveWorkspace ws(subject, options);
+    ColdStart cold(subject, options, ws);
     std::vector<Eigen::Vector3d> obs(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
     std::vector<std::uint8_t> valid(static_cast<std::size_t>(nm), 0);
     std::vector<double> q(static_cast<std::size_t>(nc), 0.0);
@@ -98,8 +270,7 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
         int count = 0;
         for (std::uint8_t v : valid) count += v;
         if (count >= options.min_valid_markers) {
-          initial_pose(subject, obs, valid, q, ws);
-          fs = solve_frame_impl(ws.impl(), obs, valid, q, q, options, options.cold_max_iterations, false);
+          fs = cold.solve(obs, valid, q, ws);
           warm = fs.solved;
           flags |= kFrameColdStart;
         } else {

@@ -7,8 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/io/asf_amc.h"
+#include "kinrepair/io/c3d.h"
 #include "kinrepair/skeleton/euler.h"
 #include "kinrepair/skeleton/forward_kinematics.h"
 #include "kinrepair/subject/skinning.h"
@@ -468,6 +470,42 @@ TEST(SolveTake, IsBitIdenticalForAnyThreadCount) {
     EXPECT_EQ(results[0].iterations, results[k].iterations);
     EXPECT_EQ(std::memcmp(results[0].rms.data(), results[k].rms.data(), results[0].rms.size() * sizeof(double)), 0);
   }
+}
+
+// Real take 135_02 with the shipped template: the plain cold start of the chunks at 4096 and 4352 lands in a
+// wrong local minimum (frames up to 131 mm RMS, joints up to 180 degrees off, carried through the chunks by
+// the warm start); the robust cold start (hierarchical + turned root candidates) finds the right one.
+TEST(SolveTake, RobustColdStartAvoidsTheWrongMinimumOfTake135_02) {
+  KINREPAIR_REQUIRE_DATA();
+  const Subject s = load_template("cmu41");
+  const MarkerTake take = c3d::to_marker_take(c3d::read(testing::data_file("takes/cmu-135_02/135_02.c3d")));
+  auto worst = [](const SolveResult& r, int begin, int end) {
+    double w = 0.0;
+    for (int f = begin; f < end; ++f) w = std::max(w, r.rms[static_cast<std::size_t>(f)]);
+    return w;
+  };
+  SolveOptions plain;
+  plain.cold_start_candidates = 1;
+  plain.cold_start_hierarchical = false;
+  const SolveResult a = solve_take(s, take, plain);
+  EXPECT_GT(worst(a, 4352, 4608), 0.1);  // the failure this guards against
+  const SolveResult b = solve_take(s, take, SolveOptions{});
+  EXPECT_LT(worst(b, 4096, 4608), 0.04);
+  EXPECT_LT(b.summary.marker_rms, 0.027);  // plain: 32 mm (Vicon's own solve: 28.3 mm)
+  EXPECT_LT(b.summary.marker_rms, a.summary.marker_rms);
+  EXPECT_LT(b.summary.unconverged_frames, a.summary.unconverged_frames);
+  // Still bit-identical for any thread count.
+  SolveOptions one;
+  one.num_threads = 1;
+  const SolveResult c = solve_take(s, take, one);
+  ASSERT_EQ(b.motion.values.size(), c.motion.values.size());
+  EXPECT_EQ(std::memcmp(b.motion.values.data(), c.motion.values.data(), b.motion.values.size() * sizeof(double)), 0);
+}
+
+TEST(SolveTake, ColdStartOptionsAreValidated) {
+  SolveOptions o;
+  o.cold_start_candidates = 0;
+  EXPECT_THROW(o.validate(), Error);
 }
 
 TEST(SolveTake, UnmatchedLabelsAreAnError) {

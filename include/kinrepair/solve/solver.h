@@ -69,6 +69,17 @@ struct SolveOptions {
   // so the result is bit-identical for any thread count.
   int chunk_frames = 256;
   int warmup_frames = 8;
+  // solve_take: robust cold start of a chunk. For each of cold_start_candidates root placements (the
+  // standard initial_pose() turned by k / n of a turn about the lab vertical, Z, through the markers'
+  // centroid) it runs the plain whole-body solve and, when cold_start_hierarchical, a hierarchical one:
+  // stage d frees only the channels of joints at most d channelled joints from the root and fits only
+  // the markers attached to those joints (d = 0: the root on the pelvis markers, ...), then the whole
+  // body. The lowest final cost wins (the first on ties), so the work depends only on the frame.
+  // cold_start_candidates = 1 and cold_start_hierarchical = false give the plain cold solve from
+  // initial_pose(). The candidates need a root with three Euler rotations and three translations, none
+  // frozen (otherwise only the plain cold solve is run). Ordinary warm-started frames are not affected.
+  int cold_start_candidates = 2;
+  bool cold_start_hierarchical = true;
   int num_threads = 0;  // 0: all hardware threads
   // solve_take: layout markers missing from the take are treated as never observed instead of an error.
   bool allow_missing_markers = false;
