@@ -1,8 +1,10 @@
-// kinrepair calibrate --markers TAKE --motion MOTION [--skeleton ASF] -o SUBJECT.json
+// kinrepair calibrate --markers TAKE (--motion MOTION [--skeleton ASF] | --template NAME) -o SUBJECT.json
 #include <cstdio>
 
 #include "commands.h"
+#include "kinrepair/calibrate/from_markers.h"
 #include "kinrepair/calibrate/from_motion.h"
+#include "kinrepair/calibrate/template.h"
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/core/file_io.h"
 
@@ -10,7 +12,9 @@ namespace kinrepair::cli {
 
 void add_calibrate_command(CLI::App& app) {
   struct Args {
-    std::string markers, motion, skeleton, output, name;
+    std::string markers, motion, skeleton, output, name, template_name;
+    int sample_frames = 40, rounds = 30;
+    bool no_symmetry = false;
     std::vector<std::string> exclude;
     int frame_offset = 0;
     bool have_offset = false, skip_never_valid = false, no_blends = false;
@@ -20,8 +24,15 @@ void add_calibrate_command(CLI::App& app) {
   CLI::App* sub = app.add_subcommand(
       "calibrate", "Make a subject (lab transform, marker attachments) from a take and its existing solve");
   sub->add_option("--markers", args->markers, "Labelled marker take (.c3d, .trc)")->required();
-  sub->add_option("--motion", args->motion, "Skeleton solve of the same take (.amc with --skeleton, or .bvh)")
-      ->required();
+  auto* motion = sub->add_option("--motion", args->motion,
+                                 "Skeleton solve of the same take (.amc with --skeleton, or .bvh)");
+  auto* tmpl = sub->add_option("--template", args->template_name,
+                               "Calibrate from the markers alone, starting from this built-in template "
+                               "(e.g. cmu41): bone scales, marker offsets");
+  motion->excludes(tmpl);
+  sub->add_option("--sample-frames", args->sample_frames, "--template: frames sampled from the take (40)");
+  sub->add_option("--rounds", args->rounds, "--template: at most this many rounds (30)");
+  sub->add_flag("--no-symmetry", args->no_symmetry, "--template: separate scales for left and right bones");
   sub->add_option("--skeleton", args->skeleton, "ASF skeleton of an AMC motion");
   sub->add_option("-o,--output", args->output, "Subject JSON to write (never one of the inputs)")->required();
   auto* off = sub->add_option("--frame-offset", args->frame_offset,
@@ -37,11 +48,32 @@ void add_calibrate_command(CLI::App& app) {
       "Estimates the lab transform (scale, rotation, translation) and, per marker, the joint(s) it rides on\n"
       "with their offsets and blend weights, so that the given solve skinned with the subject fits the\n"
       "markers; prints the per-marker residual table. See docs/calibration.md.\n"
-      "Example:\n  kinrepair calibrate --markers 135_02.c3d --motion 135_02.amc --skeleton 135.asf -o 135.json");
-  sub->callback([args, off] {
+      "With --template instead of --motion: scales the template's bones and refits its marker offsets to\n"
+      "this person from well-covered frames of the take (docs/calibration.md, \"From markers alone\").\n"
+      "Examples:\n"
+      "  kinrepair calibrate --markers 135_02.c3d --motion 135_02.amc --skeleton 135.asf -o 135.json\n"
+      "  kinrepair calibrate --markers 01_01.c3d --template cmu41 -o 01.json");
+  sub->callback([args, off, tmpl] {
     Diagnostics diag;
     const MarkerTake take = read_marker_take(args->markers, &diag);
     print_warnings(args->markers, diag);
+    if (tmpl->count() > 0) {
+      if (!args->skeleton.empty()) throw Error("calibrate: --skeleton goes with --motion, not --template");
+      const Subject start = load_template(args->template_name);
+      MarkerCalibrateOptions options;
+      options.sample_frames = args->sample_frames;
+      options.max_rounds = args->rounds;
+      options.symmetric = !args->no_symmetry;
+      options.name = !args->name.empty() ? args->name : std::filesystem::path(args->markers).stem().string();
+      const TemplateCalibration cal = calibrate_from_markers(take, start, options);
+      std::fputs(cal.report.to_text().c_str(), stdout);
+      std::fflush(stdout);
+      write_file_atomically(args->output, subject_to_json(cal.subject).dump(2) + "\n", {args->markers});
+      std::fprintf(stderr, "wrote %s (%d markers, %d joints)\n", args->output.c_str(),
+                   cal.subject.layout.num_markers(), cal.subject.skeleton.num_joints());
+      return;
+    }
+    if (args->motion.empty()) throw Error("calibrate: give --motion (the take's solve) or --template");
     Diagnostics mdiag;
     const SkeletonMotion sm = read_skeleton_motion(args->motion, args->skeleton, args->bvh_unit, &mdiag);
     print_warnings(args->motion, mdiag);
