@@ -26,8 +26,12 @@ CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWit
   -DKINREPAIR_SANITIZE=ON -DKINREPAIR_BUILD_FUZZERS=ON -DKINREPAIR_BUILD_BENCH=OFF \
   -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
 cmake --build build-asan -j"$jobs"
+# The whole-take numeric tests (calibration and solves of real 5000-frame takes) run ~30x slower
+# under the sanitizers and add no parser coverage; they ran in step 1, and the solver and
+# calibration code is exercised here by their synthetic tests.
+heavy='^(CalibrateReal|CliCalibrate|CliSolve)[.]|^SolveTake[.]RobustColdStart|^CalibFromMarkers[.]RealTake'
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
-  ctest --test-dir build-asan --output-on-failure -j"$jobs"
+  ctest --test-dir build-asan --output-on-failure -j"$jobs" -E "$heavy"
 
 echo "== 3/3 fuzzing (${FUZZ_SECONDS:-20} s per target)"
 scripts/fuzz.sh build-asan "${FUZZ_SECONDS:-20}" "$data_dir"
