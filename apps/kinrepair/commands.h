@@ -14,6 +14,11 @@ void add_convert_command(CLI::App& app);
 void add_synth_command(CLI::App& app);
 void add_calibrate_command(CLI::App& app);
 void add_solve_command(CLI::App& app);
+void add_corrupt_command(CLI::App& app);
+void add_fill_command(CLI::App& app);
+void add_eval_command(CLI::App& app);
+void add_repair_command(CLI::App& app);
+void add_report_command(CLI::App& app);
 
 // Messages to the user on stderr: warnings of a read, notes about what a format cannot hold.
 void print_warnings(const std::string& path, const Diagnostics& diag);

@@ -28,6 +28,11 @@ int main(int argc, char** argv) {
   kinrepair::cli::add_synth_command(app);
   kinrepair::cli::add_calibrate_command(app);
   kinrepair::cli::add_solve_command(app);
+  kinrepair::cli::add_corrupt_command(app);
+  kinrepair::cli::add_fill_command(app);
+  kinrepair::cli::add_eval_command(app);
+  kinrepair::cli::add_repair_command(app);
+  kinrepair::cli::add_report_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
