@@ -28,8 +28,9 @@ CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWit
 cmake --build build-asan -j"$jobs"
 # The whole-take numeric tests (calibration and solves of real 5000-frame takes) run ~30x slower
 # under the sanitizers and add no parser coverage; they ran in step 1, and the solver and
-# calibration code is exercised here by their synthetic tests.
-heavy='^(CalibrateReal|CliCalibrate|CliSolve)[.]|^SolveTake[.]RobustColdStart|^CalibFromMarkers[.]RealTake'
+# calibration code is exercised here by their synthetic tests. Convention for new tests: a suite
+# whose name ends in "Slow" (e.g. FillSlow, RepairSlow) runs whole real takes and is skipped here.
+heavy='^(CalibrateReal|CliCalibrate|CliSolve)[.]|^SolveTake[.]RobustColdStart|^CalibFromMarkers[.]RealTake|^[A-Za-z0-9_]*Slow[.]'
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs" -E "$heavy"
 
