@@ -1,12 +1,248 @@
-// PLACEHOLDER while the command is being written in parallel; replaced by its implementation.
+// kinrepair repair TAKE... (--subject S.json | --template NAME | auto) (-o OUT.c3d | --out-dir DIR)
+//   [--bvh OUT.bvh] [--json REPORT.json] [--solve Y.bvh|Y.amc --solve-skeleton Y.asf] [options]
+#include <algorithm>
+#include <atomic>
+#include <cstdio>
+#include <filesystem>
+#include <mutex>
+#include <thread>
+
+#include <fmt/format.h>
+#include <nlohmann/json.hpp>
+
 #include "commands.h"
+#include "kinrepair/calibrate/from_markers.h"
+#include "kinrepair/calibrate/inputs.h"
+#include "kinrepair/calibrate/template.h"
+#include "kinrepair/core/file_io.h"
+#include "kinrepair/io/bvh.h"
+#include "kinrepair/io/c3d.h"
+#include "kinrepair/io/file_info.h"
+#include "kinrepair/io/trc.h"
+#include "kinrepair/repair/repair.h"
+#include "kinrepair/templates/builtin.h"
 
 namespace kinrepair::cli {
+namespace {
+
+namespace fs = std::filesystem;
+
+struct RepairArgs {
+  std::vector<std::string> takes;
+  std::string subject, template_name, output, out_dir, bvh, json, solve, solve_skeleton, blend = "cubic";
+  int threads = 0;
+  RepairOptions options;
+};
+
+bool same_file(const fs::path& a, const fs::path& b) {
+  std::error_code ec;
+  if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
+  return fs::absolute(a).lexically_normal() == fs::absolute(b).lexically_normal();
+}
+
+// The subject for a take: the given file, a calibration with the named template, or (neither given)
+// a calibration with the first built-in template whose labels the take has.
+Subject subject_for(const RepairArgs& a, const MarkerTake& take, const std::string& path, std::string& how) {
+  if (!a.subject.empty()) {
+    how = "subject " + a.subject;
+    return read_subject(a.subject);
+  }
+  std::vector<std::string> names;
+  if (!a.template_name.empty()) {
+    names.push_back(a.template_name);
+  } else {
+    names = builtin_template_names();
+  }
+  std::string reasons;
+  for (const auto& name : names) {
+    const Subject tmpl = load_template(name);
+    MatchOptions mo;
+    mo.allow_missing = true;
+    const MarkerMatch match = match_markers(tmpl.layout, take, mo);
+    const int found = tmpl.layout.num_markers() - static_cast<int>(match.missing.size());
+    MarkerCalibrateOptions co;
+    if (found < co.min_matched_fraction * tmpl.layout.num_markers() && a.template_name.empty()) {
+      reasons += fmt::format(" {}: {} of {} labels;", name, found, tmpl.layout.num_markers());
+      continue;
+    }
+    co.solve.num_threads = a.threads;
+    TemplateCalibration cal = calibrate_from_markers(take, tmpl, co);
+    how = fmt::format("calibrated from the take with the built-in template {} (marker RMS {:.1f} mm over {} frames)",
+                      name, 1e3 * cal.report.rms, cal.report.frames.size());
+    return std::move(cal.subject);
+  }
+  throw Error(fmt::format("{}: no --subject given and no built-in template matches the take's labels ({})", path,
+                          reasons.empty() ? "none" : reasons.substr(1)));
+}
+
+struct TakeOutcome {
+  std::string line;
+  bool ok = false;
+};
+
+TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::path& out_c3d, const fs::path& out_bvh,
+                       const fs::path& out_json, int threads) {
+  const fs::path in(path);
+  Diagnostics diag;
+  const bool is_c3d = detect_format(in) == FileFormat::kC3d;
+  c3d::C3dFile file;
+  MarkerTake take;
+  if (is_c3d) {
+    file = c3d::read(in, &diag);
+    take = c3d::to_marker_take(file, {}, &diag);
+  } else {
+    take = read_marker_take(in, &diag);
+  }
+  print_warnings(path, diag);
+  if (take.num_frames() == 0) throw Error(path + ": the take has no frames");
+  std::string how;
+  const Subject subject = subject_for(a, take, path, how);
+  RepairOptions options = a.options;
+  options.num_threads = threads;
+  options.final_solve = !out_bvh.empty() || !out_json.empty();
+
+  std::optional<Motion> user;
+  if (!a.solve.empty()) {
+    Diagnostics sd;
+    SkeletonMotion sm = read_skeleton_motion(a.solve, a.solve_skeleton, subject.skeleton.metres_per_unit(), &sd);
+    print_warnings(a.solve, sd);
+    if (sm.skeleton.num_channels() != subject.skeleton.num_channels())
+      throw Error(fmt::format("{}: its skeleton has {} channels, the subject's {}", a.solve, sm.skeleton.num_channels(),
+                              subject.skeleton.num_channels()));
+    user = std::move(sm.motion);
+  }
+  const RepairResult r = repair_take(subject, take, options, nullptr, user ? &*user : nullptr);
+
+  std::vector<fs::path> inputs = {in};
+  if (!a.subject.empty()) inputs.emplace_back(a.subject);
+  if (!a.solve.empty()) inputs.emplace_back(a.solve);
+  // Outputs: the C3D keeps everything of the input but the repaired points.
+  if (is_c3d) {
+    c3d::replace_points(file, r.repaired, {}, &r.changed);
+    c3d::write(out_c3d, file, inputs);
+  } else {
+    c3d::write(out_c3d, c3d::from_marker_take(r.repaired), inputs);
+  }
+  if (!out_bvh.empty() && r.final) write_bvh(out_bvh, subject.skeleton, r.final->motion, {}, inputs);
+  nlohmann::json report = repair_report_json(r, take, options, path, out_c3d.string());
+  report["subject"] = how;
+  if (!out_json.empty()) write_file_atomically(out_json, report.dump(1) + "\n", inputs);
+
+  const auto& s = report["summary"];
+  TakeOutcome o;
+  o.ok = true;
+  o.line = fmt::format("{}: {} frames, {} intervals ({} missing, {} far from reference, {} joint disagreement), "
+                       "{} samples filled, {} missing left; solve RMS {:.1f} mm -> {}; {:.2f} s ({:.0f} frames/s) -> {}",
+                       path, take.num_frames(), r.intervals.size(), s["intervals_by_reason"]["missing"].get<int>(),
+                       s["intervals_by_reason"]["far-from-reference"].get<int>(),
+                       s["intervals_by_reason"]["joint-disagreement"].get<int>(), s["filled_samples"].get<std::size_t>(),
+                       s["missing_samples_left"].get<std::size_t>(), 1e3 * r.input_solve.marker_rms,
+                       r.final ? fmt::format("{:.1f} mm", 1e3 * r.final->summary.marker_rms) : std::string("(not solved)"),
+                       r.seconds.total, take.num_frames() / std::max(1e-9, r.seconds.total), out_c3d.string());
+  if (how.rfind("calibrated", 0) == 0) o.line += "\n  " + how;
+  if (r.untouched_markers > 0) o.line += fmt::format("\n  {} take markers are not in the subject's layout and were left as they are", r.untouched_markers);
+  return o;
+}
+
+}  // namespace
 
 void add_repair_command(CLI::App& app) {
-  auto* cmd = app.add_subcommand("repair", "Repair a take (the paper's method) (not built yet)");
-  cmd->allow_extras();
-  cmd->callback([] { throw Error("`kinrepair repair` is not built yet"); });
+  auto a = std::make_shared<RepairArgs>();
+  CLI::App* sub = app.add_subcommand("repair", "Repair marker takes: detect wrong marker paths against a robust "
+                                               "skeleton solve and fill them (Perepichka et al. 2019)");
+  sub->add_option("takes", a->takes, "Marker takes (.c3d, .trc); several with --out-dir")->required();
+  auto* subj = sub->add_option("--subject", a->subject, "Subject JSON (kinrepair calibrate)");
+  auto* tmpl = sub->add_option("--template", a->template_name,
+                               "Calibrate from each take with this built-in template (default: the one whose labels "
+                               "match)");
+  subj->excludes(tmpl);
+  auto* out = sub->add_option("-o,--output", a->output, "Repaired C3D to write (one take)");
+  auto* dir = sub->add_option("--out-dir", a->out_dir, "Folder for DIR/<take>.c3d, .bvh and .json (many takes)");
+  out->excludes(dir);
+  sub->add_option("--bvh", a->bvh, "BVH of the final solve of the repaired markers (one take)");
+  sub->add_option("--json", a->json, "Report JSON: every interval and summary figures (one take)");
+  sub->add_option("--solve", a->solve, "Your own solve of the take (.bvh, or .amc with --solve-skeleton) as Y");
+  sub->add_option("--solve-skeleton", a->solve_skeleton, "ASF skeleton of --solve");
+  sub->add_option("--blend", a->blend, "Fill blend: cubic (Algorithm 2) or quintic")
+      ->check(CLI::IsMember({"cubic", "quintic"}));
+  sub->add_option("--joint-position-threshold", a->options.detect.joint_position_threshold_m,
+                  "Metres of joint disagreement that mark its markers")
+      ->capture_default_str();
+  sub->add_option("--joint-rotation-threshold", a->options.detect.joint_rotation_threshold_deg,
+                  "Degrees of joint disagreement that mark its markers")
+      ->capture_default_str();
+  sub->add_option("--marker-threshold", a->options.detect.marker_distance_threshold_m,
+                  "Metres from the rebuilt marker beyond which an observed marker is marked")
+      ->capture_default_str();
+  sub->add_option("--padding", a->options.fill.padding_frames, "Frames added to each interval on both sides")
+      ->capture_default_str();
+  sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);
+  sub->footer(
+      "Solves the skeleton twice (plain least squares, and robustly: outlier markers removed by the subject's\n"
+      "marker distances, Cauchy loss, temporal smoothing), marks markers that are missing, far from the robust\n"
+      "solve's rebuilt markers, or ride on joints where the two solves disagree (10 cm / 30 deg), and fills\n"
+      "those intervals from the rebuilt markers with a Hermite blend that meets the real path at both ends.\n"
+      "Only marker data changes in the output C3D; repaired samples are marked as filled (residual 0).\n"
+      "Examples:\n"
+      "  kinrepair repair take.c3d --subject subject.json -o repaired.c3d --bvh repaired.bvh --json report.json\n"
+      "  kinrepair repair session/*.c3d --template cmu41 --out-dir repaired/");
+  sub->callback([a] {
+    a->options.fill.blend = a->blend == "quintic" ? BlendKind::kQuintic : BlendKind::kCubic;
+    if (a->output.empty() && a->out_dir.empty()) throw Error("repair: give -o OUT.c3d or --out-dir DIR");
+    if (a->takes.size() > 1 && a->out_dir.empty()) throw Error("repair: several takes need --out-dir");
+    if (!a->out_dir.empty() && (!a->bvh.empty() || !a->json.empty()))
+      throw Error("repair: with --out-dir the .bvh and .json go into the folder; drop --bvh/--json");
+    if (!a->solve.empty() && a->takes.size() > 1) throw Error("repair: --solve belongs to one take");
+    struct Job {
+      std::string take;
+      fs::path c3d, bvh, json;
+    };
+    std::vector<Job> jobs;
+    for (const auto& t : a->takes) {
+      Job j{t, a->output, a->bvh, a->json};
+      if (!a->out_dir.empty()) {
+        fs::create_directories(a->out_dir);
+        const fs::path stem = fs::path(t).stem();
+        j.c3d = fs::path(a->out_dir) / (stem.string() + ".c3d");
+        j.bvh = fs::path(a->out_dir) / (stem.string() + ".bvh");
+        j.json = fs::path(a->out_dir) / (stem.string() + ".json");
+      }
+      for (const fs::path& o : {j.c3d, j.bvh, j.json})
+        if (!o.empty() && same_file(o, t)) throw Error(fmt::format("repair: {} would overwrite the input {}", o.string(), t));
+      jobs.push_back(std::move(j));
+    }
+    const int hw = a->threads > 0 ? a->threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+    // Many takes: one take per worker (each solve single-threaded); one take: all threads on it.
+    const int workers = std::min<int>(hw, static_cast<int>(jobs.size()));
+    const int per_take = jobs.size() == 1 ? hw : 1;
+    std::atomic<std::size_t> next{0};
+    std::atomic<int> failures{0};
+    std::mutex print;
+    auto work = [&] {
+      for (std::size_t i; (i = next++) < jobs.size();) {
+        const Job& j = jobs[i];
+        try {
+          const TakeOutcome o = repair_one(*a, j.take, j.c3d, j.bvh, j.json, per_take);
+          std::lock_guard lock(print);
+          std::printf("%s\n", o.line.c_str());
+          std::fflush(stdout);
+        } catch (const std::exception& e) {
+          ++failures;
+          std::lock_guard lock(print);
+          std::fprintf(stderr, "kinrepair: error: %s\n", e.what());
+          if (jobs.size() == 1) throw;
+        }
+      }
+    };
+    if (jobs.size() == 1) {
+      work();
+    } else {
+      std::vector<std::thread> pool;
+      for (int w = 0; w < workers; ++w) pool.emplace_back(work);
+      for (auto& t : pool) t.join();
+      if (failures > 0) throw Error(fmt::format("repair: {} of {} takes failed (see above)", failures.load(), jobs.size()));
+    }
+  });
 }
 
 }  // namespace kinrepair::cli

@@ -102,7 +102,8 @@ MarkerTake to_marker_take(const C3dFile& file, const TakeOptions& options, Diagn
   return take;
 }
 
-void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& options) {
+void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& options,
+                    const std::vector<std::uint8_t>* filled) {
   auto& p = file.points;
   if (take.num_frames() != p.frames || take.num_markers() != p.points) {
     throw Error(fmt::format("C3D replace_points: take has {} frames x {} markers, the file {} x {}",
@@ -122,12 +123,18 @@ void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& op
   const auto& pos = take.positions();
   const auto& valid = take.valid_mask();
   const std::size_t n = p.residual.size();
+  if (filled != nullptr && filled->size() != n) {
+    throw Error(fmt::format("C3D replace_points: the filled mask has {} entries, the file {} samples", filled->size(), n));
+  }
+  if (filled != nullptr && filled->size() != n) {
+    throw Error(fmt::format("C3D replace_points: the filled mask has {} entries, the file {} samples", filled->size(), n));
+  }
   for (std::size_t i = 0; i < n; ++i) {
     float* x = &p.xyz[3 * i];
     const bool was = sample_valid(p, i, zero_missing);
     if (valid[i]) {
       for (int k = 0; k < 3; ++k) x[k] = static_cast<float>(pos[i][k] / mpu);
-      if (!was) {
+      if (!was || (filled != nullptr && (*filled)[i])) {
         // Filled by us: residual 0 = "interpolated" in the C3D convention, no cameras.
         p.residual[i] = 0.0f;
         p.cameras[i] = 0;

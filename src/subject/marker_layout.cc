@@ -106,6 +106,10 @@ MarkerMatch match_markers(const MarkerLayout& layout, const std::vector<std::str
 }
 
 MarkerMatch match_markers(const MarkerLayout& layout, const MarkerTake& take, const MatchOptions& options) {
+  // A take whose label list and sample columns disagree would map markers to columns that do not exist.
+  if (take.labels.size() != static_cast<std::size_t>(take.num_markers())) {
+    throw Error(fmt::format("the take has {} labels for {} markers", take.labels.size(), take.num_markers()));
+  }
   return match_markers(layout, take.labels, options);
 }
 

@@ -233,8 +233,10 @@ MarkerTake to_marker_take(const C3dFile& file, const TakeOptions& options = {}, 
 // the file (by the same rule as to_marker_take) are marked as filled: residual 0 (the spec's
 // "interpolated") and camera mask 0. Samples valid in both keep their residual and mask; those
 // invalid in the take become missing (residual -1, coordinates 0). Analog data, parameters and
-// events are untouched. After this the file writes as float storage.
-void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& options = {});
+// events are untouched. After this the file writes as float storage. `filled` (optional, frame-major,
+// one per sample) marks further samples as filled although the file had them (e.g. a repaired swap).
+void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& options = {},
+                    const std::vector<std::uint8_t>* filled = nullptr);
 
 // A new minimal valid C3D for a take: POINT group (USED, SCALE, RATE, DATA_START, FRAMES,
 // LABELS[2..], DESCRIPTIONS, UNITS; LONG_FRAMES and TRIAL ACTUAL_START/END_FIELD beyond 65535

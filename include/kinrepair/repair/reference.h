@@ -1,0 +1,110 @@
+// Kinematic references: the robust skeleton solve Ŷ that the repair compares the ordinary solve with
+// and rebuilds markers from (algorithms.md §1: Ŷ = robust(X), X̂ = LBS(Ŷ, Z)).
+//
+// A reference returns global joint transforms per frame; markers are rebuilt from them by the
+// subject's skinning. The first implementation is a robust optimisation solve (RobustSolveReference);
+// the neural solver of Holden 2018 is the second (its own issue) and plugs in through the same class.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "kinrepair/core/marker_take.h"
+#include "kinrepair/skeleton/skeleton.h"
+#include "kinrepair/skeleton/transform.h"
+#include "kinrepair/solve/solver.h"
+#include "kinrepair/subject/marker_layout.h"
+#include "kinrepair/subject/subject.h"
+
+namespace kinrepair {
+
+// Global joint transforms (skeleton space, skeleton units) per frame, frame-major.
+struct JointTrajectory {
+  int num_frames = 0;
+  int num_joints = 0;
+  std::vector<RigidTransform> globals;  // num_frames * num_joints
+
+  const RigidTransform* frame(int f) const { return globals.data() + static_cast<std::size_t>(f) * num_joints; }
+  RigidTransform* frame(int f) { return globals.data() + static_cast<std::size_t>(f) * num_joints; }
+};
+
+// FK of every frame of a motion (Error when the motion does not fit the skeleton).
+JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion);
+
+// Markers rebuilt from a trajectory (X̂ = LBS(Ŷ, Z)) as a take with the layout's labels, every sample
+// valid, lab metres.
+MarkerTake rebuild_markers(const Subject& subject, const JointTrajectory& trajectory, double rate);
+
+// Per pair of layout markers, the range of distances (metres) the subject's skinned markers take over
+// a set of poses: what a plausible observation may show (Holden 2018's run-time outlier test).
+struct MarkerDistanceRanges {
+  int num_markers = 0;
+  std::vector<float> lo, hi;  // num_markers^2, symmetric; lo > hi for pairs never seen together
+
+  // From the skinned markers of every frame of `trajectory` (e.g. the ordinary solve of the take:
+  // where a swap pulls it, the skinned markers still keep the skeleton's own distances).
+  static MarkerDistanceRanges from_trajectory(const Subject& subject, const JointTrajectory& trajectory);
+};
+
+// Run-time outlier removal: in each frame, while some valid marker pair has a distance outside its
+// range widened by margin_fraction of the range plus margin_m, the marker with the most violations
+// (largest total excess on ties) is marked invalid. `valid` (frame-major, one per layout marker, over
+// `observed` in layout order) is updated in place; returns the number of samples removed.
+struct OutlierOptions {
+  double margin_fraction = 0.10;
+  double margin_m = 0.03;
+};
+int remove_outlier_markers(const MarkerDistanceRanges& ranges, const std::vector<Eigen::Vector3d>& observed,
+                           std::vector<std::uint8_t>& valid, int num_frames, const OutlierOptions& options = {},
+                           int num_threads = 0);
+
+class KinematicReference {
+ public:
+  virtual ~KinematicReference() = default;
+  virtual std::string name() const = 0;
+  // Robust joint transforms for every frame of `take` (layout marker k in column match.take_column[k],
+  // -1 when absent). `ordinary` is the ordinary solve of the same take when the caller has one (a
+  // reference may use it, e.g. for distance ranges), else null. Also reports which observed samples it
+  // rejected as outliers (frame-major, per layout marker; may be left empty).
+  virtual JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                                const JointTrajectory* ordinary, int num_threads,
+                                std::vector<std::uint8_t>* rejected = nullptr) const = 0;
+};
+
+struct RobustSolveOptions {
+  OutlierOptions outliers;
+  // The solve of the cleaned markers: Cauchy loss (a marker 5 cm off weighs half: calibrated subjects
+  // fit real takes to 1-3 cm RMS, so a smaller scale discards good markers; measured in docs/repair.md)
+  // and a pull toward the previous frame's pose, so what outlier removal left cannot drag it far.
+  SolveOptions solve = [] {
+    SolveOptions o;
+    o.loss = RobustLoss::kCauchy;
+    o.loss_scale = 0.05;
+    o.smoothness_weight = 1e-4;
+    return o;
+  }();
+  // Zero-phase temporal filter of the channels afterwards: Savitzky-Golay (quadratic) over this many
+  // frames (odd; 1 or 0 = none). Rotation channels are unwrapped first.
+  int smoothing_window = 7;
+};
+
+// The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved
+// here with default options when the caller passes none), then the robust solve, then the filter.
+class RobustSolveReference : public KinematicReference {
+ public:
+  explicit RobustSolveReference(RobustSolveOptions options = {}) : options_(std::move(options)) {}
+  std::string name() const override { return "robust-solve"; }
+  JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                        const JointTrajectory* ordinary, int num_threads,
+                        std::vector<std::uint8_t>* rejected = nullptr) const override;
+
+ private:
+  RobustSolveOptions options_;
+};
+
+// Savitzky-Golay smoothing (quadratic, `window` frames, odd) of every channel of a motion in place;
+// channels flagged in `is_angle` are unwrapped (2 pi jumps removed) before and wrapped back after.
+// Ends use the nearest full window's fit. window <= 1 or fewer frames than the window: unchanged.
+void smooth_motion(Motion& motion, const std::vector<std::uint8_t>& is_angle, int window);
+
+}  // namespace kinrepair

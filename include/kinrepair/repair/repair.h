@@ -1,0 +1,125 @@
+// The repair: detect incorrect marker paths against a robust kinematic reference and fill them from
+// the markers rebuilt from that reference (Perepichka et al. 2019; algorithms.md §1-3, docs/repair.md).
+//
+//   X  raw markers -> Y  ordinary solve of X (or the user's own solve)
+//                  -> Ŷ  robust reference of X (reference.h), X̂ = LBS(Ŷ, Z)
+//   detect: per frame and joint, |p̂ - p| >= joint_position_threshold or angle(R̂ Rᵀ) >=
+//           joint_rotation_threshold marks the markers attached to that joint; missing markers and
+//           markers far from X̂ are marked too; runs of marked frames are the intervals
+//   fill:   X̄ = X̂ - P in each interval, P the Hermite blend (cubic or quintic) of the offsets
+//           X̂ - X and their velocities at the interval's borders, so X̄ meets X at both ends
+//   final:  Ȳ = ordinary solve of X̄.
+#pragma once
+
+#include <cstdint>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include <nlohmann/json.hpp>
+
+#include "kinrepair/core/marker_take.h"
+#include "kinrepair/repair/reference.h"
+#include "kinrepair/solve/solver.h"
+#include "kinrepair/subject/subject.h"
+
+namespace kinrepair {
+
+// Why a marker-interval was repaired, in priority order (an interval with several reasons gets the
+// first that applies to any of its frames).
+enum class IntervalReason : std::uint8_t {
+  kMissing,            // the marker was not observed (occlusion)
+  kFarFromReference,   // the observed marker is far from where the reference puts it (swap, spike)
+  kJointDisagreement,  // a joint it rides on differs between the ordinary and the robust solve
+};
+const char* interval_reason_name(IntervalReason r);  // "missing", "far-from-reference", "joint-disagreement"
+
+enum class BlendKind : std::uint8_t {
+  kCubic,    // Algorithm 2: Hermite through position and velocity offsets
+  kQuintic,  // "degree 5": also matches zero acceleration offsets at the borders
+  kNone,     // no blend: X̂ as is (the "reference-only" row of the evaluation)
+};
+const char* blend_name(BlendKind b);  // "kinematic-cubic", "kinematic-quintic", "reference"
+
+struct DetectOptions {
+  double joint_position_threshold_m = 0.10;  // Algorithm 1's 10 cm
+  double joint_rotation_threshold_deg = 30.0;  // and 30 degrees
+  // A valid observed marker is marked when |X - X̂| >= max(marker_distance_threshold_m,
+  // marker_distance_factor * that marker's median |X - X̂| over the take): the reference sits a
+  // marker-specific distance off the true path (calibration), so the bar scales with it.
+  double marker_distance_threshold_m = 0.05;
+  double marker_distance_factor = 3.0;
+  bool mark_outliers = true;  // samples the reference rejected as outliers are marked too
+};
+
+
+struct IntervalFillOptions {
+  BlendKind blend = BlendKind::kCubic;
+  int padding_frames = 2;        // each interval grows by this many frames on both sides
+  int merge_gap_frames = 4;      // intervals of one marker at most this many good frames apart merge
+  int search_window = 4;         // border frames are searched up to this many frames further out
+  double max_velocity_offset_m_per_s = 0.5;  // Δ_max: clamp of each velocity offset component
+};
+
+struct RepairOptions {
+  DetectOptions detect;
+  IntervalFillOptions fill;
+  SolveOptions ordinary_solve;  // Y and the final solve Ȳ (defaults: a plain least-squares solve)
+  RobustSolveOptions robust;    // the default reference
+  bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
+  int num_threads = 0;          // 0: all hardware threads
+};
+
+struct RepairInterval {
+  int marker = 0;  // take column
+  int first = 0;   // frame indices, inclusive
+  int last = 0;
+  IntervalReason reason = IntervalReason::kMissing;
+  int frames_missing = 0;  // frames of the interval where the input had no sample
+  std::string fill;        // blend_name of the fill used
+};
+
+struct RepairTimings {
+  double ordinary_solve = 0, reference = 0, rebuild = 0, detect = 0, fill = 0, final_solve = 0, total = 0;
+};
+
+struct RepairResult {
+  MarkerTake repaired;                  // same shape as the input; layout markers complete
+  std::vector<std::uint8_t> changed;    // frame-major per take sample: 1 where the repair wrote it
+  std::vector<RepairInterval> intervals;
+  SolveSummary input_solve;             // ordinary solve of the input (Y)
+  std::optional<SolveResult> final;     // Ȳ, when RepairOptions::final_solve
+  RepairTimings seconds;
+  std::string reference_name;           // KinematicReference::name() of the reference used
+  int untouched_markers = 0;            // take markers outside the subject's layout (left as they are)
+  std::vector<std::string> missing_layout_markers;  // layout labels the take lacks
+};
+
+// Intervals of marked frames per take column (layout markers only). `bad` is frame-major per layout
+// marker; `observed_valid` per layout marker too (1 where the input had a sample). Padding and merging
+// per options; reasons per frame in `reason` (same layout, IntervalReason values).
+std::vector<RepairInterval> make_intervals(const std::vector<std::uint8_t>& bad,
+                                           const std::vector<std::uint8_t>& reason,
+                                           const std::vector<std::uint8_t>& observed_valid, int num_frames,
+                                           const std::vector<int>& take_column, const IntervalFillOptions& options);
+
+// Fills one interval of marker `column` of `out` (initially a copy of the input X) from `rebuilt`
+// (X̂ of that marker, one per frame) with the blend; updates interval.first/last when the border search
+// moves them. `input` is X (its validity decides which border frames exist). rate in frames/s.
+void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& rebuilt, int column,
+                   const std::vector<std::uint8_t>& bad_column, RepairInterval& interval,
+                   const IntervalFillOptions& options, double rate, MarkerTake& out);
+
+// The whole method (file comment). `user_solve`: the caller's own ordinary solve Y (a motion of the
+// subject's skeleton, one frame per take frame) instead of solving X. `reference`: null = the robust
+// solve with options.robust. Throws kinrepair::Error for labels that match none of the layout, a
+// user solve of the wrong size, invalid options.
+RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options = {},
+                         const KinematicReference* reference = nullptr, const Motion* user_solve = nullptr);
+
+// The report JSON ("kinrepair-repair-report", version 1; docs/repair.md): intervals (marker label,
+// first, last, reason, fill) and summary figures.
+nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& input, const RepairOptions& options,
+                                  const std::string& input_path, const std::string& output_path);
+
+}  // namespace kinrepair

@@ -1,0 +1,268 @@
+// The robust-solve kinematic reference (see repair/reference.h).
+#include "kinrepair/repair/reference.h"
+
+#include <algorithm>
+#include <atomic>
+#include <cmath>
+#include <numbers>
+#include <thread>
+
+#include <Eigen/Cholesky>
+#include <tbb/blocked_range.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include <fmt/format.h>
+
+#include "kinrepair/core/error.h"
+#include "kinrepair/skeleton/forward_kinematics.h"
+#include "kinrepair/subject/skinning.h"
+
+namespace kinrepair {
+namespace {
+
+int resolve_threads(int n) {
+  return n > 0 ? n : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+// Runs body(first, last) over [0, n) in fixed blocks on `threads` threads. The result of each frame
+// depends only on that frame, so the split does not change it.
+template <typename Body>
+void parallel_frames(int n, int threads, Body&& body) {
+  tbb::task_arena arena(resolve_threads(threads));
+  arena.execute([&] {
+    tbb::parallel_for(tbb::blocked_range<int>(0, n, 256),
+                      [&](const tbb::blocked_range<int>& r) { body(r.begin(), r.end()); });
+  });
+}
+
+}  // namespace
+
+JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion) {
+  JointTrajectory t;
+  t.num_frames = motion.num_frames;
+  t.num_joints = skeleton.num_joints();
+  t.globals = forward_kinematics(skeleton, motion);
+  return t;
+}
+
+MarkerTake rebuild_markers(const Subject& subject, const JointTrajectory& trajectory, double rate) {
+  const int m = subject.layout.num_markers();
+  MarkerTake out(trajectory.num_frames, m);
+  for (int k = 0; k < m; ++k) out.labels[k] = subject.layout.markers[static_cast<std::size_t>(k)].label;
+  out.rate = rate;
+  for (int f = 0; f < trajectory.num_frames; ++f) {
+    skin_markers(subject, trajectory.frame(f), &out.position(f, 0));
+  }
+  std::fill(out.valid_mask().begin(), out.valid_mask().end(), std::uint8_t{1});
+  return out;
+}
+
+MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subject,
+                                                           const JointTrajectory& trajectory) {
+  const int m = subject.layout.num_markers();
+  MarkerDistanceRanges r;
+  r.num_markers = m;
+  r.lo.assign(static_cast<std::size_t>(m) * m, std::numeric_limits<float>::infinity());
+  r.hi.assign(static_cast<std::size_t>(m) * m, -std::numeric_limits<float>::infinity());
+  std::vector<Eigen::Vector3d> x(static_cast<std::size_t>(m));
+  for (int f = 0; f < trajectory.num_frames; ++f) {
+    skin_markers(subject, trajectory.frame(f), x.data());
+    for (int a = 0; a < m; ++a) {
+      for (int b = a + 1; b < m; ++b) {
+        const float d = static_cast<float>((x[a] - x[b]).norm());
+        const std::size_t i = static_cast<std::size_t>(a) * m + b;
+        r.lo[i] = std::min(r.lo[i], d);
+        r.hi[i] = std::max(r.hi[i], d);
+      }
+    }
+  }
+  for (int a = 0; a < m; ++a) {
+    for (int b = a + 1; b < m; ++b) {
+      r.lo[static_cast<std::size_t>(b) * m + a] = r.lo[static_cast<std::size_t>(a) * m + b];
+      r.hi[static_cast<std::size_t>(b) * m + a] = r.hi[static_cast<std::size_t>(a) * m + b];
+    }
+  }
+  return r;
+}
+
+int remove_outlier_markers(const MarkerDistanceRanges& ranges, const std::vector<Eigen::Vector3d>& observed,
+                           std::vector<std::uint8_t>& valid, int num_frames, const OutlierOptions& options,
+                           int num_threads) {
+  const int m = ranges.num_markers;
+  if (observed.size() != static_cast<std::size_t>(num_frames) * m || valid.size() != observed.size()) {
+    throw Error("remove_outlier_markers: observed/valid sizes do not match frames x markers");
+  }
+  // Widened bounds, once.
+  std::vector<float> lo(ranges.lo.size()), hi(ranges.hi.size());
+  for (std::size_t i = 0; i < lo.size(); ++i) {
+    if (!(ranges.lo[i] <= ranges.hi[i])) {  // never seen together: no constraint
+      lo[i] = -1.0f;
+      hi[i] = std::numeric_limits<float>::infinity();
+      continue;
+    }
+    const float margin = static_cast<float>(options.margin_fraction) * (ranges.hi[i] - ranges.lo[i]) +
+                         static_cast<float>(options.margin_m);
+    lo[i] = ranges.lo[i] - margin;
+    hi[i] = ranges.hi[i] + margin;
+  }
+  std::atomic<int> removed{0};
+  parallel_frames(num_frames, num_threads, [&](int first, int last) {
+    std::vector<int> count(static_cast<std::size_t>(m));
+    std::vector<float> excess(static_cast<std::size_t>(m));
+    std::vector<float> dist(static_cast<std::size_t>(m) * m);
+    int local_removed = 0;
+    for (int f = first; f < last; ++f) {
+      const Eigen::Vector3d* x = observed.data() + static_cast<std::size_t>(f) * m;
+      std::uint8_t* v = valid.data() + static_cast<std::size_t>(f) * m;
+      for (int a = 0; a < m; ++a) {
+        if (!v[a]) continue;
+        for (int b = a + 1; b < m; ++b) {
+          if (v[b]) dist[static_cast<std::size_t>(a) * m + b] = static_cast<float>((x[a] - x[b]).norm());
+        }
+      }
+      for (;;) {
+        std::fill(count.begin(), count.end(), 0);
+        std::fill(excess.begin(), excess.end(), 0.0f);
+        bool any = false;
+        for (int a = 0; a < m; ++a) {
+          if (!v[a]) continue;
+          for (int b = a + 1; b < m; ++b) {
+            if (!v[b]) continue;
+            const std::size_t i = static_cast<std::size_t>(a) * m + b;
+            const float d = dist[i];
+            const float e = d < lo[i] ? lo[i] - d : (d > hi[i] ? d - hi[i] : 0.0f);
+            if (e > 0.0f) {
+              ++count[a];
+              ++count[b];
+              excess[a] += e;
+              excess[b] += e;
+              any = true;
+            }
+          }
+        }
+        if (!any) break;
+        int worst = -1;
+        for (int a = 0; a < m; ++a) {
+          if (count[a] == 0) continue;
+          if (worst < 0 || count[a] > count[worst] || (count[a] == count[worst] && excess[a] > excess[worst])) {
+            worst = a;
+          }
+        }
+        v[worst] = 0;
+        ++local_removed;
+      }
+    }
+    removed += local_removed;
+  });
+  return removed.load();
+}
+
+void smooth_motion(Motion& motion, const std::vector<std::uint8_t>& is_angle, int window) {
+  if (window <= 1 || motion.num_frames < window) return;
+  if (window % 2 == 0) throw Error(fmt::format("smoothing window must be odd, got {}", window));
+  if (is_angle.size() != static_cast<std::size_t>(motion.num_channels)) {
+    throw Error("smooth_motion: is_angle must have one entry per channel");
+  }
+  const int n = motion.num_frames;
+  const int h = window / 2;
+  // Quadratic least-squares fit over [-h, h] evaluated at offset s: weights w_s(i) (Savitzky-Golay).
+  // Rows for s = -h..h (ends evaluate the first / last full window's fit away from its centre).
+  Eigen::MatrixXd a(window, 3);
+  for (int i = 0; i < window; ++i) {
+    const double t = i - h;
+    a(i, 0) = 1.0;
+    a(i, 1) = t;
+    a(i, 2) = t * t;
+  }
+  const Eigen::MatrixXd pinv = (a.transpose() * a).ldlt().solve(a.transpose());  // 3 x window
+  Eigen::MatrixXd weights(window, window);                                      // row s+h: weights at s
+  for (int s = -h; s <= h; ++s) {
+    Eigen::RowVector3d basis(1.0, s, static_cast<double>(s) * s);
+    weights.row(s + h) = basis * pinv;
+  }
+  std::vector<double> x(static_cast<std::size_t>(n)), y(static_cast<std::size_t>(n));
+  for (int c = 0; c < motion.num_channels; ++c) {
+    for (int f = 0; f < n; ++f) x[f] = motion.at(f, c);
+    if (is_angle[c]) {
+      for (int f = 1; f < n; ++f) {
+        const double d = x[f] - x[f - 1];
+        x[f] -= 2.0 * std::numbers::pi * std::round(d / (2.0 * std::numbers::pi));
+      }
+    }
+    for (int f = 0; f < n; ++f) {
+      const int centre = std::clamp(f, h, n - 1 - h);
+      const int s = f - centre;
+      double acc = 0.0;
+      for (int i = 0; i < window; ++i) acc += weights(s + h, i) * x[centre - h + i];
+      y[f] = acc;
+    }
+    for (int f = 0; f < n; ++f) {
+      double v = y[f];
+      if (is_angle[c]) {
+        // Back near the original value's branch, so that limits and wrapped readers see the same angle.
+        const double orig = motion.at(f, c);
+        v -= 2.0 * std::numbers::pi * std::round((v - orig) / (2.0 * std::numbers::pi));
+      }
+      motion.at(f, c) = v;
+    }
+  }
+}
+
+JointTrajectory RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                                            const JointTrajectory* ordinary, int num_threads,
+                                            std::vector<std::uint8_t>* rejected) const {
+  const int n = take.num_frames();
+  const int m = subject.layout.num_markers();
+  if (match.take_column.size() != static_cast<std::size_t>(m)) {
+    throw Error("robust reference: the marker match does not fit the subject's layout");
+  }
+  JointTrajectory own_ordinary;
+  if (ordinary == nullptr) {
+    SolveOptions plain;
+    plain.num_threads = num_threads;
+    plain.allow_missing_markers = true;
+    own_ordinary = joint_trajectory(subject.skeleton, solve_take(subject, take, plain).motion);
+    ordinary = &own_ordinary;
+  }
+  if (ordinary->num_frames != n || ordinary->num_joints != subject.skeleton.num_joints()) {
+    throw Error("robust reference: the ordinary solve does not match the take's frames or the skeleton");
+  }
+  const MarkerDistanceRanges ranges = MarkerDistanceRanges::from_trajectory(subject, *ordinary);
+
+  // Observed markers in layout order.
+  std::vector<Eigen::Vector3d> observed(static_cast<std::size_t>(n) * m, Eigen::Vector3d::Zero());
+  std::vector<std::uint8_t> valid(static_cast<std::size_t>(n) * m, 0);
+  for (int f = 0; f < n; ++f) {
+    for (int k = 0; k < m; ++k) {
+      const int col = match.take_column[k];
+      if (col < 0 || !take.valid(f, col)) continue;
+      observed[static_cast<std::size_t>(f) * m + k] = take.position(f, col);
+      valid[static_cast<std::size_t>(f) * m + k] = 1;
+    }
+  }
+  const std::vector<std::uint8_t> valid_before = valid;
+  remove_outlier_markers(ranges, observed, valid, n, options_.outliers, num_threads);
+  if (rejected != nullptr) {
+    rejected->assign(valid.size(), 0);
+    for (std::size_t i = 0; i < valid.size(); ++i) (*rejected)[i] = valid_before[i] && !valid[i];
+  }
+
+  // The cleaned take in layout order (so the solve's match is the identity).
+  MarkerTake cleaned(n, m);
+  cleaned.rate = take.rate;
+  for (int k = 0; k < m; ++k) cleaned.labels[k] = subject.layout.markers[static_cast<std::size_t>(k)].label;
+  cleaned.positions() = std::move(observed);
+  cleaned.valid_mask() = std::move(valid);
+
+  SolveOptions so = options_.solve;
+  so.num_threads = num_threads;
+  so.allow_missing_markers = true;
+  SolveResult robust = solve_take(subject, cleaned, so);
+  std::vector<std::uint8_t> is_angle(static_cast<std::size_t>(subject.skeleton.num_channels()));
+  for (int c = 0; c < subject.skeleton.num_channels(); ++c) is_angle[c] = is_rotation(subject.skeleton.channel_dof(c));
+  smooth_motion(robust.motion, is_angle, options_.smoothing_window);
+  return joint_trajectory(subject.skeleton, robust.motion);
+}
+
+}  // namespace kinrepair

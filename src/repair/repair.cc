@@ -1,0 +1,397 @@
+// The repair pipeline (see repair/repair.h and docs/repair.md).
+#include "kinrepair/repair/repair.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+
+#include <fmt/format.h>
+
+#include "kinrepair/core/error.h"
+#include "kinrepair/subject/skinning.h"
+
+namespace kinrepair {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double since(Clock::time_point t0) { return std::chrono::duration<double>(Clock::now() - t0).count(); }
+
+double rotation_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  const double c = std::clamp(((a * b.transpose()).trace() - 1.0) * 0.5, -1.0, 1.0);
+  return std::acos(c);
+}
+
+// Hermite blend of border offsets over t in [0, T] (frames). p0/v0 at 0, p1/v1 at T; v per frame.
+Eigen::Vector3d hermite(BlendKind kind, double t, double span, const Eigen::Vector3d& p0, const Eigen::Vector3d& v0,
+                        const Eigen::Vector3d& p1, const Eigen::Vector3d& v1) {
+  const double u = t / span;
+  const double u2 = u * u, u3 = u2 * u;
+  if (kind == BlendKind::kQuintic) {
+    const double u4 = u3 * u, u5 = u4 * u;
+    const double h0 = 1 - 10 * u3 + 15 * u4 - 6 * u5;
+    const double h1 = u - 6 * u3 + 8 * u4 - 3 * u5;
+    const double h4 = -4 * u3 + 7 * u4 - 3 * u5;
+    const double h5 = 10 * u3 - 15 * u4 + 6 * u5;
+    return h0 * p0 + h1 * span * v0 + h4 * span * v1 + h5 * p1;
+  }
+  const double h00 = 2 * u3 - 3 * u2 + 1;
+  const double h10 = u3 - 2 * u2 + u;
+  const double h01 = -2 * u3 + 3 * u2;
+  const double h11 = u3 - u2;
+  return h00 * p0 + h10 * span * v0 + h01 * p1 + h11 * span * v1;
+}
+
+}  // namespace
+
+const char* interval_reason_name(IntervalReason r) {
+  switch (r) {
+    case IntervalReason::kMissing: return "missing";
+    case IntervalReason::kFarFromReference: return "far-from-reference";
+    case IntervalReason::kJointDisagreement: return "joint-disagreement";
+  }
+  return "?";
+}
+
+const char* blend_name(BlendKind b) {
+  switch (b) {
+    case BlendKind::kCubic: return "kinematic-cubic";
+    case BlendKind::kQuintic: return "kinematic-quintic";
+    case BlendKind::kNone: return "reference";
+  }
+  return "?";
+}
+
+std::vector<RepairInterval> make_intervals(const std::vector<std::uint8_t>& bad,
+                                           const std::vector<std::uint8_t>& reason,
+                                           const std::vector<std::uint8_t>& observed_valid, int num_frames,
+                                           const std::vector<int>& take_column, const IntervalFillOptions& options) {
+  const int m = static_cast<int>(take_column.size());
+  const int n = num_frames;
+  std::vector<RepairInterval> out;
+  auto at = [m](int f, int k) { return static_cast<std::size_t>(f) * m + k; };
+  for (int k = 0; k < m; ++k) {
+    if (take_column[k] < 0) continue;
+    std::vector<RepairInterval> runs;
+    for (int f = 0; f < n;) {
+      if (!bad[at(f, k)]) {
+        ++f;
+        continue;
+      }
+      int e = f;
+      while (e + 1 < n && bad[at(e + 1, k)]) ++e;
+      RepairInterval r;
+      r.marker = take_column[k];
+      r.first = std::max(0, f - options.padding_frames);
+      r.last = std::min(n - 1, e + options.padding_frames);
+      if (!runs.empty() && r.first - runs.back().last - 1 <= options.merge_gap_frames) {
+        runs.back().last = r.last;
+      } else {
+        runs.push_back(r);
+      }
+      f = e + 1;
+    }
+    for (auto& r : runs) {
+      std::uint8_t best = 255;
+      int missing = 0;
+      for (int f = r.first; f <= r.last; ++f) {
+        if (bad[at(f, k)]) best = std::min(best, reason[at(f, k)]);
+        if (!observed_valid[at(f, k)]) ++missing;
+      }
+      r.reason = static_cast<IntervalReason>(best == 255 ? 0 : best);
+      r.frames_missing = missing;
+      out.push_back(r);
+    }
+  }
+  std::sort(out.begin(), out.end(), [](const RepairInterval& a, const RepairInterval& b) {
+    return a.marker != b.marker ? a.marker < b.marker : a.first < b.first;
+  });
+  return out;
+}
+
+void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& rebuilt, int column,
+                   const std::vector<std::uint8_t>& bad_column, RepairInterval& interval,
+                   const IntervalFillOptions& options, double rate, MarkerTake& out) {
+  const int n = input.num_frames();
+  // A frame that can serve as a border: observed and not marked.
+  auto good = [&](int f) { return f >= 0 && f < n && input.valid(f, column) && !bad_column[f]; };
+  auto offset = [&](int f) -> Eigen::Vector3d { return rebuilt[f] - input.position(f, column); };
+
+  // Border search: among the good frames up to search_window further out, the one where X and X̂ move
+  // most alike (smallest velocity offset); the nearest on ties.
+  auto velocity_mismatch = [&](int f, int dir) {
+    const int g = f - dir;  // the neighbour further out
+    if (!good(g)) return 1e9;
+    return (offset(f) - offset(g)).norm();
+  };
+  int b0 = interval.first - 1, b1 = interval.last + 1;
+  if (options.blend != BlendKind::kNone && options.search_window > 0) {
+    if (good(b0)) {
+      double best = velocity_mismatch(b0, 1);
+      for (int f = b0 - 1; f >= interval.first - 1 - options.search_window && good(f); --f) {
+        const double v = velocity_mismatch(f, 1);
+        if (v < best) best = v, b0 = f;
+      }
+    }
+    if (good(b1)) {
+      double best = velocity_mismatch(b1, -1);
+      for (int f = b1 + 1; f <= interval.last + 1 + options.search_window && good(f); ++f) {
+        const double v = velocity_mismatch(f, -1);
+        if (v < best) best = v, b1 = f;
+      }
+    }
+  }
+  const bool has_start = good(b0), has_end = good(b1);
+  if (has_start) interval.first = b0 + 1;
+  if (has_end) interval.last = b1 - 1;
+
+  if (options.blend == BlendKind::kNone) {
+    for (int f = interval.first; f <= interval.last; ++f) out.set(f, column, rebuilt[f]);
+    return;
+  }
+  const double vmax = rate > 0 ? options.max_velocity_offset_m_per_s / rate : options.max_velocity_offset_m_per_s;
+  auto clamp_velocity = [vmax](Eigen::Vector3d v) { return v.cwiseMax(-vmax).cwiseMin(vmax); };
+  // Velocity offset at a border: central difference over two frames outward (Algorithm 2), one frame
+  // when only that exists, 0 when none.
+  auto border_velocity = [&](int f, int dir) -> Eigen::Vector3d {  // dir: -1 start border, +1 end border
+    if (good(f + 2 * dir) && good(f + dir)) return clamp_velocity(0.5 * dir * (offset(f + 2 * dir) - offset(f)));
+    if (good(f + dir)) return clamp_velocity(dir * (offset(f + dir) - offset(f)));
+    return Eigen::Vector3d::Zero();
+  };
+  if (!has_start && !has_end) {
+    for (int f = interval.first; f <= interval.last; ++f) out.set(f, column, rebuilt[f]);
+    return;
+  }
+  if (!has_start || !has_end) {  // at a clip end: the one border's offset, held
+    const Eigen::Vector3d p = offset(has_start ? b0 : b1);
+    for (int f = interval.first; f <= interval.last; ++f) out.set(f, column, rebuilt[f] - p);
+    return;
+  }
+  const Eigen::Vector3d p0 = offset(b0), p1 = offset(b1);
+  const Eigen::Vector3d v0 = border_velocity(b0, -1), v1 = border_velocity(b1, +1);
+  const double span = b1 - b0;
+  for (int f = interval.first; f <= interval.last; ++f) {
+    out.set(f, column, rebuilt[f] - hermite(options.blend, f - b0, span, p0, v0, p1, v1));
+  }
+}
+
+RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options,
+                         const KinematicReference* reference, const Motion* user_solve) {
+  const auto t_start = Clock::now();
+  subject.validate();
+  options.ordinary_solve.validate();
+  if (options.fill.padding_frames < 0 || options.fill.merge_gap_frames < 0 || options.fill.search_window < 0 ||
+      !(options.fill.max_velocity_offset_m_per_s >= 0)) {
+    throw Error("repair: padding, merge gap, search window and velocity clamp must be >= 0");
+  }
+  const int n = take.num_frames();
+  const int m = subject.layout.num_markers();
+  const Skeleton& skeleton = subject.skeleton;
+  const int j = skeleton.num_joints();
+
+  MatchOptions mo;
+  mo.allow_missing = true;
+  const MarkerMatch match = match_markers(subject.layout, take, mo);
+  if (static_cast<int>(match.missing.size()) == m) {
+    throw Error(fmt::format("repair: none of the subject's {} markers is in the take ({})", m,
+                            match.describe(subject.layout, take.labels)));
+  }
+  RepairResult result;
+  result.untouched_markers = static_cast<int>(match.extra.size());
+  for (int k : match.missing) result.missing_layout_markers.push_back(subject.layout.markers[k].label);
+
+  // Y: the ordinary solve.
+  auto t0 = Clock::now();
+  SolveOptions plain = options.ordinary_solve;
+  plain.num_threads = options.num_threads;
+  plain.allow_missing_markers = true;
+  JointTrajectory ordinary;
+  {
+    SolveResult y = solve_take(subject, take, plain);
+    result.input_solve = y.summary;
+    if (user_solve != nullptr) {
+      if (user_solve->num_frames != n || user_solve->num_channels != skeleton.num_channels()) {
+        throw Error(fmt::format("repair: the given solve has {} frames x {} channels, the take and subject need "
+                                "{} x {}",
+                                user_solve->num_frames, user_solve->num_channels, n, skeleton.num_channels()));
+      }
+      ordinary = joint_trajectory(skeleton, *user_solve);
+    } else {
+      ordinary = joint_trajectory(skeleton, y.motion);
+    }
+  }
+  result.seconds.ordinary_solve = since(t0);
+
+  // Ŷ and X̂.
+  t0 = Clock::now();
+  const RobustSolveReference default_reference(options.robust);
+  if (reference == nullptr) reference = &default_reference;
+  result.reference_name = reference->name();
+  std::vector<std::uint8_t> rejected;
+  const JointTrajectory robust = reference->solve(subject, take, match, &ordinary, options.num_threads, &rejected);
+  if (robust.num_frames != n || robust.num_joints != j) throw Error("repair: the reference returned the wrong size");
+  result.seconds.reference = since(t0);
+  t0 = Clock::now();
+  std::vector<Eigen::Vector3d> rebuilt(static_cast<std::size_t>(n) * m);  // frame-major, layout order
+  for (int f = 0; f < n; ++f) skin_markers(subject, robust.frame(f), rebuilt.data() + static_cast<std::size_t>(f) * m);
+  result.seconds.rebuild = since(t0);
+
+  // Detection (Algorithm 1 + missing + far-from-reference).
+  t0 = Clock::now();
+  const DetectOptions& d = options.detect;
+  std::vector<std::uint8_t> joint_used(static_cast<std::size_t>(j), 0);
+  for (const auto& mk : subject.layout.markers)
+    for (const auto& a : mk.attachments) joint_used[a.joint] = 1;
+  const double pos_bar = d.joint_position_threshold_m / subject.lab.scale;  // skeleton units
+  const double rot_bar = d.joint_rotation_threshold_deg * std::numbers::pi / 180.0;
+  std::vector<std::uint8_t> joint_bad(static_cast<std::size_t>(n) * j, 0);
+  for (int f = 0; f < n; ++f) {
+    const RigidTransform* y = ordinary.frame(f);
+    const RigidTransform* yh = robust.frame(f);
+    for (int i = 0; i < j; ++i) {
+      if (!joint_used[i]) continue;
+      joint_bad[static_cast<std::size_t>(f) * j + i] =
+          (yh[i].translation - y[i].translation).norm() >= pos_bar || rotation_angle(yh[i].rotation, y[i].rotation) >= rot_bar;
+    }
+  }
+  std::vector<double> distance_bar(static_cast<std::size_t>(m), d.marker_distance_threshold_m);
+  {
+    std::vector<double> dist;
+    for (int k = 0; k < m; ++k) {
+      const int c = match.take_column[k];
+      if (c < 0) continue;
+      dist.clear();
+      for (int f = 0; f < n; ++f)
+        if (take.valid(f, c)) dist.push_back((take.position(f, c) - rebuilt[static_cast<std::size_t>(f) * m + k]).norm());
+      if (dist.empty()) continue;
+      auto mid = dist.begin() + static_cast<std::ptrdiff_t>(dist.size() / 2);
+      std::nth_element(dist.begin(), mid, dist.end());
+      distance_bar[k] = std::max(d.marker_distance_threshold_m, d.marker_distance_factor * *mid);
+    }
+  }
+  std::vector<std::uint8_t> bad(static_cast<std::size_t>(n) * m, 0), reason(bad.size(), 0), observed(bad.size(), 0);
+  for (int f = 0; f < n; ++f) {
+    for (int k = 0; k < m; ++k) {
+      const int c = match.take_column[k];
+      if (c < 0) continue;
+      const std::size_t i = static_cast<std::size_t>(f) * m + k;
+      observed[i] = take.valid(f, c);
+      if (!observed[i]) {
+        bad[i] = 1;
+        reason[i] = static_cast<std::uint8_t>(IntervalReason::kMissing);
+        continue;
+      }
+      if ((take.position(f, c) - rebuilt[i]).norm() >= distance_bar[k] || (d.mark_outliers && !rejected.empty() && rejected[i])) {
+        bad[i] = 1;
+        reason[i] = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
+        continue;
+      }
+      for (const auto& a : subject.layout.markers[k].attachments) {
+        if (joint_bad[static_cast<std::size_t>(f) * j + a.joint]) {
+          bad[i] = 1;
+          reason[i] = static_cast<std::uint8_t>(IntervalReason::kJointDisagreement);
+          break;
+        }
+      }
+    }
+  }
+  result.intervals = make_intervals(bad, reason, observed, n, match.take_column, options.fill);
+  result.seconds.detect = since(t0);
+
+  // Filling (Algorithm 2).
+  t0 = Clock::now();
+  result.repaired = take;
+  std::vector<int> layout_of_column(static_cast<std::size_t>(take.num_markers()), -1);
+  for (int k = 0; k < m; ++k)
+    if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;
+  std::vector<Eigen::Vector3d> rebuilt_column(static_cast<std::size_t>(n));
+  std::vector<std::uint8_t> bad_column(static_cast<std::size_t>(n));
+  int current = -1;
+  for (auto& iv : result.intervals) {
+    const int k = layout_of_column[iv.marker];
+    if (k != current) {
+      for (int f = 0; f < n; ++f) {
+        rebuilt_column[f] = rebuilt[static_cast<std::size_t>(f) * m + k];
+        bad_column[f] = bad[static_cast<std::size_t>(f) * m + k];
+      }
+      current = k;
+    }
+    fill_interval(take, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired);
+    iv.fill = blend_name(options.fill.blend);
+  }
+  result.changed.assign(static_cast<std::size_t>(n) * take.num_markers(), 0);
+  for (const auto& iv : result.intervals)
+    for (int f = iv.first; f <= iv.last; ++f) result.changed[static_cast<std::size_t>(f) * take.num_markers() + iv.marker] = 1;
+  result.seconds.fill = since(t0);
+
+  // Ȳ.
+  if (options.final_solve) {
+    t0 = Clock::now();
+    result.final = solve_take(subject, result.repaired, plain);
+    result.seconds.final_solve = since(t0);
+  }
+  result.seconds.total = since(t_start);
+  return result;
+}
+
+nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& input, const RepairOptions& options,
+                                  const std::string& input_path, const std::string& output_path) {
+  nlohmann::json j;
+  j["format"] = "kinrepair-repair-report";
+  j["version"] = 1;
+  j["input"] = input_path;
+  j["output"] = output_path;
+  j["frames"] = input.num_frames();
+  j["markers"] = input.num_markers();
+  j["rate"] = input.rate;
+  j["first_frame"] = input.first_frame;
+  nlohmann::json intervals = nlohmann::json::array();
+  std::size_t filled = 0, missing_filled = 0;
+  for (const auto& iv : result.intervals) {
+    intervals.push_back({{"marker", input.labels[iv.marker]},
+                         {"first", iv.first},
+                         {"last", iv.last},
+                         {"reason", interval_reason_name(iv.reason)},
+                         {"fill", iv.fill},
+                         {"frames_missing", iv.frames_missing}});
+    filled += static_cast<std::size_t>(iv.last - iv.first + 1);
+    missing_filled += static_cast<std::size_t>(iv.frames_missing);
+  }
+  j["intervals"] = std::move(intervals);
+  nlohmann::json per_reason = {{"missing", 0}, {"far-from-reference", 0}, {"joint-disagreement", 0}};
+  for (const auto& iv : result.intervals) per_reason[interval_reason_name(iv.reason)] = per_reason[interval_reason_name(iv.reason)].get<int>() + 1;
+  std::size_t missing_left = 0;
+  for (int f = 0; f < result.repaired.num_frames(); ++f)
+    for (int c = 0; c < result.repaired.num_markers(); ++c) missing_left += !result.repaired.valid(f, c);
+  nlohmann::json s;
+  s["intervals"] = result.intervals.size();
+  s["intervals_by_reason"] = per_reason;
+  s["filled_samples"] = filled;
+  s["filled_missing_samples"] = missing_filled;
+  s["missing_samples_left"] = missing_left;
+  s["untouched_markers"] = result.untouched_markers;
+  s["missing_layout_markers"] = result.missing_layout_markers;
+  s["input_solve_rms_mm"] = result.input_solve.marker_rms * 1000.0;
+  if (result.final) s["output_solve_rms_mm"] = result.final->summary.marker_rms * 1000.0;
+  s["seconds"] = {{"ordinary_solve", result.seconds.ordinary_solve}, {"reference", result.seconds.reference},
+                  {"rebuild", result.seconds.rebuild},               {"detect", result.seconds.detect},
+                  {"fill", result.seconds.fill},                     {"final_solve", result.seconds.final_solve},
+                  {"total", result.seconds.total}};
+  s["frames_per_second"] = result.seconds.total > 0 ? input.num_frames() / result.seconds.total : 0.0;
+  j["summary"] = std::move(s);
+  const auto& d = options.detect;
+  const auto& f = options.fill;
+  j["settings"] = {{"joint_position_threshold_m", d.joint_position_threshold_m},
+                   {"joint_rotation_threshold_deg", d.joint_rotation_threshold_deg},
+                   {"marker_distance_threshold_m", d.marker_distance_threshold_m},
+                   {"marker_distance_factor", d.marker_distance_factor},
+                   {"blend", blend_name(f.blend)},
+                   {"padding_frames", f.padding_frames},
+                   {"merge_gap_frames", f.merge_gap_frames},
+                   {"search_window", f.search_window},
+                   {"max_velocity_offset_m_per_s", f.max_velocity_offset_m_per_s},
+                   {"reference", result.reference_name}};
+  return j;
+}
+
+}  // namespace kinrepair

@@ -1,0 +1,342 @@
+// The repair pipeline: interval filling (known answers), detection bookkeeping, outlier removal,
+// smoothing, and the whole method on a synthetic take with known truth and on real takes.
+#include <cmath>
+#include <numbers>
+
+#include <gtest/gtest.h>
+
+#include "kinrepair/calibrate/template.h"
+#include "kinrepair/io/c3d.h"
+#include "kinrepair/repair/reference.h"
+#include "kinrepair/repair/repair.h"
+#include "kinrepair/repair/repair_methods.h"
+#include "kinrepair/subject/skinning.h"
+#include "test_support.h"
+
+namespace kinrepair {
+namespace {
+
+// One marker moving on a smooth curve; frames [first, last] invalid; X̂ = X + offset(t).
+struct OneMarker {
+  MarkerTake x;
+  std::vector<Eigen::Vector3d> truth, rebuilt;
+  std::vector<std::uint8_t> bad;
+};
+
+OneMarker one_marker(int n, int first, int last, const std::function<Eigen::Vector3d(int)>& offset) {
+  OneMarker o;
+  o.x.resize(n, 1);
+  o.x.labels = {"M"};
+  o.x.rate = 100.0;
+  o.bad.assign(static_cast<std::size_t>(n), 0);
+  for (int f = 0; f < n; ++f) {
+    const double t = f / 100.0;
+    const Eigen::Vector3d p(std::sin(t), 0.3 * t * t, 1.0 + 0.1 * std::cos(3 * t));
+    o.truth.push_back(p);
+    o.rebuilt.push_back(p + offset(f));
+    if (f >= first && f <= last) {
+      o.bad[f] = 1;
+    } else {
+      o.x.set(f, 0, p);
+    }
+  }
+  return o;
+}
+
+RepairInterval interval(int first, int last) {
+  RepairInterval r;
+  r.marker = 0;
+  r.first = first;
+  r.last = last;
+  return r;
+}
+
+double max_error(const MarkerTake& out, const std::vector<Eigen::Vector3d>& truth, int first, int last) {
+  double e = 0;
+  for (int f = first; f <= last; ++f) e = std::max(e, (out.position(f, 0) - truth[f]).norm());
+  return e;
+}
+
+TEST(RepairFill, ConstantOffsetIsRemovedExactlyByEveryBlend) {
+  for (BlendKind blend : {BlendKind::kCubic, BlendKind::kQuintic}) {
+    OneMarker o = one_marker(200, 80, 120, [](int) { return Eigen::Vector3d(0.03, -0.02, 0.01); });
+    IntervalFillOptions opt;
+    opt.blend = blend;
+    MarkerTake out = o.x;
+    RepairInterval iv = interval(80, 120);
+    fill_interval(o.x, o.rebuilt, 0, o.bad, iv, opt, o.x.rate, out);
+    EXPECT_LT(max_error(out, o.truth, 80, 120), 1e-12) << blend_name(blend);
+    for (int f = iv.first; f <= iv.last; ++f) EXPECT_TRUE(out.valid(f, 0));
+  }
+}
+
+TEST(RepairFill, LinearlyDriftingOffsetIsRemovedExactlyByTheCubicBlend) {
+  // Offset a + b t: the border offsets and their (unclamped) velocities describe it exactly, and a cubic
+  // Hermite reproduces a linear function.
+  OneMarker o = one_marker(200, 60, 140, [](int f) { return Eigen::Vector3d(0.01 + 2e-4 * f, -1e-4 * f, 0.0); });
+  IntervalFillOptions opt;
+  opt.search_window = 0;
+  MarkerTake out = o.x;
+  RepairInterval iv = interval(60, 140);
+  fill_interval(o.x, o.rebuilt, 0, o.bad, iv, opt, o.x.rate, out);
+  EXPECT_LT(max_error(out, o.truth, 60, 140), 1e-12);
+}
+
+TEST(RepairFill, VelocityOffsetsAreClamped) {
+  // A steep drift (0.01 m/frame = 1 m/s at 100 Hz) clamped to 0.5 m/s: the fill still meets X at both
+  // borders but no longer follows the drift's slope there.
+  OneMarker o = one_marker(200, 60, 140, [](int f) { return Eigen::Vector3d(0.01 * f, 0, 0); });
+  IntervalFillOptions opt;
+  opt.search_window = 0;
+  MarkerTake out = o.x;
+  RepairInterval iv = interval(60, 140);
+  fill_interval(o.x, o.rebuilt, 0, o.bad, iv, opt, o.x.rate, out);
+  EXPECT_GT(max_error(out, o.truth, 60, 140), 1e-4);
+  // Continuity at the borders: the first filled frame is close to the last real one.
+  EXPECT_LT((out.position(60, 0) - o.truth[60]).norm(), 0.02);
+  EXPECT_LT((out.position(140, 0) - o.truth[140]).norm(), 0.02);
+}
+
+TEST(RepairFill, IntervalAtTheClipStartHoldsTheEndBordersOffset) {
+  OneMarker o = one_marker(100, 0, 30, [](int f) { return Eigen::Vector3d(0.05, 0, 0.001 * f); });
+  MarkerTake out = o.x;
+  RepairInterval iv = interval(0, 30);
+  IntervalFillOptions opt;
+  opt.search_window = 0;
+  fill_interval(o.x, o.rebuilt, 0, o.bad, iv, opt, o.x.rate, out);
+  // Offset at frame 31 is (0.05, 0, 0.031); held, so frame t is off by 0.001 (t - 31) in z only.
+  for (int f = 0; f <= 30; ++f) {
+    const Eigen::Vector3d e = out.position(f, 0) - o.truth[f];
+    EXPECT_NEAR(e.x(), 0.0, 1e-12);
+    EXPECT_NEAR(e.z(), 0.001 * (f - 31), 1e-12);
+  }
+}
+
+TEST(RepairFill, MarkerNeverValidGetsTheReferenceAsIs) {
+  OneMarker o = one_marker(50, 0, 49, [](int) { return Eigen::Vector3d(0.04, 0, 0); });
+  MarkerTake out = o.x;
+  RepairInterval iv = interval(0, 49);
+  fill_interval(o.x, o.rebuilt, 0, o.bad, iv, {}, o.x.rate, out);
+  for (int f = 0; f < 50; ++f) EXPECT_EQ(out.position(f, 0), o.rebuilt[f]);
+}
+
+TEST(RepairFill, BorderSearchMovesTheBorderToWhereVelocitiesAgree) {
+  // The offset is constant except for a bump in the 3 frames before the interval: the search (window 4)
+  // moves the start border out past the bump, and the fill is exact again.
+  OneMarker o = one_marker(200, 80, 120, [](int f) {
+    return Eigen::Vector3d(0.02 + ((f >= 77 && f <= 79) ? 0.004 * (f - 76) : 0.0), 0, 0);
+  });
+  MarkerTake out = o.x;
+  RepairInterval iv = interval(80, 120);
+  fill_interval(o.x, o.rebuilt, 0, o.bad, iv, {}, o.x.rate, out);
+  EXPECT_LT(iv.first, 80);
+  EXPECT_GE(iv.first, 76);
+}
+
+TEST(RepairIntervals, PaddingMergingAndReasons) {
+  const int n = 60;
+  std::vector<std::uint8_t> bad(n, 0), reason(n, 0), observed(n, 1);
+  for (int f = 10; f <= 12; ++f) bad[f] = 1, reason[f] = static_cast<std::uint8_t>(IntervalReason::kJointDisagreement);
+  for (int f = 18; f <= 20; ++f) bad[f] = 1, observed[f] = 0, reason[f] = static_cast<std::uint8_t>(IntervalReason::kMissing);
+  for (int f = 40; f <= 41; ++f) bad[f] = 1, reason[f] = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
+  IntervalFillOptions opt;
+  opt.padding_frames = 1;
+  opt.merge_gap_frames = 4;
+  const auto iv = make_intervals(bad, reason, observed, n, {7}, opt);
+  ASSERT_EQ(iv.size(), 2u);
+  // [9, 13] and [17, 21] are 3 frames apart: merged, reason the highest priority (missing).
+  EXPECT_EQ(iv[0].marker, 7);
+  EXPECT_EQ(iv[0].first, 9);
+  EXPECT_EQ(iv[0].last, 21);
+  EXPECT_EQ(iv[0].reason, IntervalReason::kMissing);
+  EXPECT_EQ(iv[0].frames_missing, 3);
+  EXPECT_EQ(iv[1].first, 39);
+  EXPECT_EQ(iv[1].last, 42);
+  EXPECT_EQ(iv[1].reason, IntervalReason::kFarFromReference);
+  // Padding never leaves the clip; a layout marker without a take column gets none.
+  bad[0] = 1;
+  const auto iv2 = make_intervals(bad, reason, observed, n, {-1}, opt);
+  EXPECT_TRUE(iv2.empty());
+}
+
+TEST(RepairOutliers, TheDisplacedMarkerOfARigidClusterIsRemovedAndOnlyIt) {
+  // Four markers of a rigid body: every pair distance has a zero-width range.
+  MarkerDistanceRanges r;
+  r.num_markers = 4;
+  const std::vector<Eigen::Vector3d> body = {{0, 0, 0}, {0.1, 0, 0}, {0, 0.12, 0}, {0, 0, 0.08}};
+  r.lo.assign(16, 0);
+  r.hi.assign(16, 0);
+  for (int a = 0; a < 4; ++a)
+    for (int b = 0; b < 4; ++b) r.lo[a * 4 + b] = r.hi[a * 4 + b] = static_cast<float>((body[a] - body[b]).norm());
+  std::vector<Eigen::Vector3d> obs = body;
+  obs.insert(obs.end(), body.begin(), body.end());
+  obs[4 + 2] += Eigen::Vector3d(0.2, 0.1, 0);  // frame 1, marker 2: a spike
+  std::vector<std::uint8_t> valid(8, 1);
+  EXPECT_EQ(remove_outlier_markers(r, obs, valid, 2), 1);
+  EXPECT_EQ(valid, (std::vector<std::uint8_t>{1, 1, 1, 1, 1, 1, 0, 1}));
+  // Within the margin (3 cm + 10 % of a zero range): kept.
+  obs[4 + 2] = body[2] + Eigen::Vector3d(0.01, 0, 0);
+  valid.assign(8, 1);
+  EXPECT_EQ(remove_outlier_markers(r, obs, valid, 2), 0);
+}
+
+TEST(RepairSmoothing, QuadraticsPassUnchangedAndAnglesAreUnwrapped) {
+  Motion m(50, 2, 0.01);
+  for (int f = 0; f < 50; ++f) {
+    m.at(f, 0) = 0.5 + 0.01 * f - 0.002 * f * f;  // a quadratic: SG of degree 2 keeps it
+    double a = 3.0 + 0.02 * f;                     // an angle crossing +pi, stored wrapped
+    m.at(f, 1) = a > std::numbers::pi ? a - 2 * std::numbers::pi : a;
+  }
+  Motion s = m;
+  smooth_motion(s, {0, 1}, 7);
+  for (int f = 0; f < 50; ++f) {
+    EXPECT_NEAR(s.at(f, 0), m.at(f, 0), 1e-10);
+    EXPECT_NEAR(s.at(f, 1), m.at(f, 1), 1e-10) << f;
+  }
+  EXPECT_THROW(smooth_motion(s, {0, 1}, 6), Error);
+}
+
+// A synthetic take on the cmu41 template: every rotation channel swings sinusoidally (within its
+// limits) while the root walks along x, markers by skinning, so the subject is exact.
+struct SyntheticTake {
+  Subject subject;
+  MarkerTake clean;
+};
+
+SyntheticTake synthetic_take(int frames) {
+  SyntheticTake s{load_template("cmu41"), {}};
+  const Skeleton& sk = s.subject.skeleton;
+  Motion m(frames, sk.num_channels(), 1.0 / 120);
+  for (int f = 0; f < frames; ++f) {
+    const double t = f / 120.0;
+    for (int c = 0; c < sk.num_channels(); ++c) {
+      const Dof d = sk.channel_dof(c);
+      double v = 0.0;
+      if (sk.channel_joint(c) == 0) {
+        v = is_rotation(d) ? (d == Dof::kRy ? 0.3 * std::sin(0.5 * t) : 0.0) : 0.0;
+        if (d == Dof::kTx) v = 10.0 * t;  // skeleton units (CMU: ~5.6 cm each)
+      } else if (is_rotation(d)) {
+        v = 0.25 * std::sin(1.3 * t + 0.7 * c);
+      }
+      const ChannelLimit& l = sk.channel_limit(c);
+      m.at(f, c) = std::clamp(v, l.lo, l.hi);
+    }
+  }
+  s.clean = skin_markers(s.subject, m);
+  s.clean.rate = 120.0;
+  return s;
+}
+
+TEST(RepairTake, RepairsAGapASwapAndASpikeOfAnExactSubject) {
+  SyntheticTake s = synthetic_take(600);
+  MarkerTake broken = s.clean;
+  const int knee = broken.find_marker("LKNE"), elb = broken.find_marker("LELB"), wra = broken.find_marker("LWRA"),
+            toe = broken.find_marker("RTOE");
+  ASSERT_GE(knee, 0);
+  for (int f = 100; f <= 219; ++f) broken.set_valid(f, knee, false);  // 1 s gap
+  for (int f = 300; f <= 339; ++f) std::swap(broken.position(f, elb), broken.position(f, wra));
+  for (int f = 400; f <= 402; ++f) broken.position(f, toe) += Eigen::Vector3d(0.3, -0.2, 0.1);
+  RepairOptions opt;
+  opt.num_threads = 2;
+  const RepairResult r = repair_take(s.subject, broken, opt);
+  ASSERT_TRUE(r.final.has_value());
+  double worst = 0;
+  for (int f = 0; f < broken.num_frames(); ++f)
+    for (int k = 0; k < broken.num_markers(); ++k) {
+      ASSERT_TRUE(r.repaired.valid(f, k));
+      worst = std::max(worst, (r.repaired.position(f, k) - s.clean.position(f, k)).norm());
+    }
+  // The subject is exact, so the robust solve rebuilds the markers to solver precision; the blend then
+  // corrects what offset is left. 5 mm covers the solver's tolerance on this motion.
+  EXPECT_LT(worst, 0.005);
+  auto covered = [&](int marker, int f) {
+    for (const auto& iv : r.intervals)
+      if (iv.marker == marker && iv.first <= f && f <= iv.last) return &iv;
+    return static_cast<const RepairInterval*>(nullptr);
+  };
+  ASSERT_NE(covered(knee, 150), nullptr);
+  EXPECT_EQ(covered(knee, 150)->reason, IntervalReason::kMissing);
+  ASSERT_NE(covered(elb, 320), nullptr);
+  EXPECT_EQ(covered(elb, 320)->reason, IntervalReason::kFarFromReference);
+  ASSERT_NE(covered(wra, 320), nullptr);
+  ASSERT_NE(covered(toe, 401), nullptr);
+  // Untouched samples are the input's, bit for bit.
+  for (int f = 0; f < broken.num_frames(); ++f)
+    for (int k = 0; k < broken.num_markers(); ++k)
+      if (!r.changed[static_cast<std::size_t>(f) * broken.num_markers() + k] && broken.valid(f, k))
+        ASSERT_EQ(r.repaired.position(f, k), broken.position(f, k));
+  // The ordinary solve of the input was pulled by the swap; the final solve fits the repaired markers.
+  EXPECT_GT(r.input_solve.max_frame_rms, 0.02);
+  EXPECT_LT(r.final->summary.max_frame_rms, 0.005);
+}
+
+TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
+  SyntheticTake s = synthetic_take(20);
+  MarkerTake other(20, 2);
+  other.labels = {"FOO", "BAR"};
+  other.rate = 120;
+  try {
+    repair_take(s.subject, other);
+    FAIL() << "expected an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("none of the subject's 41 markers"), std::string::npos) << e.what();
+  }
+  RepairOptions bad;
+  bad.fill.padding_frames = -1;
+  EXPECT_THROW(repair_take(s.subject, s.clean, bad), Error);
+  Motion wrong(5, s.subject.skeleton.num_channels(), 1.0 / 120);
+  EXPECT_THROW(repair_take(s.subject, s.clean, {}, nullptr, &wrong), Error);
+}
+
+TEST(RepairTake, AllMarkersMissingForASecondIsBridgedAndFilled) {
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  for (int f = 200; f < 320; ++f)
+    for (int k = 0; k < broken.num_markers(); ++k) broken.set_valid(f, k, false);
+  RepairOptions opt;
+  opt.num_threads = 1;
+  const RepairResult r = repair_take(s.subject, broken, opt);
+  for (int f = 200; f < 320; ++f)
+    for (int k = 0; k < broken.num_markers(); ++k) ASSERT_TRUE(r.repaired.valid(f, k));
+  EXPECT_GT(r.input_solve.bridged_frames, 100);
+}
+
+TEST(RepairMethods, TheHarnessRowsNeedASubjectAndNameThemselves) {
+  const auto methods = make_repair_methods();
+  ASSERT_GE(methods.size(), 2u);
+  EXPECT_EQ(methods[0]->name(), "reference-robust");
+  EXPECT_EQ(methods[1]->name(), "kinematic-robust");
+  SyntheticTake s = synthetic_take(30);
+  EXPECT_THROW(methods[1]->repair(s.clean, {}), Error);
+  RepairContext ctx;
+  ctx.subject = &s.subject;
+  ctx.num_threads = 1;
+  const MarkerTake out = methods[1]->repair(s.clean, ctx);
+  EXPECT_EQ(out.num_frames(), 30);
+  EXPECT_EQ(out.labels, s.clean.labels);
+}
+
+TEST(RepairSlow, RealGapsOf01_01AreAllFilled) {
+  KINREPAIR_REQUIRE_DATA();
+  const c3d::C3dFile file = c3d::read(testing::data_file("takes/cmu-01_01/01_01.c3d"));
+  const MarkerTake take = c3d::to_marker_take(file);
+  const Subject subject = load_template("cmu41");
+  RepairOptions opt;
+  opt.final_solve = false;
+  const RepairResult r = repair_take(subject, take, opt);
+  // Independently: count the input's missing samples of layout markers; every one must be filled.
+  MatchOptions mo;
+  mo.allow_missing = true;
+  const MarkerMatch match = match_markers(subject.layout, take, mo);
+  long missing_before = 0;
+  for (int k = 0; k < subject.layout.num_markers(); ++k) {
+    const int c = match.take_column[k];
+    if (c < 0) continue;
+    missing_before += take.missing_frames(c);
+    EXPECT_EQ(r.repaired.missing_frames(c), 0) << take.labels[c];
+  }
+  EXPECT_GT(missing_before, 0);
+}
+
+}  // namespace
+}  // namespace kinrepair
