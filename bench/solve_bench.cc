@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <random>
 
+#include "kinrepair/calibrate/template.h"
 #include "kinrepair/io/asf_amc.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/skeleton/forward_kinematics.h"
@@ -101,6 +102,7 @@ void BM_SolveTake(benchmark::State& state) {
   if (!f.ok) return state.SkipWithError("no data");
   SolveOptions o;
   o.num_threads = static_cast<int>(state.range(0));
+  o.chunk_handover = state.range(1) != 0;
   SolveSummary last;
   double seconds = 0.0;
   for (auto _ : state) {
@@ -116,7 +118,53 @@ void BM_SolveTake(benchmark::State& state) {
   state.counters["rms_mm"] = last.marker_rms * 1e3;
   state.SetLabel(last.to_string());
 }
-BENCHMARK(BM_SolveTake)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+// Args: threads, chunk handover (0 / 1, side by side).
+BENCHMARK(BM_SolveTake)
+    ->ArgNames({"threads", "handover"})
+    ->Args({1, 1})
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
+
+// The real take 135_02 (41 CMU markers, gaps, Vicon's own noise) with the shipped cmu41 template: the
+// end-to-end solve the CLI runs (args: threads, chunk handover).
+void BM_SolveTakeReal(benchmark::State& state) {
+  static const MarkerTake take = [] {
+    try {
+      return c3d::to_marker_take(c3d::read(std::filesystem::path(KINREPAIR_DATA_DIR) / "takes/cmu-135_02/135_02.c3d"));
+    } catch (const std::exception&) {
+      return MarkerTake();
+    }
+  }();
+  if (take.num_frames() == 0) return state.SkipWithError("no data");
+  static const Subject subject = load_template("cmu41");
+  SolveOptions o;
+  o.num_threads = static_cast<int>(state.range(0));
+  o.chunk_handover = state.range(1) != 0;
+  SolveSummary last;
+  double seconds = 0.0;
+  for (auto _ : state) {
+    const SolveResult r = solve_take(subject, take, o);
+    last = r.summary;
+    seconds += r.summary.seconds;
+    benchmark::DoNotOptimize(r.motion.values.data());
+  }
+  const double frames = static_cast<double>(take.num_frames()) * static_cast<double>(state.iterations());
+  state.counters["frames/s"] = frames / seconds;
+  state.counters["us/frame"] = 1e6 * seconds / frames;
+  state.counters["iter/frame"] = last.mean_iterations;
+  state.counters["rms_mm"] = last.marker_rms * 1e3;
+  state.SetLabel(last.to_string());
+}
+BENCHMARK(BM_SolveTakeReal)
+    ->ArgNames({"threads", "handover"})
+    ->Args({2, 0})
+    ->Args({2, 1})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime()
+    ->MinTime(2.0);
 
 // Frame by frame with one workspace, warm-started from the previous frame (one thread, no chunks).
 void BM_SolveFrameWarm(benchmark::State& state) {

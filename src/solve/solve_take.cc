@@ -35,6 +35,8 @@ void SolveOptions::validate() const {
   if (!(smoothness_weight >= 0.0) || !std::isfinite(smoothness_weight))
     bad(fmt::format("smoothness_weight must be finite and >= 0, got {}", smoothness_weight));
   if (chunk_frames < 1) bad(fmt::format("chunk_frames must be >= 1, got {}", chunk_frames));
+  if (!(handover_ratio > 0.0 && handover_ratio <= 1.0))
+    bad(fmt::format("handover_ratio must be in (0, 1], got {}", handover_ratio));
   if (cold_start_candidates < 1)
     bad(fmt::format("cold_start_candidates must be >= 1, got {}", cold_start_candidates));
   if (warmup_frames < 0) bad(fmt::format("warmup_frames must be >= 0, got {}", warmup_frames));
@@ -44,9 +46,9 @@ void SolveOptions::validate() const {
 std::string SolveSummary::to_string() const {
   const double fps = seconds > 0.0 ? frames / seconds : 0.0;
   return fmt::format("{} frames, marker RMS {:.2f} mm (max frame {:.2f} mm), {:.2f} iterations/frame, {} bridged, "
-                     "{} not converged, {:.3f} s ({:.0f} frames/s, {} threads)",
+                     "{} not converged, {} chunks handed over, {:.3f} s ({:.0f} frames/s, {} threads)",
                      frames, marker_rms * 1e3, max_frame_rms * 1e3, mean_iterations, bridged_frames,
-                     unconverged_frames, seconds, fps, threads);
+                     unconverged_frames, handovers, seconds, fps, threads);
 }
 
 namespace {
@@ -298,6 +300,78 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
       for (int k = r.begin(); k != r.end(); ++k) solve_chunk(k);
     });
   });
+
+  // Chunk handover (SolveOptions::chunk_handover): a chunk whose cold start fell into a wrong minimum is
+  // re-solved warm from its neighbour when that fits clearly better. Runs on this thread, in a fixed order.
+  if (options.chunk_handover && chunks > 1) {
+    std::vector<Eigen::Vector3d> hobs(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
+    std::vector<std::uint8_t> hvalid(static_cast<std::size_t>(nm), 0);
+    std::vector<double> hq(static_cast<std::size_t>(nc), 0.0);
+    struct Run {
+      std::vector<double> q, rms;
+      std::vector<int> iterations, valid;
+      std::vector<std::uint8_t> flags;
+      double sse = 0.0;
+    } run;
+    // Frames [begin, end) warm frame to frame from `seed`, forwards (dir > 0) or backwards, into `run`.
+    auto warm_run = [&](int begin, int end, int dir, const double* seed) {
+      const std::size_t len = static_cast<std::size_t>(end - begin);
+      run.q.assign(len * static_cast<std::size_t>(nc), 0.0);
+      run.rms.assign(len, 0.0);
+      run.iterations.assign(len, 0);
+      run.valid.assign(len, 0);
+      run.flags.assign(len, 0);
+      run.sse = 0.0;
+      std::copy(seed, seed + nc, hq.begin());
+      for (int i = 0; i < end - begin; ++i) {
+        const int f = dir > 0 ? begin + i : end - 1 - i;
+        const std::size_t o = static_cast<std::size_t>(f - begin);
+        gather(take, result.match.take_column, f, hobs, hvalid);
+        const FrameSolve fs = solve_frame_impl(probe.impl(), hobs, hvalid, hq, hq, options, options.max_iterations, true);
+        run.flags[o] = !fs.solved ? kFrameBridged : (fs.converged ? 0 : kFrameNotConverged);
+        run.rms[o] = fs.rms;
+        run.iterations[o] = fs.iterations;
+        run.valid[o] = fs.valid_markers;
+        if (fs.solved) run.sse += fs.rms * fs.rms * fs.valid_markers;
+        std::copy(hq.begin(), hq.end(), run.q.begin() + static_cast<std::ptrdiff_t>(o * static_cast<std::size_t>(nc)));
+      }
+    };
+    auto chunk_sse = [&](int begin, int end) {
+      double e = 0.0;
+      for (int f = begin; f < end; ++f) {
+        const std::size_t fu = static_cast<std::size_t>(f);
+        if (!(result.flags[fu] & kFrameBridged)) e += result.rms[fu] * result.rms[fu] * valid_count[fu];
+      }
+      return e;
+    };
+    // Chunk [begin, end) from the solved neighbour frame `from`, starting at frame `at` (its first or last).
+    auto try_handover = [&](int begin, int end, int from, int at) {
+      const std::size_t fu = static_cast<std::size_t>(from), au = static_cast<std::size_t>(at);
+      if ((result.flags[fu] & kFrameBridged) || (result.flags[au] & kFrameBridged)) return;
+      const double* seed = result.motion.frame(from);
+      std::copy(seed, seed + nc, hq.begin());
+      gather(take, result.match.take_column, at, hobs, hvalid);
+      const FrameSolve fs = solve_frame_impl(probe.impl(), hobs, hvalid, hq, hq, options, options.max_iterations, true);
+      const double own = result.rms[au];
+      if (!fs.solved || !(fs.rms < options.handover_ratio * own) || !(fs.rms < own - 1e-3)) return;
+      warm_run(begin, end, at == begin ? 1 : -1, seed);
+      if (!(run.sse < chunk_sse(begin, end))) return;
+      for (int f = begin; f < end; ++f) {
+        const std::size_t o = static_cast<std::size_t>(f - begin), g = static_cast<std::size_t>(f);
+        result.flags[g] = run.flags[o];
+        result.rms[g] = run.rms[o];
+        result.iterations[g] = run.iterations[o];
+        valid_count[g] = run.valid[o];
+        std::copy_n(run.q.begin() + static_cast<std::ptrdiff_t>(o * static_cast<std::size_t>(nc)), nc, result.motion.frame(f));
+      }
+      ++result.summary.handovers;
+    };
+    for (int k = 1; k < chunks; ++k) try_handover(k * chunk, std::min(n, (k + 1) * chunk), k * chunk - 1, k * chunk);
+    for (int k = chunks - 2; k >= 0; --k) {
+      const int end = std::min(n, (k + 1) * chunk);
+      try_handover(k * chunk, end, end, end - 1);
+    }
+  }
 
   // Bridge unsolved frames: per channel, linear between the solved neighbours (held at the ends).
   int prev = -1;

@@ -487,6 +487,7 @@ TEST(SolveTake, RobustColdStartAvoidsTheWrongMinimumOfTake135_02) {
   SolveOptions plain;
   plain.cold_start_candidates = 1;
   plain.cold_start_hierarchical = false;
+  plain.chunk_handover = false;  // the handover would repair these chunks from their neighbours
   const SolveResult a = solve_take(s, take, plain);
   EXPECT_GT(worst(a, 4352, 4608), 0.1);  // the failure this guards against
   const SolveResult b = solve_take(s, take, SolveOptions{});
@@ -502,10 +503,47 @@ TEST(SolveTake, RobustColdStartAvoidsTheWrongMinimumOfTake135_02) {
   EXPECT_EQ(std::memcmp(b.motion.values.data(), c.motion.values.data(), b.motion.values.size() * sizeof(double)), 0);
 }
 
+// Real take 135_02 with the shipped template: even the robust cold start of the chunks at 1536 and 1792 lands
+// in a wrong minimum (frames 50-115 mm RMS, joints 35 cm off) while chunk 5 ends right at 12 mm; the chunk
+// handover re-solves them warm from their neighbour.
+TEST(SolveTakeSlow, ChunkHandoverRepairsTheWrongChunksOfTake135_02) {
+  KINREPAIR_REQUIRE_DATA();
+  const Subject s = load_template("cmu41");
+  const MarkerTake take = c3d::to_marker_take(c3d::read(testing::data_file("takes/cmu-135_02/135_02.c3d")));
+  auto worst = [](const SolveResult& r, int begin, int end) {
+    double w = 0.0;
+    for (int f = begin; f < end; ++f) w = std::max(w, r.rms[static_cast<std::size_t>(f)]);
+    return w;
+  };
+  SolveOptions off;
+  off.chunk_handover = false;
+  const SolveResult a = solve_take(s, take, off);
+  EXPECT_GT(worst(a, 1536, 2048), 0.05);  // the failure this guards against
+  EXPECT_EQ(a.summary.handovers, 0);
+  SolveOptions on;
+  on.num_threads = 2;
+  const SolveResult b = solve_take(s, take, on);
+  EXPECT_LT(worst(b, 1536, 2048), 0.03);
+  EXPECT_GE(b.summary.handovers, 2);
+  EXPECT_LT(b.summary.marker_rms, 0.020);  // without: 24.2 mm (Vicon's own solve: 28.3 mm)
+  EXPECT_LT(b.summary.max_frame_rms, a.summary.max_frame_rms);
+  // Still bit-identical for any thread count.
+  on.num_threads = 1;
+  const SolveResult c = solve_take(s, take, on);
+  ASSERT_EQ(b.motion.values.size(), c.motion.values.size());
+  EXPECT_EQ(std::memcmp(b.motion.values.data(), c.motion.values.data(), b.motion.values.size() * sizeof(double)), 0);
+  EXPECT_EQ(b.iterations, c.iterations);
+}
+
 TEST(SolveTake, ColdStartOptionsAreValidated) {
   SolveOptions o;
   o.cold_start_candidates = 0;
   EXPECT_THROW(o.validate(), Error);
+  SolveOptions h;
+  h.handover_ratio = 0.0;
+  EXPECT_THROW(h.validate(), Error);
+  h.handover_ratio = 1.5;
+  EXPECT_THROW(h.validate(), Error);
 }
 
 TEST(SolveTake, UnmatchedLabelsAreAnError) {

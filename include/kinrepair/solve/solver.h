@@ -80,6 +80,15 @@ struct SolveOptions {
   // frozen (otherwise only the plain cold solve is run). Ordinary warm-started frames are not affected.
   int cold_start_candidates = 2;
   bool cold_start_hierarchical = true;
+  // solve_take: chunk handover, after all chunks are solved. For k = 1, 2, ... in order, chunk k's first
+  // frame is also solved warm from chunk k-1's last frame; when that fits clearly better (RMS below
+  // handover_ratio times the chunk's own, and at least 1 mm lower), the whole chunk is re-solved warm
+  // from there and the re-solve is kept when its sum of squared marker errors over the chunk is lower.
+  // Then the same backwards (k = n-2, ..., 0: chunk k re-solved from its last frame down, warm from chunk
+  // k+1's first frame). This catches a chunk whose cold start fell into a wrong minimum that its
+  // neighbours did not. Sequential and schedule-independent, so still bit-identical for any thread count.
+  bool chunk_handover = true;
+  double handover_ratio = 0.8;
   int num_threads = 0;  // 0: all hardware threads
   // solve_take: layout markers missing from the take are treated as never observed instead of an error.
   bool allow_missing_markers = false;
@@ -171,8 +180,9 @@ struct SolveSummary {
   double mean_iterations = 0.0;  // over solved frames (warm-up and cold-start extra work excluded)
   double seconds = 0.0;          // wall time of solve_take
   int threads = 0;
+  int handovers = 0;             // chunks replaced by the chunk handover (SolveOptions::chunk_handover)
   // "5202 frames, marker RMS 1.23 mm (max frame 4.56 mm), 2.1 iterations/frame, 0 bridged,
-  //  0 not converged, 0.84 s (6193 frames/s, 2 threads)"
+  //  0 not converged, 0 chunks handed over, 0.84 s (6193 frames/s, 2 threads)"
   std::string to_string() const;
 };
 
