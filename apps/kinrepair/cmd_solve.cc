@@ -26,7 +26,7 @@ nlohmann::json flag_names(std::uint8_t flags) {
 
 void add_solve_command(CLI::App& app) {
   struct Args {
-    std::string take, subject, template_name, output, json, compare_motion, compare_skeleton;
+    std::string take, subject, template_name, output, json, compare_motion, compare_skeleton, compare_subject;
     int threads = 0, compare_offset = 0;
     bool allow_missing = false;
   };
@@ -45,6 +45,9 @@ void add_solve_command(CLI::App& app) {
                   "Another solve of the take (.amc with --compare-skeleton, or .bvh) to compare with");
   sub->add_option("--compare-skeleton", args->compare_skeleton, "ASF skeleton of --compare-motion");
   sub->add_option("--compare-offset", args->compare_offset, "Take frame = compared motion frame + N");
+  sub->add_option("--compare-subject", args->compare_subject,
+                  "Subject of --compare-motion (e.g. calibrate --motion of it): its skeleton and lab transform place "
+                  "that motion, joints are matched by name (for a subject from calibrate --template)");
   sub->footer(
       "Per-frame Levenberg-Marquardt solve (plain least squares, the solver's defaults) of the subject's\n"
       "skeleton to the take's markers (labels matched with or without subject prefix).\n"
@@ -69,6 +72,7 @@ void add_solve_command(CLI::App& app) {
     std::vector<std::filesystem::path> inputs = {args->take};
     if (!args->subject.empty()) inputs.emplace_back(args->subject);
     if (!args->compare_motion.empty()) inputs.emplace_back(args->compare_motion);
+    if (!args->compare_subject.empty()) inputs.emplace_back(args->compare_subject);
     write_bvh(args->output, subject.skeleton, result.motion, {}, inputs);
     std::printf("%s\n", result.summary.to_string().c_str());
 
@@ -99,6 +103,44 @@ void add_solve_command(CLI::App& app) {
       Diagnostics cdiag;
       const SkeletonMotion ref = read_skeleton_motion(args->compare_motion, args->compare_skeleton, 0.0, &cdiag);
       print_warnings(args->compare_motion, cdiag);
+      if (!args->compare_subject.empty()) {
+        const Subject cs = read_subject(args->compare_subject);
+        const SkinnedResiduals theirs = skinned_residuals(cs, take, ref.motion, args->compare_offset);
+        Motion mine(ref.motion.num_frames, result.motion.num_channels, ref.motion.frame_time);
+        std::vector<std::uint8_t> use(static_cast<std::size_t>(ref.motion.num_frames), 1);
+        for (int k = 0; k < ref.motion.num_frames; ++k) {
+          const int f = std::clamp(k + args->compare_offset, 0, result.motion.num_frames - 1);
+          std::copy_n(result.motion.frame(f), mine.num_channels, mine.frame(k));
+          use[static_cast<std::size_t>(k)] = (result.flags[static_cast<std::size_t>(f)] & kFrameBridged) ? 0 : 1;
+        }
+        const LabMotionDifference d =
+            compare_motions_in_lab(subject.skeleton, mine, subject.lab, cs.skeleton, ref.motion, cs.lab, use);
+        std::printf("compared with %s on %s: its marker RMS %.2f mm (ours %.2f mm); joints differ by %.2f cm "
+                    "(max %.2f cm) and %.2f deg (max %.2f deg) on average; %.2f cm and %.2f deg after removing a "
+                    "constant per joint\n",
+                    args->compare_motion.c_str(), args->compare_subject.c_str(), 1e3 * theirs.rms, 1e3 * s.marker_rms,
+                    100 * d.overall.mean_position, 100 * d.overall.max_position, d.overall.mean_angle * 180 / M_PI,
+                    d.overall.max_angle * 180 / M_PI, 100 * d.position_after_constant, d.angle_after_constant * 180 / M_PI);
+        nlohmann::json joints = nlohmann::json::array();
+        for (const JointDifference& j : d.joints)
+          joints.push_back({{"joint", j.joint},
+                            {"mean_position", j.mean_position},
+                            {"mean_offset", {j.mean_offset.x(), j.mean_offset.y(), j.mean_offset.z()}},
+                            {"position_after_constant", j.position_after_constant},
+                            {"mean_angle", j.mean_angle},
+                            {"constant_angle", j.constant_angle},
+                            {"angle_after_constant", j.angle_after_constant}});
+        stats["comparison"] = {{"motion", args->compare_motion},
+                               {"subject", args->compare_subject},
+                               {"reference_marker_rms", theirs.rms},
+                               {"mean_joint_position_difference", d.overall.mean_position},
+                               {"max_joint_position_difference", d.overall.max_position},
+                               {"mean_joint_angle_difference", d.overall.mean_angle},
+                               {"max_joint_angle_difference", d.overall.max_angle},
+                               {"position_difference_after_constant", d.position_after_constant},
+                               {"angle_difference_after_constant", d.angle_after_constant},
+                               {"joints", std::move(joints)}};
+      } else {
       if (ref.skeleton.num_joints() != subject.skeleton.num_joints() ||
           ref.skeleton.num_channels() != subject.skeleton.num_channels())
         throw Error(args->compare_motion + ": its skeleton (" + std::to_string(ref.skeleton.num_joints()) +
@@ -121,6 +163,7 @@ void add_solve_command(CLI::App& app) {
                              {"max_joint_position_difference", d.max_position},
                              {"mean_joint_angle_difference", d.mean_angle},
                              {"max_joint_angle_difference", d.max_angle}};
+      }
     }
     if (!args->json.empty()) write_file_atomically(args->json, stats.dump(1) + "\n", inputs);
     std::fprintf(stderr, "wrote %s\n", args->output.c_str());

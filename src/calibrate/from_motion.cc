@@ -844,4 +844,86 @@ MotionDifference compare_motions(const Skeleton& skeleton, const Motion& a, cons
   return d;
 }
 
+LabMotionDifference compare_motions_in_lab(const Skeleton& skeleton_a, const Motion& a, const LabTransform& lab_a,
+                                           const Skeleton& skeleton_b, const Motion& b, const LabTransform& lab_b,
+                                           const std::vector<std::uint8_t>& use) {
+  if (a.num_frames != b.num_frames || a.num_channels != skeleton_a.num_channels() ||
+      b.num_channels != skeleton_b.num_channels() || (!use.empty() && use.size() != static_cast<std::size_t>(a.num_frames)))
+    throw Error(fmt::format("compare: motions of {} and {} frames, {} and {} channels (skeletons {} and {})",
+                            a.num_frames, b.num_frames, a.num_channels, b.num_channels, skeleton_a.num_channels(),
+                            skeleton_b.num_channels()));
+  std::vector<int> ja, jb;
+  for (int j = 0; j < skeleton_a.num_joints(); ++j) {
+    const int k = skeleton_b.find_joint(skeleton_a.joint(j).name);
+    if (k >= 0) ja.push_back(j), jb.push_back(k);
+  }
+  if (ja.empty()) throw Error("compare: the two skeletons have no joint name in common");
+  const std::size_t nj = ja.size();
+  std::vector<RigidTransform> ga(static_cast<std::size_t>(skeleton_a.num_joints())),
+      gb(static_cast<std::size_t>(skeleton_b.num_joints()));
+  // Two passes: the per-joint constants, then what is left after removing them.
+  LabMotionDifference out;
+  out.joints.resize(nj);
+  std::vector<Matrix3d> rsum(nj, Matrix3d::Zero());
+  std::vector<Matrix3d> rmean(nj, Matrix3d::Identity());
+  double sp = 0.0, sa = 0.0, rp = 0.0, ra = 0.0, count = 0.0;
+  for (int pass = 0; pass < 2; ++pass) {
+    for (int f = 0; f < a.num_frames; ++f) {
+      if (!use.empty() && !use[static_cast<std::size_t>(f)]) continue;
+      forward_kinematics(skeleton_a, a.frame(f), ga.data());
+      forward_kinematics(skeleton_b, b.frame(f), gb.data());
+      for (std::size_t i = 0; i < nj; ++i) {
+        const RigidTransform& x = ga[static_cast<std::size_t>(ja[i])];
+        const RigidTransform& y = gb[static_cast<std::size_t>(jb[i])];
+        const Matrix3d ra_ = lab_a.rotation * x.rotation, rb_ = lab_b.rotation * y.rotation;
+        const Vector3d d = lab_b.to_lab(y.translation) - lab_a.to_lab(x.translation);
+        const Vector3d local = ra_.transpose() * d;
+        const Matrix3d rel = ra_.transpose() * rb_;
+        JointDifference& jd = out.joints[i];
+        if (pass == 0) {
+          const double ang = Eigen::AngleAxisd(rel).angle();
+          jd.mean_offset += local;
+          jd.mean_position += d.norm();
+          jd.mean_angle += ang;
+          rsum[i] += rel;
+          sp += d.norm(), sa += ang, count += 1.0;
+          out.overall.max_position = std::max(out.overall.max_position, d.norm());
+          out.overall.max_angle = std::max(out.overall.max_angle, ang);
+        } else {
+          const double e = (local - jd.mean_offset).norm();
+          const double ea = Eigen::AngleAxisd(Matrix3d(rmean[i].transpose() * rel)).angle();
+          jd.position_after_constant += e;
+          jd.angle_after_constant += ea;
+          rp += e, ra += ea;
+        }
+      }
+    }
+    if (count == 0.0) throw Error("compare: no frame to compare");
+    const double per_joint = count / static_cast<double>(nj);
+    for (std::size_t i = 0; i < nj; ++i) {
+      JointDifference& jd = out.joints[i];
+      if (pass == 0) {
+        jd.joint = skeleton_a.joint(ja[i]).name;
+        jd.mean_offset /= per_joint;
+        jd.mean_position /= per_joint;
+        jd.mean_angle /= per_joint;
+        // The rotation nearest the mean of the relative rotations (SVD projection).
+        const Eigen::JacobiSVD<Matrix3d> svd(rsum[i], Eigen::ComputeFullU | Eigen::ComputeFullV);
+        Matrix3d u = svd.matrixU();
+        if ((u * svd.matrixV().transpose()).determinant() < 0) u.col(2) *= -1.0;
+        rmean[i] = u * svd.matrixV().transpose();
+        jd.constant_angle = Eigen::AngleAxisd(rmean[i]).angle();
+      } else {
+        jd.position_after_constant /= per_joint;
+        jd.angle_after_constant /= per_joint;
+      }
+    }
+  }
+  out.overall.mean_position = sp / count;
+  out.overall.mean_angle = sa / count;
+  out.position_after_constant = rp / count;
+  out.angle_after_constant = ra / count;
+  return out;
+}
+
 }  // namespace kinrepair

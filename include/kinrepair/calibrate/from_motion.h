@@ -29,7 +29,10 @@
 //      Attachments are re-chosen after the first rounds until they no longer change.
 #pragma once
 
+#include <cstdint>
 #include <optional>
+
+#include <Eigen/Core>
 #include <string>
 #include <vector>
 
@@ -140,5 +143,28 @@ struct MotionDifference {
   double max_angle = 0.0;
 };
 MotionDifference compare_motions(const Skeleton& skeleton, const Motion& a, const Motion& b, double scale);
+
+// The same for two solves on different skeletons, each placed in the lab by its own transform (e.g. ours
+// from `calibrate --template` against Vicon's AMC on its own ASF with the lab transform of a subject
+// calibrated from it): joints matched by name (a's joints missing from b are left out), frames where
+// `use` is 0 left out (empty: all). Also splits the difference into a per-joint constant and the rest:
+// per joint, the mean of b's position relative to a's joint in a's joint frame (lab axes scaled to metres)
+// and the mean rotation (chordal mean of R_a^T R_b); `*_after_constant` are the means left when those
+// constants are removed. Throws kinrepair::Error on a size mismatch or when no joint matches.
+struct JointDifference {
+  std::string joint;
+  Eigen::Vector3d mean_offset = Eigen::Vector3d::Zero();  // metres, in a's joint frame (lab orientation)
+  double mean_position = 0.0, position_after_constant = 0.0;  // metres
+  double mean_angle = 0.0, constant_angle = 0.0, angle_after_constant = 0.0;  // radians
+};
+struct LabMotionDifference {
+  MotionDifference overall;
+  double position_after_constant = 0.0;  // metres, mean over joints and frames
+  double angle_after_constant = 0.0;     // radians
+  std::vector<JointDifference> joints;   // a's joints found in b
+};
+LabMotionDifference compare_motions_in_lab(const Skeleton& skeleton_a, const Motion& a, const LabTransform& lab_a,
+                                           const Skeleton& skeleton_b, const Motion& b, const LabTransform& lab_b,
+                                           const std::vector<std::uint8_t>& use = {});
 
 }  // namespace kinrepair
