@@ -31,6 +31,7 @@ struct RepairArgs {
   std::vector<std::string> takes;
   std::string subject, template_name, output, out_dir, bvh, json, solve, solve_skeleton, blend = "cubic";
   int threads = 0;
+  bool allow_truncated = false;
   RepairOptions options;
 };
 
@@ -94,6 +95,12 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
     take = read_marker_take(in, &diag);
   }
   print_warnings(path, diag);
+  // A repaired file of a truncated take would silently be shorter than the session it came from.
+  for (const auto& w : diag.warnings)
+    if (w.message.find("truncated") != std::string::npos && !a.allow_truncated)
+      throw Error(fmt::format("{}: {}{}{} (repair refuses a truncated take; --allow-truncated repairs the frames "
+                              "that are there)",
+                              path, w.where.to_string(), w.where.to_string().empty() ? "" : ": ", w.message));
   if (take.num_frames() == 0) throw Error(path + ": the take has no frames");
   std::string how;
   const Subject subject = subject_for(a, take, path, how);
@@ -176,6 +183,7 @@ void add_repair_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_option("--padding", a->options.fill.padding_frames, "Frames added to each interval on both sides")
       ->capture_default_str();
+  sub->add_flag("--allow-truncated", a->allow_truncated, "Repair the complete frames of a truncated C3D");
   sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);
   sub->footer(
       "Solves the skeleton twice (plain least squares, and robustly: outlier markers removed by the subject's\n"

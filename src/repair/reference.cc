@@ -8,6 +8,7 @@
 #include <thread>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -158,6 +159,65 @@ int remove_outlier_markers(const MarkerDistanceRanges& ranges, const std::vector
   return removed.load();
 }
 
+namespace {
+
+// Savitzky-Golay weights: row s + h holds the weights that evaluate, at offset s of a window centred at 0,
+// the quadratic least-squares fit of the window's 2h + 1 samples.
+Eigen::MatrixXd savitzky_golay_weights(int window) {
+  const int h = window / 2;
+  Eigen::MatrixXd a(window, 3);
+  for (int i = 0; i < window; ++i) {
+    const double t = i - h;
+    a(i, 0) = 1.0;
+    a(i, 1) = t;
+    a(i, 2) = t * t;
+  }
+  const Eigen::MatrixXd pinv = (a.transpose() * a).ldlt().solve(a.transpose());  // 3 x window
+  Eigen::MatrixXd weights(window, window);
+  for (int s = -h; s <= h; ++s) {
+    Eigen::RowVector3d basis(1.0, s, static_cast<double>(s) * s);
+    weights.row(s + h) = basis * pinv;
+  }
+  return weights;
+}
+
+}  // namespace
+
+void smooth_trajectory(JointTrajectory& trajectory, int window) {
+  const int n = trajectory.num_frames;
+  if (window <= 1 || n < window) return;
+  if (window % 2 == 0) throw Error(fmt::format("smoothing window must be odd, got {}", window));
+  const int h = window / 2;
+  const Eigen::MatrixXd weights = savitzky_golay_weights(window);
+  const int jn = trajectory.num_joints;
+  std::vector<Eigen::Quaterniond> q(static_cast<std::size_t>(n));
+  std::vector<Eigen::Vector3d> t(static_cast<std::size_t>(n));
+  for (int j = 0; j < jn; ++j) {
+    for (int f = 0; f < n; ++f) {
+      const RigidTransform& g = trajectory.frame(f)[j];
+      q[f] = Eigen::Quaterniond(g.rotation);
+      t[f] = g.translation;
+    }
+    for (int f = 0; f < n; ++f) {
+      const int centre = std::clamp(f, h, n - 1 - h);
+      const int s = f - centre;
+      Eigen::Vector4d acc = Eigen::Vector4d::Zero();
+      Eigen::Vector3d tacc = Eigen::Vector3d::Zero();
+      for (int i = 0; i < window; ++i) {
+        const int g = centre - h + i;
+        const double w = weights(s + h, i);
+        const double sign = q[g].coeffs().dot(q[f].coeffs()) < 0.0 ? -1.0 : 1.0;  // same hemisphere as frame f
+        acc += w * sign * q[g].coeffs();
+        tacc += w * t[g];
+      }
+      RigidTransform& out = trajectory.frame(f)[j];
+      const double norm = acc.norm();
+      if (norm > 1e-9) out.rotation = Eigen::Quaterniond(acc / norm).toRotationMatrix();
+      out.translation = tacc;
+    }
+  }
+}
+
 void smooth_motion(Motion& motion, const std::vector<std::uint8_t>& is_angle, int window) {
   if (window <= 1 || motion.num_frames < window) return;
   if (window % 2 == 0) throw Error(fmt::format("smoothing window must be odd, got {}", window));
@@ -259,10 +319,9 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
   so.num_threads = num_threads;
   so.allow_missing_markers = true;
   SolveResult robust = solve_take(subject, cleaned, so);
-  std::vector<std::uint8_t> is_angle(static_cast<std::size_t>(subject.skeleton.num_channels()));
-  for (int c = 0; c < subject.skeleton.num_channels(); ++c) is_angle[c] = is_rotation(subject.skeleton.channel_dof(c));
-  smooth_motion(robust.motion, is_angle, options_.smoothing_window);
-  return joint_trajectory(subject.skeleton, robust.motion);
+  JointTrajectory out = joint_trajectory(subject.skeleton, robust.motion);
+  smooth_trajectory(out, options_.smoothing_window);
+  return out;
 }
 
 }  // namespace kinrepair

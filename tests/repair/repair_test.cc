@@ -3,6 +3,7 @@
 #include <cmath>
 #include <numbers>
 
+#include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
 #include "kinrepair/calibrate/template.h"
@@ -194,6 +195,44 @@ TEST(RepairSmoothing, QuadraticsPassUnchangedAndAnglesAreUnwrapped) {
     EXPECT_NEAR(s.at(f, 1), m.at(f, 1), 1e-10) << f;
   }
   EXPECT_THROW(smooth_motion(s, {0, 1}, 6), Error);
+}
+
+TEST(RepairSmoothing, TrajectorySmoothingKeepsSmoothMotionAndDampsJitter) {
+  // One joint turning about z at 0.04 rad/frame (past pi, where the quaternion of a matrix changes sign) and moving on a parabola, plus alternating jitter.
+  JointTrajectory clean, noisy;
+  clean.num_frames = noisy.num_frames = 100;
+  clean.num_joints = noisy.num_joints = 1;
+  for (int f = 0; f < 100; ++f) {
+    RigidTransform g;
+    g.rotation = Eigen::AngleAxisd(0.04 * f, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    g.translation = Eigen::Vector3d(0.01 * f, 0.001 * f * f, 1.0);
+    clean.globals.push_back(g);
+    RigidTransform j = g;
+    const double e = (f % 2 ? 1 : -1) * 0.01;
+    j.rotation = g.rotation * Eigen::AngleAxisd(e, Eigen::Vector3d::UnitX()).toRotationMatrix();
+    j.translation += Eigen::Vector3d(e, -e, e);
+    noisy.globals.push_back(j);
+  }
+  auto angle = [](const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+    return Eigen::AngleAxisd(a * b.transpose()).angle();
+  };
+  JointTrajectory s = clean;
+  smooth_trajectory(s, 7);
+  double worst_rot = 0, worst_pos = 0;
+  for (int f = 0; f < 100; ++f) {
+    worst_rot = std::max(worst_rot, angle(s.globals[f].rotation, clean.globals[f].rotation));
+    worst_pos = std::max(worst_pos, (s.globals[f].translation - clean.globals[f].translation).norm());
+    EXPECT_NEAR((s.globals[f].rotation.transpose() * s.globals[f].rotation - Eigen::Matrix3d::Identity()).norm(), 0, 1e-12);
+  }
+  // A steady turn is nearly a quadratic in quaternion space over 7 frames (measured 1.6e-5 rad); a sign
+  // flip mishandled would show as an error near pi.
+  EXPECT_LT(worst_rot, 1e-4);
+  EXPECT_LT(worst_pos, 1e-12);  // a parabola exactly
+  smooth_trajectory(noisy, 7);
+  double noisy_err = 0;
+  for (int f = 10; f < 90; ++f) noisy_err = std::max(noisy_err, angle(noisy.globals[f].rotation, clean.globals[f].rotation));
+  EXPECT_LT(noisy_err, 0.01 * 0.3);  // alternating jitter mostly cancels
+  EXPECT_THROW(smooth_trajectory(s, 4), Error);
 }
 
 // A synthetic take on the cmu41 template: every rotation channel swings sinusoidally (within its

@@ -83,8 +83,8 @@ struct RobustSolveOptions {
     o.smoothness_weight = 1e-4;
     return o;
   }();
-  // Zero-phase temporal filter of the channels afterwards: Savitzky-Golay (quadratic) over this many
-  // frames (odd; 1 or 0 = none). Rotation channels are unwrapped first.
+  // Zero-phase temporal filter of the joint transforms afterwards: Savitzky-Golay (quadratic) over this
+  // many frames (odd; 1 or 0 = none), see smooth_trajectory.
   int smoothing_window = 7;
 };
 
@@ -101,6 +101,12 @@ class RobustSolveReference : public KinematicReference {
  private:
   RobustSolveOptions options_;
 };
+
+// Savitzky-Golay smoothing (quadratic, `window` frames, odd) of global joint transforms in place:
+// translations filtered directly; rotations as unit quaternions sign-aligned to the window's centre,
+// filtered and renormalised. Working on transforms, not channels, makes it blind to how each frame's
+// Euler angles were chosen (independently cold-started chunks may pick other, equivalent angles).
+void smooth_trajectory(JointTrajectory& trajectory, int window);
 
 // Savitzky-Golay smoothing (quadratic, `window` frames, odd) of every channel of a motion in place;
 // channels flagged in `is_angle` are unwrapped (2 pi jumps removed) before and wrapped back after.

@@ -1,0 +1,104 @@
+// kinrepair repair on real files: outputs, what is kept, what is refused.
+#include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
+
+#include "kinrepair/core/file_io.h"
+#include "kinrepair/io/c3d.h"
+#include "test_support.h"
+
+namespace kinrepair {
+namespace {
+
+using testing::data_file;
+using testing::quoted;
+using testing::run_cli;
+
+TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
+  KINREPAIR_REQUIRE_DATA();
+  testing::TempDir dir;
+  const auto in = data_file("takes/cmu-01_01/01_01.c3d");
+  const std::string before = read_file(in);
+  const auto r = run_cli("repair " + quoted(in) + " --template cmu41 -o " + quoted(dir / "out.c3d") + " --bvh " +
+                         quoted(dir / "out.bvh") + " --json " + quoted(dir / "out.json") + " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("intervals"), std::string::npos) << r.out;
+  EXPECT_EQ(read_file(in), before);  // input untouched
+
+  const c3d::C3dFile a = c3d::read(in), b = c3d::read(dir / "out.c3d");
+  // Every group and parameter of the input is there, analog data identical, events kept.
+  for (const auto& g : a.groups) {
+    for (const auto& p : g.parameters) EXPECT_NE(b.find(g.name, p.name), nullptr) << g.name << ":" << p.name;
+  }
+  EXPECT_EQ(a.analog.raw, b.analog.raw);
+  EXPECT_EQ(a.events.size(), b.events.size());
+  // Layout markers have no gaps left; filled samples carry residual 0 (the C3D "interpolated").
+  const MarkerTake ta = c3d::to_marker_take(a), tb = c3d::to_marker_take(b);
+  const auto report = nlohmann::json::parse(read_file(dir / "out.json"));
+  EXPECT_EQ(report["format"], "kinrepair-repair-report");
+  ASSERT_GT(report["intervals"].size(), 0u);
+  for (const auto& iv : report["intervals"]) {
+    const int m = tb.find_marker(iv["marker"].get<std::string>());
+    ASSERT_GE(m, 0);
+    for (int f = iv["first"].get<int>(); f <= iv["last"].get<int>(); ++f) {
+      ASSERT_TRUE(tb.valid(f, m));
+      EXPECT_EQ(b.points.residual[static_cast<std::size_t>(f) * b.points.points + m], 0.0f);
+    }
+  }
+  // Samples outside the intervals are the input's (to float precision of the file units).
+  int kept = 0;
+  for (int f = 0; f < ta.num_frames(); f += 7)
+    for (int m = 0; m < ta.num_markers(); ++m)
+      if (ta.valid(f, m) && b.points.residual[static_cast<std::size_t>(f) * b.points.points + m] != 0.0f) {
+        EXPECT_LT((ta.position(f, m) - tb.position(f, m)).norm(), 1e-6);
+        ++kept;
+      }
+  EXPECT_GT(kept, 1000);
+  EXPECT_TRUE(std::filesystem::exists(dir / "out.bvh"));
+}
+
+TEST(CliRepair, RefusesToOverwriteTheInputAndExplainsBadInput) {
+  testing::TempDir dir;
+  ASSERT_EQ(run_cli("synth -o " + quoted(dir / "walk.c3d") + " --frames 200").exit_code, 0);
+  const std::string before = read_file(dir / "walk.c3d");
+  auto r = run_cli("repair " + quoted(dir / "walk.c3d") + " --template cmu41 -o " + quoted(dir / "walk.c3d"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("overwrite the input"), std::string::npos) << r.err;
+  EXPECT_EQ(read_file(dir / "walk.c3d"), before);
+  // Truncated take: a clear message, no output file.
+  write_file_atomically(dir / "cut.c3d", before.substr(0, before.size() / 3));
+  r = run_cli("repair " + quoted(dir / "cut.c3d") + " --template cmu41 -o " + quoted(dir / "out.c3d"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("cut.c3d"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("truncated"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(dir / "out.c3d"));
+  r = run_cli("repair " + quoted(dir / "cut.c3d") + " --template cmu41 --allow-truncated -o " + quoted(dir / "out.c3d"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(dir / "out.c3d"));
+  // A subject file that is not one.
+  write_file_atomically(dir / "s.json", "{\"format\": \"something-else\"}");
+  r = run_cli("repair " + quoted(dir / "walk.c3d") + " --subject " + quoted(dir / "s.json") + " -o " +
+              quoted(dir / "out.c3d"));
+  EXPECT_EQ(r.exit_code, 1);
+  EXPECT_NE(r.err.find("s.json"), std::string::npos) << r.err;
+  // Several takes need --out-dir; no output option at all is an error.
+  r = run_cli("repair " + quoted(dir / "walk.c3d") + " " + quoted(dir / "walk.c3d") + " -o " + quoted(dir / "x.c3d"));
+  EXPECT_EQ(r.exit_code, 1);
+  r = run_cli("repair " + quoted(dir / "walk.c3d"));
+  EXPECT_EQ(r.exit_code, 1);
+}
+
+TEST(CliRepairSlow, ManyTakesInParallelOneLineEach) {
+  KINREPAIR_REQUIRE_DATA();
+  testing::TempDir dir;
+  const auto a = data_file("takes/cmu-01_01/01_01.c3d");
+  const auto b = data_file("takes/cmu-135_02/135_02.c3d");
+  const auto r = run_cli("repair " + quoted(a) + " " + quoted(b) + " --template cmu41 --out-dir " + quoted(dir / "out"));
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("01_01.c3d:"), std::string::npos);
+  EXPECT_NE(r.out.find("135_02.c3d:"), std::string::npos);
+  for (const char* f : {"01_01.c3d", "01_01.bvh", "01_01.json", "135_02.c3d", "135_02.json"})
+    EXPECT_TRUE(std::filesystem::exists(dir / "out" / f)) << f;
+}
+
+}  // namespace
+}  // namespace kinrepair
