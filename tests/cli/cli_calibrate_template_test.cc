@@ -62,9 +62,9 @@ TEST(CliCalibrateTemplateSlow, CalibratesTake01_01AndTheSolveMeetsTheBar) {
               quoted(data_file("takes/cmu-01_01/01.asf")));
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const nlohmann::json stats = nlohmann::json::parse(read_file(tmp / "01.stats.json"));
-  EXPECT_EQ(stats["frames"].get<int>(), 2751);
-  EXPECT_LT(stats["marker_rms"].get<double>(), 0.015);
-  EXPECT_LT(stats["marker_rms"].get<double>(), 0.009);
+  EXPECT_EQ(stats["summary"]["frames"].get<int>(), 2751);
+  EXPECT_LT(stats["summary"]["marker_rms"].get<double>(), 0.015);
+  EXPECT_LT(stats["summary"]["marker_rms"].get<double>(), 0.009);
   // Joint positions against Vicon's own solve (its own skeleton): a few centimetres (docs/calibration.md).
   EXPECT_LT(stats["comparison"]["mean_joint_position_difference"].get<double>(), 0.05);
   EXPECT_TRUE(std::filesystem::exists(tmp / "01.bvh"));
