@@ -1,0 +1,133 @@
+// fill_gaps: which gaps a method is asked to fill, the dispatch to the method, the report.
+#include "kinrepair/fill/fill.h"
+
+#include <array>
+
+#include "fill/fill_internal.h"
+#include "kinrepair/core/error.h"
+
+namespace kinrepair {
+namespace {
+
+constexpr std::array<FillMethod, 7> kMethods = {FillMethod::kLinear,  FillMethod::kSpline, FillMethod::kQuintic,
+                                                FillMethod::kPattern, FillMethod::kRigid,  FillMethod::kPca,
+                                                FillMethod::kPolynomial};
+
+void check_options(const MarkerTake& take, const FillOptions& o) {
+  auto require = [](bool ok, const std::string& what) {
+    if (!ok) throw Error("fill: " + what);
+  };
+  require(o.max_gap_frames >= 0, "max_gap_frames must be >= 0 (0 = any length), got " + std::to_string(o.max_gap_frames));
+  for (int d : o.donors)
+    require(d >= 0 && d < take.num_markers(), "donor index " + std::to_string(d) + " is outside the take's " +
+                                                  std::to_string(take.num_markers()) + " markers");
+  require(o.donor_window_frames >= 1, "donor_window_frames must be >= 1");
+  require(o.rigid_auto_donors >= 3, "rigid_auto_donors must be >= 3");
+  require(o.rigid_min_spread >= 0, "rigid_min_spread must be >= 0");
+  require(o.spline_border_frames >= 1, "spline_border_frames must be >= 1");
+  require(o.quintic_max_border_frames >= 1, "quintic_max_border_frames must be >= 1");
+  require(o.polynomial_degree >= 0 && o.polynomial_degree <= 10, "polynomial_degree must be 0..10");
+  require(o.polynomial_border_frames >= 1, "polynomial_border_frames must be >= 1");
+  require(o.pca_weight_scale > 0, "pca_weight_scale must be > 0");
+  require(o.pca_missing_weight > 0, "pca_missing_weight must be > 0");
+  require(o.pca_distal_threshold > 0, "pca_distal_threshold must be > 0");
+  require(o.pca_min_cumulative_sv > 0 && o.pca_min_cumulative_sv <= 1, "pca_min_cumulative_sv must be in (0, 1]");
+  require(o.pca_min_complete_frames >= 1, "pca_min_complete_frames must be >= 1");
+}
+
+class FillRepairMethod : public RepairMethod {
+ public:
+  FillRepairMethod(FillMethod method, FillOptions options) : method_(method), options_(std::move(options)) {}
+  std::string name() const override { return std::string(fill_method_name(method_)); }
+  MarkerTake repair(const MarkerTake& corrupted, const RepairContext&) const override {
+    MarkerTake out = corrupted;
+    fill_gaps(out, method_, options_);
+    return out;
+  }
+
+ private:
+  FillMethod method_;
+  FillOptions options_;
+};
+
+}  // namespace
+
+std::string_view fill_method_name(FillMethod method) {
+  switch (method) {
+    case FillMethod::kLinear: return "linear";
+    case FillMethod::kSpline: return "spline";
+    case FillMethod::kQuintic: return "quintic";
+    case FillMethod::kPattern: return "pattern";
+    case FillMethod::kRigid: return "rigid";
+    case FillMethod::kPca: return "pca";
+    case FillMethod::kPolynomial: return "polynomial";
+  }
+  return "unknown";
+}
+
+FillMethod parse_fill_method(std::string_view name) {
+  std::string valid;
+  for (FillMethod m : kMethods) {
+    if (fill_method_name(m) == name) return m;
+    valid += (valid.empty() ? "" : ", ") + std::string(fill_method_name(m));
+  }
+  throw Error("unknown fill method \"" + std::string(name) + "\" (valid: " + valid + ")");
+}
+
+std::span<const FillMethod> all_fill_methods() { return kMethods; }
+
+FillReport fill_gaps(MarkerTake& take, FillMethod method, const FillOptions& options) {
+  check_options(take, options);
+  const int n = take.num_frames();
+  FillReport report;
+  std::vector<fill_internal::GapJob> jobs;
+  std::vector<std::size_t> job_gap;  // report.gaps index of each job
+  for (int m = 0; m < take.num_markers(); ++m) {
+    for (const Gap& g : find_gaps(take, m)) {
+      FilledGap fg{m, g.first, g.last, false, {}};
+      const bool at_start = g.first == 0, at_end = g.last == n - 1;
+      if (at_start && at_end)
+        fg.why_not = "marker never valid";
+      else if ((at_start || at_end) && !options.fill_edges)
+        fg.why_not = std::string("touches the ") + (at_start ? "first" : "last") + " frame (fill_edges is off)";
+      else if (options.max_gap_frames > 0 && g.length() > options.max_gap_frames)
+        fg.why_not = "longer than max_gap_frames (" + std::to_string(options.max_gap_frames) + ")";
+      if (fg.why_not.empty()) {
+        jobs.push_back({m, g.first, g.last, !at_start, !at_end});
+        job_gap.push_back(report.gaps.size());
+      }
+      report.gaps.push_back(std::move(fg));
+    }
+  }
+
+  // Every result is computed from the input before any is written back (fills never feed fills).
+  std::vector<fill_internal::GapResult> results;
+  if (method == FillMethod::kPca) {
+    results = fill_internal::fill_pca(take, jobs, options);
+  } else {
+    results.reserve(jobs.size());
+    for (const auto& job : jobs) {
+      if (method == FillMethod::kPattern)
+        results.push_back(fill_internal::fill_pattern(take, job, options));
+      else if (method == FillMethod::kRigid)
+        results.push_back(fill_internal::fill_rigid(take, job, options));
+      else
+        results.push_back(fill_internal::fill_interpolating(take, job, method, options));
+    }
+  }
+  for (std::size_t k = 0; k < jobs.size(); ++k) {
+    FilledGap& fg = report.gaps[job_gap[k]];
+    fg.filled = results[k].filled;
+    fg.why_not = results[k].why_not;
+    if (!fg.filled) continue;
+    for (int f = fg.first; f <= fg.last; ++f) take.set(f, fg.marker, results[k].positions[f - fg.first]);
+  }
+  for (const FilledGap& fg : report.gaps) (fg.filled ? report.filled_samples : report.unfilled_samples) += fg.length();
+  return report;
+}
+
+RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options) {
+  return std::make_unique<FillRepairMethod>(method, options);
+}
+
+}  // namespace kinrepair
