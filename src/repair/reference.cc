@@ -271,7 +271,7 @@ void smooth_motion(Motion& motion, const std::vector<std::uint8_t>& is_angle, in
 
 JointTrajectory RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
                                             const JointTrajectory* ordinary, int num_threads,
-                                            std::vector<std::uint8_t>* rejected) const {
+                                            std::vector<std::uint8_t>* rejected, Motion* channels) const {
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
   if (match.take_column.size() != static_cast<std::size_t>(m)) {
@@ -321,6 +321,7 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
   SolveResult robust = solve_take(subject, cleaned, so);
   JointTrajectory out = joint_trajectory(subject.skeleton, robust.motion);
   smooth_trajectory(out, options_.smoothing_window);
+  if (channels != nullptr) *channels = std::move(robust.motion);
   return out;
 }
 

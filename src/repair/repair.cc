@@ -228,7 +228,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   if (reference == nullptr) reference = &default_reference;
   result.reference_name = reference->name();
   std::vector<std::uint8_t> rejected;
-  const JointTrajectory robust = reference->solve(subject, take, match, &ordinary, options.num_threads, &rejected);
+  Motion robust_channels;
+  const JointTrajectory robust =
+      reference->solve(subject, take, match, &ordinary, options.num_threads, &rejected, &robust_channels);
   if (robust.num_frames != n || robust.num_joints != j) throw Error("repair: the reference returned the wrong size");
   result.seconds.reference = since(t0);
   t0 = Clock::now();
@@ -327,7 +329,10 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   // Ȳ.
   if (options.final_solve) {
     t0 = Clock::now();
-    result.final = solve_take(subject, result.repaired, plain);
+    // From the robust solve's pose of each frame when the reference has channels: the repaired markers
+    // are close to it, so no cold starts (and no wrong minima) and few iterations.
+    const bool from_robust = robust_channels.num_frames == n && robust_channels.num_channels == skeleton.num_channels();
+    result.final = solve_take(subject, result.repaired, plain, from_robust ? &robust_channels : nullptr);
     result.seconds.final_solve = since(t0);
   }
   result.seconds.total = since(t_start);

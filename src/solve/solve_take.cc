@@ -232,6 +232,11 @@ class ColdStart {
 }  // namespace
 
 SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options) {
+  return solve_take(subject, take, options, nullptr);
+}
+
+SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options,
+                       const Motion* initial) {
   const auto t0 = std::chrono::steady_clock::now();
   options.validate();
   subject.validate();
@@ -243,6 +248,11 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
   match_options.allow_missing = options.allow_missing_markers;
   result.match = match_markers(subject.layout, take, match_options);
   const int n = take.num_frames();
+  if (initial != nullptr && (initial->num_frames != n || initial->num_channels != nc)) {
+    throw Error(fmt::format("solve_take: the initial motion has {} frames x {} channels, the take and skeleton need "
+                            "{} x {}",
+                            initial->num_frames, initial->num_channels, n, nc));
+  }
   result.motion = Motion(n, nc, take.rate > 0.0 ? 1.0 / take.rate : 0.0);
   result.rms.assign(static_cast<std::size_t>(n), 0.0);
   result.iterations.assign(static_cast<std::size_t>(n), 0);
@@ -267,7 +277,12 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
       gather(take, result.match.take_column, f, obs, valid);
       FrameSolve fs;
       std::uint8_t flags = 0;
-      if (!warm) {
+      if (initial != nullptr) {
+        // Every frame from the given pose: no cold start, no dependence on the previous frame.
+        if (f < begin) continue;
+        std::copy_n(initial->frame(f), nc, q.begin());
+        fs = solve_frame_impl(ws.impl(), obs, valid, q, q, options, options.max_iterations, true);
+      } else if (!warm) {
         // Cold start at the first solvable frame: standard pose, more iterations, no prior.
         int count = 0;
         for (std::uint8_t v : valid) count += v;
@@ -303,7 +318,7 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
 
   // Chunk handover (SolveOptions::chunk_handover): a chunk whose cold start fell into a wrong minimum is
   // re-solved warm from its neighbour when that fits clearly better. Runs on this thread, in a fixed order.
-  if (options.chunk_handover && chunks > 1) {
+  if (options.chunk_handover && chunks > 1 && initial == nullptr) {
     std::vector<Eigen::Vector3d> hobs(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
     std::vector<std::uint8_t> hvalid(static_cast<std::size_t>(nm), 0);
     std::vector<double> hq(static_cast<std::size_t>(nc), 0.0);

@@ -65,10 +65,11 @@ class KinematicReference {
   // Robust joint transforms for every frame of `take` (layout marker k in column match.take_column[k],
   // -1 when absent). `ordinary` is the ordinary solve of the same take when the caller has one (a
   // reference may use it, e.g. for distance ranges), else null. Also reports which observed samples it
-  // rejected as outliers (frame-major, per layout marker; may be left empty).
+  // rejected as outliers (frame-major, per layout marker; may be left empty), and, when it has them,
+  // the joint channels of its solve (left empty otherwise; the final solve then starts from them).
   virtual JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
                                 const JointTrajectory* ordinary, int num_threads,
-                                std::vector<std::uint8_t>* rejected = nullptr) const = 0;
+                                std::vector<std::uint8_t>* rejected = nullptr, Motion* channels = nullptr) const = 0;
 };
 
 struct RobustSolveOptions {
@@ -95,8 +96,8 @@ class RobustSolveReference : public KinematicReference {
   explicit RobustSolveReference(RobustSolveOptions options = {}) : options_(std::move(options)) {}
   std::string name() const override { return "robust-solve"; }
   JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                        const JointTrajectory* ordinary, int num_threads,
-                        std::vector<std::uint8_t>* rejected = nullptr) const override;
+                        const JointTrajectory* ordinary, int num_threads, std::vector<std::uint8_t>* rejected = nullptr,
+                        Motion* channels = nullptr) const override;
 
  private:
   RobustSolveOptions options_;

@@ -203,4 +203,11 @@ struct SolveResult {
 // Throws kinrepair::Error for invalid options or subject, and for labels that do not match.
 SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options = {});
 
+// Same, but every frame is solved from `initial`'s pose of that frame (num_frames x num_channels of the
+// take and skeleton; Error otherwise) instead of a chunk's cold start and the previous frame: for
+// re-solving markers close to a known motion (the repair's final solve starts from the robust solve).
+// The smoothness prior, when on, pulls toward that initial pose. No chunk handover.
+SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options,
+                       const Motion* initial);
+
 }  // namespace kinrepair

@@ -1,0 +1,108 @@
+// End-to-end speed of the repair (docs/performance.md): CMU take 135_02 played forward then backward
+// (10,404 frames at 120 Hz, 41 markers), the cmu41 template as subject, corrupted by a fixed rule
+// (a 0.5 s gap per marker every 1000 frames, staggered, and a 40-frame swap of two neighbouring
+// markers every 1000 frames). Counters: frames/s of the whole repair and seconds per stage, as the
+// paper's performance table. `repair_bench --write-take PATH` also writes that take as a C3D for timing
+// the command line (`kinrepair repair PATH --template cmu41 -o out.c3d`).
+#include <benchmark/benchmark.h>
+
+#include <cstdio>
+#include <cstring>
+#include <string>
+
+#include "kinrepair/calibrate/template.h"
+#include "kinrepair/io/c3d.h"
+#include "kinrepair/repair/repair.h"
+
+namespace kinrepair {
+namespace {
+
+struct Fixture {
+  Subject subject;
+  MarkerTake take;
+  bool ok = false;
+};
+
+const Fixture& fixture() {
+  static Fixture fx = [] {
+    Fixture f;
+    try {
+      const MarkerTake clean =
+          c3d::to_marker_take(c3d::read(std::string(KINREPAIR_DATA_DIR) + "/takes/cmu-135_02/135_02.c3d"));
+      const int n = clean.num_frames(), m = clean.num_markers();
+      f.take.resize(2 * n, m);
+      f.take.labels = clean.labels;
+      f.take.rate = clean.rate;
+      for (int t = 0; t < 2 * n; ++t) {
+        const int src = t < n ? t : 2 * n - 1 - t;
+        for (int k = 0; k < m; ++k)
+          if (clean.valid(src, k)) f.take.set(t, k, clean.position(src, k));
+      }
+      for (int k = 0; k < m; ++k)
+        for (int start = 100 + 23 * k; start + 60 < 2 * n; start += 1000)
+          for (int t = start; t < start + 60; ++t) f.take.set_valid(t, k, false);
+      for (int start = 500, pair = 0; start + 40 < 2 * n; start += 1000, ++pair) {
+        const int a = (2 * pair) % (m - 1), b = a + 1;
+        for (int t = start; t < start + 40; ++t) std::swap(f.take.position(t, a), f.take.position(t, b));
+      }
+      f.subject = load_template("cmu41");
+      f.ok = true;
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "repair_bench: %s\n", e.what());
+    }
+    return f;
+  }();
+  return fx;
+}
+
+void BM_RepairTake(benchmark::State& state) {
+  const Fixture& fx = fixture();
+  if (!fx.ok) {
+    state.SkipWithError("needs ../shared/data/takes/cmu-135_02 (KINREPAIR_DATA_DIR)");
+    return;
+  }
+  RepairOptions options;
+  options.num_threads = static_cast<int>(state.range(0));
+  RepairTimings sum;
+  int runs = 0;
+  for (auto _ : state) {
+    const RepairResult r = repair_take(fx.subject, fx.take, options);
+    benchmark::DoNotOptimize(r.repaired.positions().data());
+    sum.ordinary_solve += r.seconds.ordinary_solve;
+    sum.reference += r.seconds.reference;
+    sum.rebuild += r.seconds.rebuild;
+    sum.detect += r.seconds.detect;
+    sum.fill += r.seconds.fill;
+    sum.final_solve += r.seconds.final_solve;
+    sum.total += r.seconds.total;
+    ++runs;
+  }
+  const double frames = fx.take.num_frames();
+  state.counters["frames_per_s"] = runs * frames / sum.total;
+  state.counters["ordinary_s"] = sum.ordinary_solve / runs;
+  state.counters["reference_s"] = sum.reference / runs;
+  state.counters["rebuild_s"] = sum.rebuild / runs;
+  state.counters["detect_s"] = sum.detect / runs;
+  state.counters["fill_s"] = sum.fill / runs;
+  state.counters["final_s"] = sum.final_solve / runs;
+}
+BENCHMARK(BM_RepairTake)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+}  // namespace
+}  // namespace kinrepair
+
+int main(int argc, char** argv) {
+  for (int i = 1; i + 1 < argc; ++i) {
+    if (std::strcmp(argv[i], "--write-take") == 0) {
+      const auto& fx = kinrepair::fixture();
+      if (!fx.ok) return 1;
+      kinrepair::c3d::write(argv[i + 1], kinrepair::c3d::from_marker_take(fx.take));
+      std::printf("wrote %s: %d frames, %d markers\n", argv[i + 1], fx.take.num_frames(), fx.take.num_markers());
+      return 0;
+    }
+  }
+  benchmark::Initialize(&argc, argv);
+  benchmark::RunSpecifiedBenchmarks();
+  benchmark::Shutdown();
+  return 0;
+}
