@@ -1,0 +1,270 @@
+// The evaluation harness: scoring of repaired takes against the clean take (see evaluate.h).
+#include "kinrepair/eval/evaluate.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+
+#include <fmt/format.h>
+
+#include "kinrepair/core/error.h"
+#include "kinrepair/skeleton/forward_kinematics.h"
+
+namespace kinrepair {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+SolveOptions scoring_solve_options(const EvalOptions& options) {
+  SolveOptions s = options.solve;
+  s.num_threads = options.num_threads;
+  s.allow_missing_markers = true;
+  return s;
+}
+
+double geodesic_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
+  const double c = 0.5 * ((a.transpose() * b).trace() - 1.0);
+  return std::acos(std::clamp(c, -1.0, 1.0));
+}
+
+}  // namespace
+
+double ScoreCell::dpos_cm() const { return samples > 0 ? 100.0 * dpos_sum_m / samples : kNaN; }
+double ScoreCell::drot_deg() const { return rotation_pairs > 0 ? drot_sum_rad / rotation_pairs * 180.0 / M_PI : kNaN; }
+double ScoreCell::unrepaired_share() const { return samples > 0 ? static_cast<double>(unrepaired) / samples : kNaN; }
+
+CleanReference make_clean_reference(const MarkerTake& clean, const Subject* subject, const EvalOptions& options) {
+  CleanReference ref;
+  ref.clean = &clean;
+  ref.subject = subject;
+  if (subject == nullptr) return ref;
+  const SolveResult solve = solve_take(*subject, clean, scoring_solve_options(options));
+  ref.globals = forward_kinematics(subject->skeleton, solve.motion);
+  ref.seconds = solve.summary.seconds;
+  for (int j = 0; j < subject->skeleton.num_joints(); ++j) {
+    const Joint& joint = subject->skeleton.joint(j);
+    if (std::any_of(joint.channels.begin(), joint.channels.end(), is_rotation)) ref.rotation_joints.push_back(j);
+  }
+  return ref;
+}
+
+MarkerTake complete_for_scoring(const MarkerTake& repaired, const std::vector<CorruptedInterval>& intervals,
+                                long* unrepaired) {
+  MarkerTake out = repaired;
+  const int n = repaired.num_frames(), m = repaired.num_markers();
+  long count = 0;
+  // Per-frame centroid of the valid markers (for markers valid nowhere), computed on demand.
+  std::vector<Eigen::Vector3d> centroid;
+  auto frame_centroid = [&](int f) -> Eigen::Vector3d {
+    if (centroid.empty()) {
+      centroid.assign(n, Eigen::Vector3d::Zero());
+      std::vector<int> valid_count(n, 0);
+      for (int g = 0; g < n; ++g)
+        for (int k = 0; k < m; ++k)
+          if (repaired.valid(g, k)) centroid[g] += repaired.position(g, k), ++valid_count[g];
+      // Frames without any valid marker take the nearest frame that has one (earlier on ties).
+      std::vector<int> source(n, -1);
+      for (int g = 0; g < n; ++g)
+        if (valid_count[g] > 0) centroid[g] /= valid_count[g], source[g] = g;
+      for (int g = 0; g < n; ++g) {
+        if (source[g] == g) continue;
+        int best = -1;
+        for (int d = 1; d < n && best < 0; ++d) {
+          if (g - d >= 0 && valid_count[g - d] > 0) best = g - d;
+          else if (g + d < n && valid_count[g + d] > 0) best = g + d;
+        }
+        if (best >= 0) source[g] = best;
+      }
+      for (int g = 0; g < n; ++g)
+        if (source[g] >= 0 && source[g] != g) centroid[g] = centroid[source[g]];
+    }
+    return centroid[f];
+  };
+  for (const CorruptedInterval& iv : intervals) {
+    const int k = iv.marker;
+    for (int f = iv.first; f <= iv.last; ++f) {
+      if (repaired.valid(f, k)) continue;
+      ++count;
+      // Nearest valid sample of the marker in the method's output (the earlier one on ties).
+      int best = -1;
+      for (int d = 1; d < n && best < 0; ++d) {
+        if (f - d >= 0 && repaired.valid(f - d, k)) best = f - d;
+        else if (f + d < n && repaired.valid(f + d, k)) best = f + d;
+      }
+      out.set(f, k, best >= 0 ? repaired.position(best, k) : frame_centroid(f));
+    }
+  }
+  if (unrepaired != nullptr) *unrepaired = count;
+  return out;
+}
+
+void score_repair(const CleanReference& reference, const Corruption& corruption, const MarkerTake& repaired,
+                  const EvalOptions& options, MethodScore& score) {
+  const MarkerTake& clean = *reference.clean;
+  const int n = clean.num_frames(), m = clean.num_markers();
+  if (repaired.num_frames() != n || repaired.num_markers() != m)
+    throw Error(fmt::format("{}: returned {} frames x {} markers for a take of {} x {}", score.method,
+                            repaired.num_frames(), repaired.num_markers(), n, m));
+  const MarkerTake scored = complete_for_scoring(repaired, corruption.intervals);
+
+  // Positions, and which categories each frame holds (bits: 3 buckets, then 5 kinds).
+  std::vector<std::uint16_t> frame_bits(n, 0);
+  auto add_sample = [](ScoreCell& cell, double distance, bool unrepaired) {
+    ++cell.samples;
+    cell.dpos_sum_m += distance;
+    cell.unrepaired += unrepaired ? 1 : 0;
+  };
+  for (const CorruptedInterval& iv : corruption.intervals) {
+    const int kind = static_cast<int>(iv.kind);
+    const int bucket = iv.kind == CorruptionKind::kGap ? static_cast<int>(iv.bucket) - 1 : -1;
+    for (int f = iv.first; f <= iv.last; ++f) {
+      const double d = (scored.position(f, iv.marker) - clean.position(f, iv.marker)).norm();
+      const bool left = !repaired.valid(f, iv.marker);
+      add_sample(score.all, d, left);
+      add_sample(score.kinds[kind], d, left);
+      if (bucket >= 0) add_sample(score.buckets[bucket], d, left), frame_bits[f] |= 1u << bucket;
+      frame_bits[f] |= 1u << (3 + kind);
+    }
+  }
+
+  // Rotations: the solve of the scored markers against the clean solve, per frame summed over joints.
+  if (reference.subject != nullptr) {
+    const Subject& subject = *reference.subject;
+    const SolveResult solve = solve_take(subject, scored, scoring_solve_options(options));
+    const int joints = subject.skeleton.num_joints();
+    std::vector<RigidTransform> globals(joints);
+    const long per_frame = static_cast<long>(reference.rotation_joints.size());
+    for (int f = 0; f < n; ++f) {
+      if (frame_bits[f] == 0) continue;
+      forward_kinematics(subject.skeleton, solve.motion.frame(f), globals.data());
+      double sum = 0.0;
+      for (int j : reference.rotation_joints)
+        sum += geodesic_angle(reference.globals[static_cast<std::size_t>(f) * joints + j].rotation, globals[j].rotation);
+      auto add = [&](ScoreCell& cell) {
+        cell.rotation_pairs += per_frame;
+        cell.drot_sum_rad += sum;
+      };
+      add(score.all);
+      for (int b = 0; b < 3; ++b)
+        if (frame_bits[f] & (1u << b)) add(score.buckets[b]);
+      for (int k = 0; k < kNumCorruptionKinds; ++k)
+        if (frame_bits[f] & (1u << (3 + k))) add(score.kinds[k]);
+    }
+  }
+  ++score.takes;
+}
+
+EvalReport evaluate(const MarkerTake& clean, const Subject* subject, const std::vector<Corruption>& corruptions,
+                    const std::vector<RepairMethodPtr>& methods, const EvalOptions& options) {
+  EvalReport report;
+  const CleanReference reference = make_clean_reference(clean, subject, options);
+  report.clean_solve_seconds = reference.seconds;
+  report.rotations = subject != nullptr;
+  RepairContext context;
+  context.subject = subject;
+  context.num_threads = options.num_threads;
+  for (const RepairMethodPtr& method : methods) {
+    MethodScore score;
+    score.method = method->name();
+    for (const Corruption& corruption : corruptions) {
+      const auto start = std::chrono::steady_clock::now();
+      MarkerTake repaired;
+      try {
+        repaired = method->repair(corruption.take, context);
+      } catch (const Error& e) {
+        throw Error(fmt::format("{}: {}", score.method, e.what()));
+      }
+      score.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      score_repair(reference, corruption, repaired, options, score);
+    }
+    report.rows.push_back(std::move(score));
+  }
+  return report;
+}
+
+// --- Output --------------------------------------------------------------------------------------
+
+namespace {
+
+nlohmann::json number_or_null(double v) { return std::isfinite(v) ? nlohmann::json(v) : nlohmann::json(nullptr); }
+
+nlohmann::json cell_json(const ScoreCell& c) {
+  return {{"dpos_cm", number_or_null(c.dpos_cm())},
+          {"drot_deg", number_or_null(c.drot_deg())},
+          {"unrepaired", number_or_null(c.unrepaired_share())},
+          {"samples", c.samples}};
+}
+
+std::string fixed(double v, int decimals) { return std::isfinite(v) ? fmt::format("{:.{}f}", v, decimals) : "–"; }
+
+}  // namespace
+
+nlohmann::json report_to_json(const EvalReport& report) {
+  nlohmann::json rows = nlohmann::json::array();
+  for (const MethodScore& s : report.rows) {
+    nlohmann::json buckets = nlohmann::json::object(), kinds = nlohmann::json::object();
+    for (std::size_t b = 0; b < kScoredBuckets.size(); ++b)
+      buckets[std::string(gap_bucket_name(kScoredBuckets[b]))] = cell_json(s.buckets[b]);
+    for (int k = 0; k < kNumCorruptionKinds; ++k)
+      kinds[std::string(corruption_kind_name(static_cast<CorruptionKind>(k)))] = cell_json(s.kinds[k]);
+    rows.push_back({{"method", s.method},
+                    {"dpos_cm", number_or_null(s.all.dpos_cm())},
+                    {"drot_deg", number_or_null(s.all.drot_deg())},
+                    {"seconds", s.seconds},
+                    {"unrepaired", number_or_null(s.all.unrepaired_share())},
+                    {"samples", s.all.samples},
+                    {"takes", s.takes},
+                    {"buckets", std::move(buckets)},
+                    {"kinds", std::move(kinds)}});
+  }
+  return {{"rows", std::move(rows)}, {"rotations", report.rotations}};
+}
+
+std::string report_to_markdown(const EvalReport& report, bool with_seconds) {
+  std::string out;
+  const ScoreCell* any = report.rows.empty() ? nullptr : &report.rows.front().all;
+  // Main table.
+  out += with_seconds ? "| method | Δpos (cm) | Δrot (°) | unrepaired | seconds |\n|---|---:|---:|---:|---:|\n"
+                      : "| method | Δpos (cm) | Δrot (°) | unrepaired |\n|---|---:|---:|---:|\n";
+  for (const MethodScore& s : report.rows) {
+    out += fmt::format("| {} | {} | {} | {} %", s.method, fixed(s.all.dpos_cm(), 3), fixed(s.all.drot_deg(), 2),
+                       fixed(100.0 * s.all.unrepaired_share(), 1));
+    out += with_seconds ? fmt::format(" | {:.2f} |\n", s.seconds) : " |\n";
+  }
+  // Buckets and kinds: "Δpos / Δrot", with the sample counts in the header.
+  auto header = [&](const std::string& first, const std::vector<std::pair<std::string, long>>& columns) {
+    std::string h = "| " + first + " |", rule = "|---|";
+    for (const auto& [name, samples] : columns) h += fmt::format(" {} ({} samples) |", name, samples), rule += "---:|";
+    return h + "\n" + rule + "\n";
+  };
+  auto cell = [](const ScoreCell& c) {
+    return c.samples > 0 ? fmt::format(" {} / {} |", fixed(c.dpos_cm(), 3), fixed(c.drot_deg(), 2)) : std::string(" – |");
+  };
+  if (any != nullptr) {
+    std::vector<std::pair<std::string, long>> columns;
+    for (std::size_t b = 0; b < kScoredBuckets.size(); ++b)
+      columns.emplace_back(std::string(gap_bucket_name(kScoredBuckets[b])) + " gaps",
+                           report.rows.front().buckets[b].samples);
+    out += "\n" + header("method: Δpos (cm) / Δrot (°)", columns);
+    for (const MethodScore& s : report.rows) {
+      out += "| " + s.method + " |";
+      for (const ScoreCell& c : s.buckets) out += cell(c);
+      out += "\n";
+    }
+    columns.clear();
+    for (int k = 0; k < kNumCorruptionKinds; ++k)
+      columns.emplace_back(std::string(corruption_kind_name(static_cast<CorruptionKind>(k))),
+                           report.rows.front().kinds[k].samples);
+    out += "\n" + header("method: Δpos (cm) / Δrot (°)", columns);
+    for (const MethodScore& s : report.rows) {
+      out += "| " + s.method + " |";
+      for (const ScoreCell& c : s.kinds) out += cell(c);
+      out += "\n";
+    }
+  }
+  return out;
+}
+
+}  // namespace kinrepair
