@@ -1,0 +1,135 @@
+// Summary: take facts, intervals per marker and kind, solve residuals before/after, settings.
+import { reasonColor } from './colors.js';
+import { el } from './timeline.js';
+
+function table(parent, rows, head) {
+  const t = el('table', 'kr-table', parent);
+  if (head) {
+    const tr = el('tr', null, el('thead', null, t));
+    for (const h of head) {
+      const th = el('th', null, tr);
+      if (h instanceof Node) th.appendChild(h);
+      else th.textContent = h;
+    }
+  }
+  const body = el('tbody', null, t);
+  for (const row of rows) {
+    const tr = el('tr', null, body);
+    row.forEach((cell, i) => {
+      const td = el(i === 0 && !head ? 'th' : 'td', null, tr);
+      if (cell instanceof Node) td.appendChild(cell);
+      else td.textContent = cell;
+    });
+  }
+  return t;
+}
+
+function show(v) {
+  if (v === null || v === undefined) return '';
+  if (typeof v === 'number') return Number.isInteger(v) ? String(v) : String(Math.round(v * 1e4) / 1e4);
+  if (typeof v === 'object') return JSON.stringify(v);
+  return String(v);
+}
+
+function swatch(color, text) {
+  const s = document.createElement('span');
+  s.className = 'kr-swatch';
+  s.style.background = color;
+  const wrap = document.createElement('span');
+  wrap.append(s, document.createTextNode(text));
+  return wrap;
+}
+
+export function renderSummary(root, report, onPickMarker) {
+  const { meta, nf, nm } = report;
+  const take = meta.take, rep = meta.report || {};
+  root.innerHTML = '';
+  const grid = el('div', 'kr-summary-grid', root);
+
+  const facts = el('div', 'kr-card', grid);
+  el('h3', null, facts).textContent = 'Take';
+  const missing = report.markers.reduce((n, mk) => n + mk.missing, 0);
+  const withGaps = report.markers.filter((mk) => mk.missing > 0).length;
+  const rows = [
+    ['file', take.name || rep.input || ''],
+    ['repaired file', meta.repaired_name || rep.output || (meta.repaired ? '(given)' : 'none')],
+    ['frames', `${nf} (first ${take.first_frame})`],
+    ['rate', `${show(take.rate)} Hz`],
+    ['duration', take.rate > 0 ? `${(nf / take.rate).toFixed(2)} s` : ''],
+    ['markers', `${nm} (${withGaps} with gaps)`],
+    ['missing samples', `${missing} of ${nf * nm} (${((100 * missing) / Math.max(1, nf * nm)).toFixed(2)} %)`],
+    ['file units', take.units],
+    ['intervals', `${report.intervals.length} (${meta.intervals_source})`],
+    ['skeleton', meta.skeleton ? `${meta.skeleton.names.length} joints, ${meta.skeleton.frames} frames` : 'none'],
+    ['page data', `${(report.bytes / 1048576).toFixed(2)} MiB`],
+  ];
+  table(facts, rows.filter((r) => r[1] !== ''));
+
+  // Residuals before and after.
+  const s = rep.summary || {};
+  const res = el('div', 'kr-card', grid);
+  el('h3', null, res).textContent = 'Solve residuals';
+  if (typeof s.input_solve_rms_mm === 'number' || typeof s.output_solve_rms_mm === 'number') {
+    const max = Math.max(s.input_solve_rms_mm || 0, s.output_solve_rms_mm || 0, 1e-9);
+    for (const [name, v, color] of [['before repair', s.input_solve_rms_mm, '#ff7a59'], ['after repair', s.output_solve_rms_mm, '#36c275']]) {
+      if (typeof v !== 'number') continue;
+      const row = el('div', 'kr-bar-row', res);
+      el('span', 'kr-bar-name', row).textContent = name;
+      const bar = el('span', 'kr-bar', row);
+      bar.style.width = `${(70 * v) / max}%`;
+      bar.style.background = color;
+      el('span', 'kr-bar-value', row).textContent = `${v.toFixed(2)} mm RMS`;
+    }
+  } else {
+    el('p', 'kr-muted', res).textContent = 'No solve residuals in this report.';
+  }
+  const others = Object.entries(s).filter(([k]) => k !== 'input_solve_rms_mm' && k !== 'output_solve_rms_mm');
+  if (others.length) {
+    el('h3', null, res).textContent = 'Repair summary';
+    table(res, others.map(([k, v]) => [k, show(v)]));
+  }
+
+  // Intervals per marker and kind.
+  const kinds = el('div', 'kr-card kr-wide', grid);
+  el('h3', null, kinds).textContent = 'Intervals per marker and kind';
+  const reasons = report.reasons.filter((r) => report.intervals.some((iv) => iv.reason === r));
+  const per = report.markers.filter((mk) => mk.intervals.length > 0);
+  if (per.length) {
+    const rowsK = per.map((mk) => {
+      const label = document.createElement('a');
+      label.href = '#';
+      label.textContent = mk.label;
+      label.addEventListener('click', (e) => { e.preventDefault(); onPickMarker(mk.index); });
+      return [label, ...reasons.map((r) => {
+        const ivs = mk.intervals.filter((iv) => iv.reason === r);
+        return ivs.length ? `${ivs.length} (${ivs.reduce((n, iv) => n + iv.last - iv.first + 1, 0)} fr)` : '';
+      })];
+    });
+    const totals = ['all', ...reasons.map((r) => {
+      const ivs = report.intervals.filter((iv) => iv.reason === r);
+      return `${ivs.length} (${ivs.reduce((n, iv) => n + iv.last - iv.first + 1, 0)} fr)`;
+    })];
+    table(kinds, [...rowsK, totals], ['marker', ...reasons.map((r) => swatch(reasonColor(report.reasons, report.reasons.indexOf(r)), r))]);
+  } else {
+    el('p', 'kr-muted', kinds).textContent = 'No intervals.';
+  }
+
+  // Settings: the repair's and the report's own.
+  const settings = { ...(rep.settings || {}), ...(meta.settings || {}) };
+  const set = el('div', 'kr-card', grid);
+  el('h3', null, set).textContent = 'Settings';
+  const entries = Object.entries(settings);
+  if (entries.length) table(set, entries.map(([k, v]) => [k, show(v)]));
+  else el('p', 'kr-muted', set).textContent = 'No settings recorded.';
+  const extra = Object.entries(rep).filter(([k]) => !['format', 'version', 'summary', 'settings', 'input', 'output', 'frames', 'markers', 'rate', 'first_frame'].includes(k));
+  if (extra.length) {
+    el('h3', null, set).textContent = 'Repair report';
+    table(set, extra.map(([k, v]) => [k, show(v)]));
+  }
+  if (meta.warnings && meta.warnings.length) {
+    const warn = el('div', 'kr-card kr-wide', grid);
+    el('h3', null, warn).textContent = 'Warnings';
+    const ul = el('ul', null, warn);
+    for (const w of meta.warnings) el('li', null, ul).textContent = w;
+  }
+}
