@@ -49,6 +49,10 @@ target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads n
 target_compile_options(kinrepair PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(kinrepair PUBLIC KINREPAIR_VERSION="${PROJECT_VERSION}")
 
+# HTML report page: web/ bundled by npm/esbuild (or the committed web/dist/report.js) compiled in.
+include(cmake/web_bundle.cmake)
+target_sources(kinrepair PRIVATE ${KINREPAIR_WEB_BUNDLE_CC})
+
 # The command-line tool.
 file(GLOB KINREPAIR_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/kinrepair/*.cc)
 add_executable(kinrepair-cli ${KINREPAIR_APP_SOURCES})
