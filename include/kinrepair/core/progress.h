@@ -1,0 +1,80 @@
+// Progress of long work (solving many frames, repairing many takes, training) on stderr.
+//
+// On a terminal: one bar redrawn in place, "solve [#####.....] 52%  2600/5000 frames  870/s  3 s left".
+// Elsewhere (logs, CI): plain lines now and then, "solve: 2600/5000 frames (52%), 870/s, 3 s left".
+// Quiet: nothing. advance() may be called from several threads; drawing is rate-limited so that
+// it costs nothing measurable.
+#pragma once
+
+#include <atomic>
+#include <chrono>
+#include <cstdint>
+#include <cstdio>
+#include <functional>
+#include <mutex>
+#include <string>
+
+namespace kinrepair {
+
+struct ProgressOptions {
+  enum class Style { kAuto, kBar, kLines, kQuiet };
+  // kAuto: kBar when the stream is a terminal, else kLines.
+  Style style = Style::kAuto;
+  std::FILE* stream = stderr;
+  std::string unit = "items";     // what is counted, plural ("frames", "takes")
+  int width = 30;                 // bar characters
+  double bar_interval_s = 0.1;    // least time between redraws of the bar
+  double line_interval_s = 10.0;  // least time between plain lines (the first comes after this long)
+  // Seconds since some fixed point; steady_clock when empty (tests pass their own).
+  std::function<double()> clock;
+};
+
+class Progress {
+ public:
+  // `total` = 0: unknown (no percentage, no time left). Throws kinrepair::Error when total < 0.
+  Progress(std::string label, std::int64_t total, ProgressOptions options = {});
+  // Finishes (see finish) if not done yet.
+  ~Progress();
+  Progress(const Progress&) = delete;
+  Progress& operator=(const Progress&) = delete;
+
+  // Adds n to the count done and redraws when it is time.
+  void advance(std::int64_t n = 1);
+  // Sets the count done.
+  void set(std::int64_t done);
+  // A line of text above the bar (or among the lines); silent when quiet.
+  void message(const std::string& text);
+  // Final state: the bar completed and a newline, or a closing line "solve: 5000 frames in 5.7 s
+  // (870/s)". Later calls do nothing.
+  void finish();
+
+  std::int64_t done() const { return done_.load(std::memory_order_relaxed); }
+  std::int64_t total() const { return total_; }
+  // The style in use (kAuto resolved).
+  ProgressOptions::Style style() const { return options_.style; }
+
+  // The text of one state (no escape codes): exposed for tests.
+  std::string bar_text(std::int64_t done, double elapsed_s) const;
+  std::string line_text(std::int64_t done, double elapsed_s) const;
+
+ private:
+  double now() const;
+  void maybe_draw(bool force);
+  void draw_locked(std::int64_t done, double t);
+
+  std::string label_;
+  std::int64_t total_ = 0;
+  ProgressOptions options_;
+  std::atomic<std::int64_t> done_{0};
+  std::atomic<double> next_draw_{0.0};
+  double start_ = 0.0;
+  bool finished_ = false;
+  bool bar_shown_ = false;
+  std::mutex mutex_;
+  std::chrono::steady_clock::time_point steady_start_;
+};
+
+// "3 s", "2 min 05 s", "1 h 02 min": a duration for people.
+std::string format_duration(double seconds);
+
+}  // namespace kinrepair
