@@ -11,3 +11,4 @@ target_compile_definitions(kinrepair_tests PRIVATE
   KINREPAIR_CLI_PATH="$<TARGET_FILE:kinrepair-cli>")
 add_dependencies(kinrepair_tests kinrepair-cli)
 gtest_discover_tests(kinrepair_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+add_subdirectory(browser)  # the HTML report in headless chromium (skipped without it)

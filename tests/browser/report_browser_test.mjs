@@ -1,0 +1,184 @@
+// Browser test of the kinrepair HTML report (registered in ctest as BrowserReportSlow.Chromium).
+//
+//   node tests/browser/report_browser_test.mjs --cli build/kinrepair --fixture build/tests/browser/report_fixture \
+//        --work /tmp/kr-browser [--data ../shared/data] [--screenshot docs/images/report.png]
+//
+// Makes a report of a real take (CMU 01_01 from the data folder, else the synthetic walker) with a
+// stand-in repair, a hand-made repair JSON and a solved skeleton, and one of a 20,000-frame x
+// 100-marker take; opens both in headless Debian chromium (playwright-core from web/node_modules)
+// and checks: no console errors, every marker in the timeline, a click on an interval moves the
+// player, the large take opens and plays. Saves a screenshot. Exit 77 = skipped (no browser).
+import { execFileSync } from 'node:child_process';
+import { existsSync, mkdirSync, mkdtempSync, rmSync, statSync, copyFileSync } from 'node:fs';
+import { createRequire } from 'node:module';
+import { dirname, join, resolve } from 'node:path';
+import { fileURLToPath, pathToFileURL } from 'node:url';
+import { tmpdir } from 'node:os';
+
+const here = dirname(fileURLToPath(import.meta.url));
+const root = resolve(here, '..', '..');
+const args = {};
+for (let i = 2; i < process.argv.length; i += 2) args[process.argv[i].replace(/^--/, '')] = process.argv[i + 1];
+const SKIP = 77;
+const chromium = process.env.KINREPAIR_CHROMIUM || '/usr/bin/chromium';
+if (!existsSync(chromium)) {
+  console.log(`skipped: ${chromium} not found (scripts/install-deps.sh installs Debian's chromium)`);
+  process.exit(SKIP);
+}
+let playwright;
+try {
+  playwright = createRequire(join(root, 'web', 'package.json'))('playwright-core');
+} catch {
+  console.log('skipped: playwright-core not found in web/node_modules (cd web && npm ci)');
+  process.exit(SKIP);
+}
+for (const k of ['cli', 'fixture', 'work']) {
+  if (!args[k]) {
+    console.error(`usage: missing --${k}`);
+    process.exit(2);
+  }
+}
+
+const work = resolve(args.work);
+rmSync(work, { recursive: true, force: true });
+mkdirSync(work, { recursive: true });
+const run = (cmd, argv) => {
+  const t0 = Date.now();
+  const out = execFileSync(cmd, argv, { encoding: 'utf8', stdio: ['ignore', 'pipe', 'pipe'] });
+  return { out, seconds: (Date.now() - t0) / 1000 };
+};
+const failures = [];
+const check = (ok, what) => {
+  console.log(`${ok ? 'ok  ' : 'FAIL'} ${what}`);
+  if (!ok) failures.push(what);
+};
+const facts = {};
+
+// 1. Inputs: a real take with real gaps (or the walker), its stand-in repair and JSON, a solve.
+const real = args.data && join(args.data, 'takes', 'cmu-01_01', '01_01.c3d');
+let take;
+if (real && existsSync(real)) {
+  take = real;
+} else {
+  take = join(work, 'walker.c3d');
+  run(args.cli, ['synth', '-o', take, '--frames', '1200']);
+}
+run(args.fixture, ['take', take, join(work, 'real')]);
+const reportArgs = ['report', take, '--repaired', join(work, 'real.repaired.c3d'), '--json', join(work, 'real.json')];
+try {
+  const solve = run(args.cli, ['solve', take, '--template', 'cmu41', '--allow-missing', '-o', join(work, 'real.bvh')]);
+  facts.solve_seconds = solve.seconds;
+  reportArgs.push('--bvh', join(work, 'real.bvh'), '--template', 'cmu41');
+} catch (e) {
+  console.log(`note: no skeleton (solve failed: ${String(e.stderr || e.message).trim().split('\n')[0]})`);
+}
+const realHtml = join(work, 'real.html');
+facts.real_report_seconds = run(args.cli, [...reportArgs, '-o', realHtml]).seconds;
+facts.real_take = take;
+facts.real_report_mb = statSync(realHtml).size / 1e6;
+
+// 2. The large take: 20,000 frames x 100 markers.
+const big = join(work, 'large');
+run(args.fixture, ['wide', '20000', '100', big]);
+const bigHtml = join(work, 'large.html');
+facts.large_report_seconds = run(args.cli, ['report', `${big}.c3d`, '--repaired', `${big}.repaired.c3d`,
+  '--json', `${big}.json`, '-o', bigHtml]).seconds;
+facts.large_report_mb = statSync(bigHtml).size / 1e6;
+check(facts.large_report_mb < 30, `20,000 x 100 report is under 30 MB (${facts.large_report_mb.toFixed(1)} MB)`);
+
+// 3. The browser.
+const profile = mkdtempSync(join(tmpdir(), 'kr-chromium-'));
+const browser = await playwright.chromium.launchPersistentContext(profile, {
+  executablePath: chromium,
+  headless: true,
+  viewport: { width: 1440, height: 1000 },
+  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
+    '--disable-background-networking', '--disable-component-update', '--disable-sync',
+    '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
+});
+try {
+  const page = browser.pages()[0] || (await browser.newPage());
+  const errors = [];
+  const requests = [];
+  page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
+  page.on('pageerror', (e) => errors.push(String(e)));
+  page.on('request', (r) => { if (!r.url().startsWith('file:') && !r.url().startsWith('data:')) requests.push(r.url()); });
+
+  let t0 = Date.now();
+  await page.goto(pathToFileURL(realHtml).href);
+  await page.waitForSelector('body[data-kr-ready="1"]', { timeout: 60000 });
+  facts.real_open_seconds = (Date.now() - t0) / 1000;
+  const meta = await page.evaluate(() => JSON.parse(document.getElementById('kr-meta').textContent));
+  const labels = await page.$$eval('.kr-timeline-label', (els) => els.map((e) => e.textContent));
+  check(labels.length === meta.labels.length && labels.every((l, i) => l === meta.labels[i]),
+    `timeline lists every marker (${labels.length} of ${meta.labels.length})`);
+  check(await page.evaluate(() => window.kinrepairReport.webgl), '3D view has a WebGL context');
+  check(meta.intervals.length > 2, `report has intervals (${meta.intervals.length})`);
+  check(meta.skeleton !== null || !reportArgs.includes('--bvh'), 'skeleton is in the page');
+
+  // Clicking an interval moves the player to its first frame.
+  await page.evaluate(() => window.kinrepairReport.setFrame(0));
+  const rows = await page.$$('.kr-interval');
+  const pick = rows[Math.min(rows.length - 1, Math.floor(rows.length / 2))];
+  const first = Number(await pick.getAttribute('data-first'));
+  await pick.click();
+  const moved = await page.evaluate(() => window.kinrepairReport.frame);
+  check(first > 0 && moved === first, `click on an interval moves the player to frame ${first} (at ${moved})`);
+  const sliderValue = Number(await page.inputValue('#kr-slider'));
+  check(sliderValue === first, 'the scrub bar follows');
+  // Clicking the timeline picks marker and frame.
+  const box = await (await page.$('.kr-timeline-canvas')).boundingBox();
+  await page.mouse.click(box.x + box.width * 0.25, box.y + 12 * 2 + 6);
+  const afterTimeline = await page.evaluate(() => [window.kinrepairReport.frame, window.kinrepairReport.selected]);
+  check(afterTimeline[1] === 2 && Math.abs(afterTimeline[0] - meta.take.frames * 0.25) < meta.take.frames * 0.01 + 2,
+    `click on the timeline selects marker 2 near 25 % (${afterTimeline})`);
+  await pick.click();
+  await page.waitForTimeout(500);
+  mkdirSync(work, { recursive: true });
+  const shot = join(work, 'report.png');
+  await page.screenshot({ path: shot, fullPage: false });
+  if (args.screenshot) {
+    mkdirSync(dirname(resolve(args.screenshot)), { recursive: true });
+    copyFileSync(shot, resolve(args.screenshot));
+  }
+  console.log(`screenshot: ${shot}`);
+  // A real click on play.
+  await page.click('#kr-play');
+  await page.waitForTimeout(1000);
+  await page.click('#kr-play');
+  check((await page.evaluate(() => window.kinrepairReport.frame)) > first, 'play advances the frame');
+
+  // The large take opens and plays.
+  t0 = Date.now();
+  await page.goto(pathToFileURL(bigHtml).href);
+  await page.waitForSelector('body[data-kr-ready="1"]', { timeout: 120000 });
+  facts.large_open_seconds = (Date.now() - t0) / 1000;
+  facts.large_decode_ms = await page.evaluate(() => window.kinrepairReport.decodeMs);
+  check((await page.$$('.kr-timeline-label')).length === 100, 'large take: 100 markers in the timeline');
+  const start = await page.evaluate(() => window.kinrepairReport.frame);
+  const fps = await page.evaluate(() => new Promise((done) => {
+    window.kinrepairReport.play();
+    let n = 0;
+    const t = performance.now();
+    const count = () => {
+      n++;
+      if (performance.now() - t < 2000) requestAnimationFrame(count);
+      else done(n / ((performance.now() - t) / 1000));
+    };
+    requestAnimationFrame(count);
+  }));
+  const end = await page.evaluate(() => { window.kinrepairReport.pause(); return window.kinrepairReport.frame; });
+  facts.large_play_fps = fps;
+  check(end > start + 60, `large take plays (frame ${start} -> ${end} in 2 s, ${fps.toFixed(0)} redraws/s)`);
+  check(errors.length === 0, `no console errors${errors.length ? `: ${errors.slice(0, 5).join(' | ')}` : ''}`);
+  check(requests.length === 0, `no network requests${requests.length ? `: ${requests.slice(0, 3).join(' ')}` : ''}`);
+} finally {
+  await browser.close();
+  rmSync(profile, { recursive: true, force: true });
+}
+console.log(JSON.stringify(facts, null, 1));
+if (failures.length) {
+  console.error(`${failures.length} check(s) failed`);
+  process.exit(1);
+}
+console.log('all browser checks passed');
