@@ -240,10 +240,11 @@ TEST(RepairSmoothing, TrajectorySmoothingKeepsSmoothMotionAndDampsJitter) {
 struct SyntheticTake {
   Subject subject;
   MarkerTake clean;
+  Motion motion;
 };
 
 SyntheticTake synthetic_take(int frames) {
-  SyntheticTake s{load_template("cmu41"), {}};
+  SyntheticTake s{load_template("cmu41"), {}, {}};
   const Skeleton& sk = s.subject.skeleton;
   Motion m(frames, sk.num_channels(), 1.0 / 120);
   for (int f = 0; f < frames; ++f) {
@@ -263,7 +264,25 @@ SyntheticTake synthetic_take(int frames) {
   }
   s.clean = skin_markers(s.subject, m);
   s.clean.rate = 120.0;
+  s.motion = m;
   return s;
+}
+
+TEST(RepairFinalSolve, SolveTakeFromAGivenMotionStartsEachFrameThere) {
+  SyntheticTake s = synthetic_take(100);
+  SolveOptions o;
+  o.num_threads = 2;
+  // From the true motion, the markers are fitted at once: (almost) no iterations, zero residual.
+  const SolveResult r = solve_take(s.subject, s.clean, o, &s.motion);
+  EXPECT_LT(r.summary.marker_rms, 1e-9);
+  EXPECT_LE(r.summary.mean_iterations, 2.0);
+  for (auto fl : r.flags) EXPECT_EQ(fl & kFrameColdStart, 0);
+  // Thread count does not matter.
+  o.num_threads = 1;
+  const SolveResult r1 = solve_take(s.subject, s.clean, o, &s.motion);
+  EXPECT_EQ(r1.motion.values, r.motion.values);
+  Motion wrong(99, s.subject.skeleton.num_channels(), 1.0 / 120);
+  EXPECT_THROW(solve_take(s.subject, s.clean, o, &wrong), Error);
 }
 
 TEST(RepairTake, RepairsAGapASwapAndASpikeOfAnExactSubject) {
