@@ -34,6 +34,12 @@ void add_corrupt_command(CLI::App& app) {
     const CorruptionProfile profile = CorruptionProfile::named(args->profile);
     if (std::filesystem::path(args->output) == std::filesystem::path(args->truth))
       throw Error("corrupt: --output and --truth name the same file");
+    // Checked before anything is written, so that a refused truth path leaves no output behind.
+    for (const std::string& out : {args->output, args->truth}) {
+      std::error_code ec;
+      if (std::filesystem::exists(out, ec) && std::filesystem::equivalent(out, args->input, ec))
+        throw Error("corrupt: refusing to overwrite the input " + args->input);
+    }
     Diagnostics diag;
     c3d::C3dFile file = c3d::read(args->input, &diag);
     print_warnings(args->input, diag);

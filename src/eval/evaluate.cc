@@ -24,9 +24,11 @@ SolveOptions scoring_solve_options(const EvalOptions& options) {
   return s;
 }
 
+// acos((tr(A^T B) - 1) / 2) computed as 2 asin(|A - B|_F / (2 sqrt 2)), which is the same angle for
+// rotations and exact near 0 (acos loses half the digits there).
 double geodesic_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
-  const double c = 0.5 * ((a.transpose() * b).trace() - 1.0);
-  return std::acos(std::clamp(c, -1.0, 1.0));
+  const double s = (a - b).norm() / (2.0 * std::sqrt(2.0));
+  return 2.0 * std::asin(std::min(1.0, s));
 }
 
 }  // namespace
