@@ -21,7 +21,7 @@ std::filesystem::path synth_take(const TempDir& tmp) {
   return path;
 }
 
-TEST(CliEval, PrintsTheTableAndWritesJson) {
+TEST(CliEvalSlow, PrintsTheTableAndWritesJson) {
   TempDir tmp;
   const auto clean = synth_take(tmp);
   const std::string before = read_file(clean);
