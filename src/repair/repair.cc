@@ -229,13 +229,16 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   result.reference_name = reference->name();
   std::vector<std::uint8_t> rejected;
   Motion robust_channels;
-  const JointTrajectory robust =
+  JointTrajectory robust =
       reference->solve(subject, take, match, &ordinary, options.num_threads, &rejected, &robust_channels);
   if (robust.num_frames != n || robust.num_joints != j) throw Error("repair: the reference returned the wrong size");
   result.seconds.reference = since(t0);
   t0 = Clock::now();
   std::vector<Eigen::Vector3d> rebuilt(static_cast<std::size_t>(n) * m);  // frame-major, layout order
-  for (int f = 0; f < n; ++f) skin_markers(subject, robust.frame(f), rebuilt.data() + static_cast<std::size_t>(f) * m);
+  auto rebuild = [&] {
+    for (int f = 0; f < n; ++f) skin_markers(subject, robust.frame(f), rebuilt.data() + static_cast<std::size_t>(f) * m);
+  };
+  rebuild();
   result.seconds.rebuild = since(t0);
 
   // Detection (Algorithm 1 + missing + far-from-reference).
@@ -246,56 +249,82 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     for (const auto& a : mk.attachments) joint_used[a.joint] = 1;
   const double pos_bar = d.joint_position_threshold_m / subject.lab.scale;  // skeleton units
   const double rot_bar = d.joint_rotation_threshold_deg * std::numbers::pi / 180.0;
-  std::vector<std::uint8_t> joint_bad(static_cast<std::size_t>(n) * j, 0);
-  for (int f = 0; f < n; ++f) {
-    const RigidTransform* y = ordinary.frame(f);
-    const RigidTransform* yh = robust.frame(f);
-    for (int i = 0; i < j; ++i) {
-      if (!joint_used[i]) continue;
-      joint_bad[static_cast<std::size_t>(f) * j + i] =
-          (yh[i].translation - y[i].translation).norm() >= pos_bar || rotation_angle(yh[i].rotation, y[i].rotation) >= rot_bar;
-    }
-  }
-  std::vector<double> distance_bar(static_cast<std::size_t>(m), d.marker_distance_threshold_m);
-  {
-    std::vector<double> dist;
-    for (int k = 0; k < m; ++k) {
-      const int c = match.take_column[k];
-      if (c < 0) continue;
-      dist.clear();
-      for (int f = 0; f < n; ++f)
-        if (take.valid(f, c)) dist.push_back((take.position(f, c) - rebuilt[static_cast<std::size_t>(f) * m + k]).norm());
-      if (dist.empty()) continue;
-      auto mid = dist.begin() + static_cast<std::ptrdiff_t>(dist.size() / 2);
-      std::nth_element(dist.begin(), mid, dist.end());
-      distance_bar[k] = std::max(d.marker_distance_threshold_m, d.marker_distance_factor * *mid);
-    }
-  }
   std::vector<std::uint8_t> bad(static_cast<std::size_t>(n) * m, 0), reason(bad.size(), 0), observed(bad.size(), 0);
-  for (int f = 0; f < n; ++f) {
-    for (int k = 0; k < m; ++k) {
-      const int c = match.take_column[k];
-      if (c < 0) continue;
-      const std::size_t i = static_cast<std::size_t>(f) * m + k;
-      observed[i] = take.valid(f, c);
-      if (!observed[i]) {
-        bad[i] = 1;
-        reason[i] = static_cast<std::uint8_t>(IntervalReason::kMissing);
-        continue;
+  auto detect = [&] {
+    std::vector<std::uint8_t> joint_bad(static_cast<std::size_t>(n) * j, 0);
+    for (int f = 0; f < n; ++f) {
+      const RigidTransform* y = ordinary.frame(f);
+      const RigidTransform* yh = robust.frame(f);
+      for (int i = 0; i < j; ++i) {
+        if (!joint_used[i]) continue;
+        joint_bad[static_cast<std::size_t>(f) * j + i] =
+            (yh[i].translation - y[i].translation).norm() >= pos_bar || rotation_angle(yh[i].rotation, y[i].rotation) >= rot_bar;
       }
-      if ((take.position(f, c) - rebuilt[i]).norm() >= distance_bar[k] || (d.mark_outliers && !rejected.empty() && rejected[i])) {
-        bad[i] = 1;
-        reason[i] = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
-        continue;
+    }
+    std::vector<double> distance_bar(static_cast<std::size_t>(m), d.marker_distance_threshold_m);
+    {
+      std::vector<double> dist;
+      for (int k = 0; k < m; ++k) {
+        const int c = match.take_column[k];
+        if (c < 0) continue;
+        dist.clear();
+        for (int f = 0; f < n; ++f)
+          if (take.valid(f, c)) dist.push_back((take.position(f, c) - rebuilt[static_cast<std::size_t>(f) * m + k]).norm());
+        if (dist.empty()) continue;
+        auto mid = dist.begin() + static_cast<std::ptrdiff_t>(dist.size() / 2);
+        std::nth_element(dist.begin(), mid, dist.end());
+        distance_bar[k] = std::max(d.marker_distance_threshold_m, d.marker_distance_factor * *mid);
       }
-      for (const auto& a : subject.layout.markers[k].attachments) {
-        if (joint_bad[static_cast<std::size_t>(f) * j + a.joint]) {
+    }
+    for (int f = 0; f < n; ++f) {
+      for (int k = 0; k < m; ++k) {
+        const int c = match.take_column[k];
+        if (c < 0) continue;
+        const std::size_t i = static_cast<std::size_t>(f) * m + k;
+        observed[i] = take.valid(f, c);
+        if (!observed[i]) {
           bad[i] = 1;
-          reason[i] = static_cast<std::uint8_t>(IntervalReason::kJointDisagreement);
-          break;
+          reason[i] = static_cast<std::uint8_t>(IntervalReason::kMissing);
+          continue;
+        }
+        if ((take.position(f, c) - rebuilt[i]).norm() >= distance_bar[k] || (d.mark_outliers && !rejected.empty() && rejected[i])) {
+          bad[i] = 1;
+          reason[i] = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
+          continue;
+        }
+        for (const auto& a : subject.layout.markers[k].attachments) {
+          if (joint_bad[static_cast<std::size_t>(f) * j + a.joint]) {
+            bad[i] = 1;
+            reason[i] = static_cast<std::uint8_t>(IntervalReason::kJointDisagreement);
+            break;
+          }
         }
       }
     }
+  };
+  detect();
+  // Refinement: the reference solved again without the samples found missing, far or rejected (from its
+  // own pose of each frame), and detection repeated with it. The first robust solve still had to resist
+  // every bad marker at once; a marker swapped with a neighbour can pass the distance test and pull it.
+  for (int pass = 0; pass < options.refine_passes && robust_channels.num_frames == n; ++pass) {
+    MarkerTake cleaned = take;
+    for (int f = 0; f < n; ++f)
+      for (int k = 0; k < m; ++k) {
+        const std::size_t i = static_cast<std::size_t>(f) * m + k;
+        if (bad[i] && reason[i] != static_cast<std::uint8_t>(IntervalReason::kJointDisagreement))
+          cleaned.set_valid(f, match.take_column[k], false);
+      }
+    SolveOptions so = options.robust.solve;
+    so.num_threads = options.num_threads;
+    so.allow_missing_markers = true;
+    SolveResult again = solve_take(subject, cleaned, so, &robust_channels);
+    robust = joint_trajectory(skeleton, again.motion);
+    smooth_trajectory(robust, options.robust.smoothing_window);
+    robust_channels = std::move(again.motion);
+    rebuild();
+    std::fill(bad.begin(), bad.end(), 0);
+    std::fill(reason.begin(), reason.end(), 0);
+    detect();
   }
   result.intervals = make_intervals(bad, reason, observed, n, match.take_column, options.fill);
   result.seconds.detect = since(t0);

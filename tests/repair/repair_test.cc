@@ -326,6 +326,16 @@ TEST(RepairTake, RepairsAGapASwapAndASpikeOfAnExactSubject) {
   // The ordinary solve of the input was pulled by the swap; the final solve fits the repaired markers.
   EXPECT_GT(r.input_solve.max_frame_rms, 0.02);
   EXPECT_LT(r.final->summary.max_frame_rms, 0.005);
+  // With a refinement pass of the reference (solved again without the bad samples): as exact.
+  opt.refine_passes = 1;
+  opt.final_solve = false;
+  const RepairResult r2 = repair_take(s.subject, broken, opt);
+  double worst2 = 0;
+  for (int f = 0; f < broken.num_frames(); ++f)
+    for (int k = 0; k < broken.num_markers(); ++k)
+      worst2 = std::max(worst2, (r2.repaired.position(f, k) - s.clean.position(f, k)).norm());
+  EXPECT_LT(worst2, 0.005);
+  EXPECT_FALSE(r2.final.has_value());
 }
 
 TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {

@@ -58,7 +58,9 @@ struct IntervalFillOptions {
   int padding_frames = 2;        // each interval grows by this many frames on both sides
   int merge_gap_frames = 4;      // intervals of one marker at most this many good frames apart merge
   int search_window = 4;         // border frames are searched up to this many frames further out
-  double max_velocity_offset_m_per_s = 0.5;  // Δ_max: clamp of each velocity offset component
+  // Δ_max: clamp of each velocity offset component. It multiplies the interval length in the blend, so a
+  // large one lets border noise swing long fills (0.5 m/s: 17.9 cm on long gaps without padding).
+  double max_velocity_offset_m_per_s = 0.05;
 };
 
 struct RepairOptions {
@@ -66,6 +68,9 @@ struct RepairOptions {
   IntervalFillOptions fill;
   SolveOptions ordinary_solve;  // Y and the final solve Ȳ (defaults: a plain least-squares solve)
   RobustSolveOptions robust;    // the default reference
+  // Times the reference is solved again without the samples detection found missing, far from it or
+  // rejected, starting from its own poses, before detecting again (0 = the single robust solve).
+  int refine_passes = 0;
   bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
   int num_threads = 0;          // 0: all hardware threads
 };
