@@ -20,6 +20,7 @@
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/io/trc.h"
 #include "kinrepair/repair/repair.h"
+#include "kinrepair/report/html_report.h"
 #include "kinrepair/templates/builtin.h"
 
 namespace kinrepair::cli {
@@ -29,7 +30,7 @@ namespace fs = std::filesystem;
 
 struct RepairArgs {
   std::vector<std::string> takes;
-  std::string subject, template_name, output, out_dir, bvh, json, solve, solve_skeleton, blend = "cubic";
+  std::string subject, template_name, output, out_dir, bvh, json, report, solve, solve_skeleton, blend = "cubic";
   int threads = 0;
   bool allow_truncated = false;
   RepairOptions options;
@@ -82,7 +83,7 @@ struct TakeOutcome {
 };
 
 TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::path& out_c3d, const fs::path& out_bvh,
-                       const fs::path& out_json, int threads) {
+                       const fs::path& out_json, const fs::path& out_html, int threads) {
   const fs::path in(path);
   Diagnostics diag;
   const bool is_c3d = detect_format(in) == FileFormat::kC3d;
@@ -106,7 +107,7 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
   const Subject subject = subject_for(a, take, path, how);
   RepairOptions options = a.options;
   options.num_threads = threads;
-  options.final_solve = !out_bvh.empty() || !out_json.empty();
+  options.final_solve = !out_bvh.empty() || !out_json.empty() || !out_html.empty();
 
   std::optional<Motion> user;
   if (!a.solve.empty()) {
@@ -134,6 +135,18 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
   nlohmann::json report = repair_report_json(r, take, options, path, out_c3d.string());
   report["subject"] = how;
   if (!out_json.empty()) write_file_atomically(out_json, report.dump(1) + "\n", inputs);
+  if (!out_html.empty()) {
+    ReportInput ri;
+    ri.original = take;
+    ri.repaired = r.repaired;
+    ri.repair_report = report;
+    if (r.final) ri.skeleton = skeleton_track(subject, r.final->motion);
+    ri.title = "kinrepair repair: " + in.filename().string();
+    ri.original_name = path;
+    ri.repaired_name = out_c3d.string();
+    ri.settings = report["settings"];
+    write_html_report(out_html, ri, inputs);
+  }
 
   const auto& s = report["summary"];
   TakeOutcome o;
@@ -168,6 +181,7 @@ void add_repair_command(CLI::App& app) {
   out->excludes(dir);
   sub->add_option("--bvh", a->bvh, "BVH of the final solve of the repaired markers (one take)");
   sub->add_option("--json", a->json, "Report JSON: every interval and summary figures (one take)");
+  sub->add_option("--report", a->report, "Self-contained HTML report: 3D player, timeline, plots (one take)");
   sub->add_option("--solve", a->solve, "Your own solve of the take (.bvh, or .amc with --solve-skeleton) as Y");
   sub->add_option("--solve-skeleton", a->solve_skeleton, "ASF skeleton of --solve");
   sub->add_option("--blend", a->blend, "Fill blend: cubic (Algorithm 2) or quintic")
@@ -193,29 +207,31 @@ void add_repair_command(CLI::App& app) {
       "Only marker data changes in the output C3D; repaired samples are marked as filled (residual 0).\n"
       "Examples:\n"
       "  kinrepair repair take.c3d --subject subject.json -o repaired.c3d --bvh repaired.bvh --json report.json\n"
+      "                         --report report.html\n"
       "  kinrepair repair session/*.c3d --template cmu41 --out-dir repaired/");
   sub->callback([a] {
     a->options.fill.blend = a->blend == "quintic" ? BlendKind::kQuintic : BlendKind::kCubic;
     if (a->output.empty() && a->out_dir.empty()) throw Error("repair: give -o OUT.c3d or --out-dir DIR");
     if (a->takes.size() > 1 && a->out_dir.empty()) throw Error("repair: several takes need --out-dir");
-    if (!a->out_dir.empty() && (!a->bvh.empty() || !a->json.empty()))
-      throw Error("repair: with --out-dir the .bvh and .json go into the folder; drop --bvh/--json");
+    if (!a->out_dir.empty() && (!a->bvh.empty() || !a->json.empty() || !a->report.empty()))
+      throw Error("repair: with --out-dir the .bvh, .json and .html go into the folder; drop --bvh/--json/--report");
     if (!a->solve.empty() && a->takes.size() > 1) throw Error("repair: --solve belongs to one take");
     struct Job {
       std::string take;
-      fs::path c3d, bvh, json;
+      fs::path c3d, bvh, json, html;
     };
     std::vector<Job> jobs;
     for (const auto& t : a->takes) {
-      Job j{t, a->output, a->bvh, a->json};
+      Job j{t, a->output, a->bvh, a->json, a->report};
       if (!a->out_dir.empty()) {
         fs::create_directories(a->out_dir);
         const fs::path stem = fs::path(t).stem();
         j.c3d = fs::path(a->out_dir) / (stem.string() + ".c3d");
         j.bvh = fs::path(a->out_dir) / (stem.string() + ".bvh");
         j.json = fs::path(a->out_dir) / (stem.string() + ".json");
+        j.html = fs::path(a->out_dir) / (stem.string() + ".html");
       }
-      for (const fs::path& o : {j.c3d, j.bvh, j.json})
+      for (const fs::path& o : {j.c3d, j.bvh, j.json, j.html})
         if (!o.empty() && same_file(o, t)) throw Error(fmt::format("repair: {} would overwrite the input {}", o.string(), t));
       jobs.push_back(std::move(j));
     }
@@ -230,7 +246,7 @@ void add_repair_command(CLI::App& app) {
       for (std::size_t i; (i = next++) < jobs.size();) {
         const Job& j = jobs[i];
         try {
-          const TakeOutcome o = repair_one(*a, j.take, j.c3d, j.bvh, j.json, per_take);
+          const TakeOutcome o = repair_one(*a, j.take, j.c3d, j.bvh, j.json, j.html, per_take);
           std::lock_guard lock(print);
           std::printf("%s\n", o.line.c_str());
           std::fflush(stdout);

@@ -19,7 +19,7 @@ TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
   const auto in = data_file("takes/cmu-01_01/01_01.c3d");
   const std::string before = read_file(in);
   const auto r = run_cli("repair " + quoted(in) + " --template cmu41 -o " + quoted(dir / "out.c3d") + " --bvh " +
-                         quoted(dir / "out.bvh") + " --json " + quoted(dir / "out.json") + " --threads 2");
+                         quoted(dir / "out.bvh") + " --json " + quoted(dir / "out.json") + " --report " + quoted(dir / "out.html") + " --threads 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("intervals"), std::string::npos) << r.out;
   EXPECT_EQ(read_file(in), before);  // input untouched
@@ -54,6 +54,10 @@ TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
       }
   EXPECT_GT(kept, 1000);
   EXPECT_TRUE(std::filesystem::exists(dir / "out.bvh"));
+  // The HTML report is one self-contained page naming the take.
+  const std::string html = read_file(dir / "out.html");
+  EXPECT_NE(html.find("01_01.c3d"), std::string::npos);
+  EXPECT_EQ(html.find("<script src=\"http"), std::string::npos);
 }
 
 TEST(CliRepair, RefusesToOverwriteTheInputAndExplainsBadInput) {
@@ -96,7 +100,7 @@ TEST(CliRepairSlow, ManyTakesInParallelOneLineEach) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.out.find("01_01.c3d:"), std::string::npos);
   EXPECT_NE(r.out.find("135_02.c3d:"), std::string::npos);
-  for (const char* f : {"01_01.c3d", "01_01.bvh", "01_01.json", "135_02.c3d", "135_02.json"})
+  for (const char* f : {"01_01.c3d", "01_01.bvh", "01_01.json", "01_01.html", "135_02.c3d", "135_02.json"})
     EXPECT_TRUE(std::filesystem::exists(dir / "out" / f)) << f;
 }
 
