@@ -1,0 +1,89 @@
+#!/usr/bin/env bash
+# The fixed accuracy suite (docs/accuracy.md): corrupts the benchmark takes with fixed seeds, runs every
+# method of `kinrepair eval` on them and writes the tables into docs/accuracy.md between the
+# "accuracy-suite" markers. The tables carry no timings, so a rerun rewrites the file bit for bit.
+#
+#   scripts/accuracy-suite.sh            # builds ./build (Release) if needed, data from ../shared/data
+#   KINREPAIR_DATA_DIR=/data KINREPAIR_BUILD_DIR=build-x scripts/accuracy-suite.sh
+#   scripts/accuracy-suite.sh --check    # exit 1 when docs/accuracy.md would change (nothing written)
+set -euo pipefail
+
+ROOT="$(cd "$(dirname "$0")/.." && pwd)"
+cd "$ROOT"
+DATA="${KINREPAIR_DATA_DIR:-$ROOT/../shared/data}"
+BUILD="${KINREPAIR_BUILD_DIR:-build}"
+THREADS="${KINREPAIR_THREADS:-2}"
+DOC=docs/accuracy.md
+CHECK=0
+[ "${1:-}" = "--check" ] && CHECK=1
+
+T="$DATA/takes"
+for f in "$T/cmu-135_02/135_02.c3d" "$T/hdm05-dg/HDM_dg_06-03_03_120.c3d" "$T/cmu-01_01/01_01.c3d"; do
+  [ -f "$f" ] || { echo "accuracy-suite: $f not found (set KINREPAIR_DATA_DIR)" >&2; exit 1; }
+done
+
+start=$(date +%s.%N)
+if [ ! -f "$BUILD/build.ninja" ] && [ ! -f "$BUILD/Makefile" ]; then
+  cmake -S . -B "$BUILD" -G Ninja -DCMAKE_BUILD_TYPE=Release -DKINREPAIR_BUILD_BENCH=OFF >/dev/null
+fi
+cmake --build "$BUILD" --target kinrepair-cli -j2 >/dev/null
+K="$BUILD/kinrepair"
+
+WORK="$(mktemp -d)"
+trap 'rm -rf "$WORK"' EXIT
+
+# Subjects: 135_02 and HDM05 dg from their Vicon solves, 01_01 from its markers alone (cmu41 template).
+"$K" calibrate --markers "$T/cmu-135_02/135_02.c3d" --motion "$T/cmu-135_02/135_02.amc" \
+  --skeleton "$T/cmu-135_02/135.asf" -o "$WORK/135.json" >/dev/null
+"$K" calibrate --markers "$T/hdm05-dg/HDM_dg_06-03_03_120.c3d" --motion "$T/hdm05-dg/HDM_dg_06-03_03_120.amc" \
+  --skeleton "$T/hdm05-dg/HDM_dg.asf" -o "$WORK/dg.json" >/dev/null 2>&1
+"$K" calibrate --markers "$T/cmu-01_01/01_01.c3d" --template cmu41 -o "$WORK/01.json" >/dev/null 2>&1
+
+# name | take | subject | profile | seeds | extra options
+SUITE=(
+  "cmu-135_02|$T/cmu-135_02/135_02.c3d|$WORK/135.json|default|1-2|--patterns $DATA"
+  "hdm05-dg|$T/hdm05-dg/HDM_dg_06-03_03_120.c3d|$WORK/dg.json|default|1-5|--patterns $DATA"
+  "cmu-01_01|$T/cmu-01_01/01_01.c3d|$WORK/01.json|gaps|1-2|"
+)
+
+OUT="$WORK/tables.md"
+: >"$OUT"
+for entry in "${SUITE[@]}"; do
+  IFS='|' read -r name take subject profile seeds extra <<<"$entry"
+  t0=$(date +%s.%N)
+  # shellcheck disable=SC2086
+  "$K" eval --clean "$take" --subject "$subject" --methods all --seeds "$seeds" --profile "$profile" \
+    --threads "$THREADS" $extra --markdown "$WORK/$name.md" --json "$WORK/$name.scores.json" >"$WORK/$name.txt"
+  t1=$(date +%s.%N)
+  printf '%s: %.1f s\n' "$name" "$(echo "$t1 - $t0" | bc)"
+  cat "$WORK/$name.txt"
+  patterns="parametric gaps only"
+  [ -n "$extra" ] && patterns="with real gap patterns"
+  {
+    echo "### $name — profile \`$profile\`, seeds $seeds, $patterns"
+    echo
+    head -n 1 "$WORK/$name.txt" | sed -e "s|^[^:]*: ||" -e 's/^/Take: /'
+    echo
+    cat "$WORK/$name.md"
+    echo
+  } >>"$OUT"
+done
+
+# Splice the tables between the markers.
+BEGIN='<!-- accuracy-suite:begin (written by scripts/accuracy-suite.sh; do not edit) -->'
+END='<!-- accuracy-suite:end -->'
+grep -qF "$BEGIN" "$DOC" && grep -qF "$END" "$DOC" || { echo "accuracy-suite: markers missing in $DOC" >&2; exit 1; }
+awk -v begin="$BEGIN" -v end="$END" -v tables="$OUT" '
+  $0 == begin { print; print ""; while ((getline line < tables) > 0) print line; skip = 1; next }
+  $0 == end { skip = 0 }
+  !skip { print }
+' "$DOC" >"$WORK/accuracy.md"
+total=$(echo "$(date +%s.%N) - $start" | bc)
+if [ "$CHECK" = 1 ]; then
+  if cmp -s "$WORK/accuracy.md" "$DOC"; then echo "$DOC is up to date"; else
+    diff -u "$DOC" "$WORK/accuracy.md" | head -40; echo "$DOC would change" >&2; exit 1; fi
+else
+  cp "$WORK/accuracy.md" "$DOC"
+  echo "wrote $DOC"
+fi
+printf 'accuracy suite: %.0f s in all\n' "$total"
