@@ -1,10 +1,9 @@
 #!/usr/bin/env bash
-# Sets up kinrepair and runs its main job on the built-in default take.
-# Today (foundation stage): writes the procedural walker take (made by kinrepair itself, with
-# occlusion gaps) to out/walker.c3d and prints what it holds with `kinrepair info`.
+# Sets up kinrepair and runs its main job on a built-in default: `kinrepair demo` makes a take with
+# the project's own code (the cmu41 subject walking), corrupts it the way real sessions break,
+# repairs it, writes the repaired C3D, BVH and HTML report to out/demo/, and prints the accuracy
+# against the truth it knows.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/build.sh
-mkdir -p out
-build/kinrepair synth -o out/walker.c3d --frames 2400 --seed 1
-build/kinrepair info out/walker.c3d
+build/kinrepair demo --out-dir out/demo

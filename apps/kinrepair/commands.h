@@ -19,6 +19,7 @@ void add_fill_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
 void add_repair_command(CLI::App& app);
 void add_report_command(CLI::App& app);
+void add_demo_command(CLI::App& app);
 
 // Messages to the user on stderr: warnings of a read, notes about what a format cannot hold.
 void print_warnings(const std::string& path, const Diagnostics& diag);

@@ -33,6 +33,7 @@ int main(int argc, char** argv) {
   kinrepair::cli::add_eval_command(app);
   kinrepair::cli::add_repair_command(app);
   kinrepair::cli::add_report_command(app);
+  kinrepair::cli::add_demo_command(app);
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

@@ -1,0 +1,127 @@
+// kinrepair demo: the main job end to end on a take made by kinrepair itself.
+#include <cstdio>
+#include <filesystem>
+
+#include <fmt/format.h>
+
+#include "commands.h"
+#include "kinrepair/calibrate/template.h"
+#include "kinrepair/core/file_io.h"
+#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/eval/evaluate.h"
+#include "kinrepair/fill/fill.h"
+#include "kinrepair/io/bvh.h"
+#include "kinrepair/io/c3d.h"
+#include "kinrepair/repair/repair.h"
+#include "kinrepair/report/html_report.h"
+#include "kinrepair/subject/skinning.h"
+#include "kinrepair/synth/template_motion.h"
+
+namespace kinrepair::cli {
+
+void add_demo_command(CLI::App& app) {
+  struct Args {
+    std::string out_dir = "demo", profile = "default";
+    synth::TemplateMotionOptions motion;
+    int threads = 0;
+  };
+  auto a = std::make_shared<Args>();
+  CLI::App* sub = app.add_subcommand("demo", "Make a take, break it, repair it, and show how well it did");
+  sub->add_option("--out-dir", a->out_dir, "Folder for the demo's files")->capture_default_str();
+  sub->add_option("--frames", a->motion.frames, "Frames of the made take")->capture_default_str();
+  sub->add_option("--seed", a->motion.seed, "Seed of the motion and of the corruption")->capture_default_str();
+  sub->add_option("--profile", a->profile, "Corruption profile (default, gaps, swaps, holden)")->capture_default_str();
+  sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);
+  sub->footer(
+      "Walks the built-in cmu41 subject procedurally (our own code, no licensed data), skins its 41 markers\n"
+      "(0.5 mm sensor noise), corrupts them as real sessions break (occlusion gaps of every length, label\n"
+      "swaps, spikes, shifts, noise bursts; the truth is kept), repairs the broken take with `kinrepair\n"
+      "repair`'s method, writes clean.c3d, broken.c3d, truth.json, repaired.c3d, repaired.bvh, report.json\n"
+      "and report.html, and scores the repair against the truth beside a linear fill and the broken take.\n"
+      "Example:\n  kinrepair demo --out-dir demo && xdg-open demo/report.html");
+  sub->callback([a] {
+    namespace fs = std::filesystem;
+    const fs::path dir(a->out_dir);
+    fs::create_directories(dir);
+    const Subject subject = load_template("cmu41");
+
+    // 1. The clean take: procedural motion, skinned markers, a little sensor noise (fixed seed).
+    const Motion motion = synth::make_template_motion(subject, a->motion);
+    MarkerTake clean = skin_markers(subject, motion);
+    clean.rate = a->motion.rate;
+    clean.source_units = "mm";
+    std::uint64_t s = a->motion.seed * 0x9E3779B97F4A7C15ULL + 1;
+    for (auto& p : clean.positions())
+      for (int k = 0; k < 3; ++k) {
+        s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+        p[k] += 0.0005 * ((static_cast<double>(s >> 11) / 9007199254740992.0) * 2.0 - 1.0) * 1.7320508;  // sigma 0.5 mm
+      }
+    c3d::write(dir / "clean.c3d", c3d::from_marker_take(clean));
+    std::printf("made %s: the cmu41 subject walking, %d markers, %d frames at %g Hz\n", (dir / "clean.c3d").c_str(),
+                clean.num_markers(), clean.num_frames(), clean.rate);
+
+    // 2. Break it.
+    const Corruption broken = corrupt_take(clean, CorruptionProfile::named(a->profile), a->motion.seed);
+    c3d::write(dir / "broken.c3d", c3d::from_marker_take(broken.take));
+    write_truth(dir / "truth.json", truth_of(broken));
+    int per_kind[kNumCorruptionKinds] = {};
+    long samples = 0;
+    for (const auto& iv : broken.intervals) {
+      ++per_kind[static_cast<int>(iv.kind)];
+      samples += iv.last - iv.first + 1;
+    }
+    std::string kinds;
+    for (int k = 0; k < kNumCorruptionKinds; ++k)
+      kinds += fmt::format("{}{} {}", k ? ", " : "", per_kind[k], corruption_kind_name(static_cast<CorruptionKind>(k)));
+    std::printf("broke it (profile %s, seed %llu): %s intervals, %ld samples: %s, %s\n", a->profile.c_str(),
+                static_cast<unsigned long long>(a->motion.seed), kinds.c_str(), samples, (dir / "broken.c3d").c_str(),
+                (dir / "truth.json").c_str());
+
+    // 3. Repair it.
+    RepairOptions options;
+    options.num_threads = a->threads;
+    const RepairResult r = repair_take(subject, broken.take, options);
+    c3d::write(dir / "repaired.c3d", c3d::from_marker_take(r.repaired));
+    write_bvh(dir / "repaired.bvh", subject.skeleton, r.final->motion);
+    nlohmann::json report =
+        repair_report_json(r, broken.take, options, (dir / "broken.c3d").string(), (dir / "repaired.c3d").string());
+    report["subject"] = "built-in template cmu41 (the take was made from it)";
+    write_file_atomically(dir / "report.json", report.dump(1) + "\n");
+    ReportInput ri;
+    ri.original = broken.take;
+    ri.repaired = r.repaired;
+    ri.repair_report = report;
+    ri.skeleton = skeleton_track(subject, r.final->motion);
+    ri.title = "kinrepair demo";
+    ri.original_name = (dir / "broken.c3d").string();
+    ri.repaired_name = (dir / "repaired.c3d").string();
+    ri.settings = report["settings"];
+    write_html_report(dir / "report.html", ri);
+    std::printf("repaired it: %zu intervals, %s samples filled, %.2f s (%.0f frames/s): %s, %s, %s\n",
+                r.intervals.size(), report["summary"]["filled_samples"].dump().c_str(), r.seconds.total,
+                clean.num_frames() / std::max(1e-9, r.seconds.total), (dir / "repaired.c3d").c_str(),
+                (dir / "repaired.bvh").c_str(), (dir / "report.html").c_str());
+
+    // 4. Score against the truth (same scoring as kinrepair eval, docs/accuracy.md).
+    EvalOptions eo;
+    eo.num_threads = a->threads;
+    const CleanReference ref = make_clean_reference(clean, &subject, eo);
+    RepairContext ctx;
+    ctx.subject = &subject;
+    ctx.num_threads = a->threads;
+    auto score = [&](const std::string& name, const MarkerTake& repaired) {
+      MethodScore sc;
+      sc.method = name;
+      score_repair(ref, broken, repaired, eo, sc);
+      std::printf("  %-18s dpos %6.2f cm  drot %6.2f deg\n", name.c_str(), sc.all.dpos_cm(), sc.all.drot_deg());
+    };
+    std::printf("accuracy over the %ld corrupted samples (mean distance to the truth; joint rotations of the solve):\n",
+                samples);
+    score("broken take", broken.take);
+    score("linear fill", make_fill_repair_method(FillMethod::kLinear)->repair(broken.take, ctx));
+    score("kinrepair repair", r.repaired);
+    std::printf("open %s to see what it changed\n", (dir / "report.html").c_str());
+  });
+}
+
+}  // namespace kinrepair::cli
