@@ -1,0 +1,83 @@
+// The repair's unpublished constants on the evaluation harness (docs/repair.md "Constants"): each
+// variant of RepairOptions as one row, on corrupted copies of a clean take (profile "default").
+//   build/bench/repair_constants_bench CLEAN.c3d SUBJECT.json [SEEDS]
+// prints the harness's markdown tables (docs/accuracy.md explains the columns). Not a Google
+// Benchmark: the figure of merit is accuracy, the seconds column is only indicative.
+#include <cstdio>
+#include <cstdlib>
+#include <functional>
+
+#include "kinrepair/calibrate/inputs.h"
+#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/eval/evaluate.h"
+#include "kinrepair/repair/repair.h"
+
+namespace kinrepair {
+namespace {
+
+class Variant : public RepairMethod {
+ public:
+  Variant(std::string name, RepairOptions options) : name_(std::move(name)), options_(std::move(options)) {}
+  std::string name() const override { return name_; }
+  MarkerTake repair(const MarkerTake& corrupted, const RepairContext& context) const override {
+    RepairOptions o = options_;
+    o.final_solve = false;
+    o.num_threads = context.num_threads;
+    return repair_take(*context.subject, corrupted, o).repaired;
+  }
+
+ private:
+  std::string name_;
+  RepairOptions options_;
+};
+
+int run(int argc, char** argv) {
+  if (argc < 3) {
+    std::fprintf(stderr, "usage: %s CLEAN.c3d SUBJECT.json [SEEDS]\n", argv[0]);
+    return 2;
+  }
+  const Subject subject = read_subject(argv[2]);
+  const MarkerTake clean = read_marker_take(argv[1]);
+  const int seeds = argc > 3 ? std::atoi(argv[3]) : 1;
+  std::vector<Corruption> corruptions;
+  for (int s = 1; s <= seeds; ++s) corruptions.push_back(corrupt_take(clean, CorruptionProfile::named("default"), s));
+  std::vector<RepairMethodPtr> rows;
+  auto add = [&](const char* name, const std::function<void(RepairOptions&)>& change) {
+    RepairOptions o;
+    change(o);
+    rows.push_back(std::make_unique<Variant>(name, o));
+  };
+  add("defaults", [](RepairOptions&) {});
+  add("vmax 0", [](RepairOptions& o) { o.fill.max_velocity_offset_m_per_s = 0.0; });
+  add("vmax 0.5 m/s", [](RepairOptions& o) { o.fill.max_velocity_offset_m_per_s = 0.5; });
+  add("vmax 0.5, no padding/search", [](RepairOptions& o) {
+    o.fill.max_velocity_offset_m_per_s = 0.5;
+    o.fill.padding_frames = 0;
+    o.fill.search_window = 0;
+  });
+  add("no padding/search", [](RepairOptions& o) {
+    o.fill.padding_frames = 0;
+    o.fill.search_window = 0;
+  });
+  add("quintic", [](RepairOptions& o) { o.fill.blend = BlendKind::kQuintic; });
+  add("refine 1 pass", [](RepairOptions& o) { o.refine_passes = 1; });
+  add("far 10 cm", [](RepairOptions& o) { o.detect.marker_distance_threshold_m = 0.10; });
+  add("cauchy 2 cm", [](RepairOptions& o) { o.robust.solve.loss_scale = 0.02; });
+  add("outlier margin 1.5 cm", [](RepairOptions& o) { o.robust.outliers.margin_m = 0.015; });
+  EvalOptions eo;
+  const EvalReport report = evaluate(clean, &subject, corruptions, rows, eo);
+  std::printf("%s\n", report_to_markdown(report, true).c_str());
+  return 0;
+}
+
+}  // namespace
+}  // namespace kinrepair
+
+int main(int argc, char** argv) {
+  try {
+    return kinrepair::run(argc, argv);
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "repair_constants_bench: %s\n", e.what());
+    return 1;
+  }
+}
