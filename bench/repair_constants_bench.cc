@@ -48,13 +48,14 @@ int run(int argc, char** argv) {
     rows.push_back(std::make_unique<Variant>(name, o));
   };
   add("defaults", [](RepairOptions&) {});
-  add("vmax 0", [](RepairOptions& o) { o.fill.max_velocity_offset_m_per_s = 0.0; });
-  add("vmax 0.5 m/s", [](RepairOptions& o) { o.fill.max_velocity_offset_m_per_s = 0.5; });
+  add("no relabelling", [](RepairOptions& o) { o.detect.relabel_swaps = false; });
+  add("vmax 0.05 m/s", [](RepairOptions& o) { o.fill.max_velocity_offset_m_per_s = 0.05; });
   add("vmax 0.5, no padding/search", [](RepairOptions& o) {
     o.fill.max_velocity_offset_m_per_s = 0.5;
     o.fill.padding_frames = 0;
     o.fill.search_window = 0;
   });
+  add("vmax 0.5, padding/search", [](RepairOptions& o) { o.fill.max_velocity_offset_m_per_s = 0.5; });
   add("no padding/search", [](RepairOptions& o) {
     o.fill.padding_frames = 0;
     o.fill.search_window = 0;

@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <chrono>
+#include <cstdio>
 #include <cmath>
 #include <numbers>
 
@@ -49,6 +50,7 @@ const char* interval_reason_name(IntervalReason r) {
     case IntervalReason::kMissing: return "missing";
     case IntervalReason::kFarFromReference: return "far-from-reference";
     case IntervalReason::kJointDisagreement: return "joint-disagreement";
+    case IntervalReason::kRelabelled: return "relabelled";
   }
   return "?";
 }
@@ -250,7 +252,12 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   const double pos_bar = d.joint_position_threshold_m / subject.lab.scale;  // skeleton units
   const double rot_bar = d.joint_rotation_threshold_deg * std::numbers::pi / 180.0;
   std::vector<std::uint8_t> bad(static_cast<std::size_t>(n) * m, 0), reason(bad.size(), 0), observed(bad.size(), 0);
+  std::vector<double> distance_bar(static_cast<std::size_t>(m), d.marker_distance_threshold_m);
+  MarkerTake relabelled_take;
+  const MarkerTake* x = &take;  // the input, or the input with swapped samples given back to their labels
+  std::vector<std::uint8_t> relabelled;  // frame-major per layout marker: 1 where a swapped sample came back
   auto detect = [&] {
+    const MarkerTake& take = *x;
     std::vector<std::uint8_t> joint_bad(static_cast<std::size_t>(n) * j, 0);
     for (int f = 0; f < n; ++f) {
       const RigidTransform* y = ordinary.frame(f);
@@ -261,7 +268,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
             (yh[i].translation - y[i].translation).norm() >= pos_bar || rotation_angle(yh[i].rotation, y[i].rotation) >= rot_bar;
       }
     }
-    std::vector<double> distance_bar(static_cast<std::size_t>(m), d.marker_distance_threshold_m);
+    std::fill(distance_bar.begin(), distance_bar.end(), d.marker_distance_threshold_m);
     {
       std::vector<double> dist;
       for (int k = 0; k < m; ++k) {
@@ -287,11 +294,16 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
           reason[i] = static_cast<std::uint8_t>(IntervalReason::kMissing);
           continue;
         }
-        if ((take.position(f, c) - rebuilt[i]).norm() >= distance_bar[k] || (d.mark_outliers && !rejected.empty() && rejected[i])) {
+        // A sample given back to its label (a swap) is judged by its distance alone: the reference's outlier
+        // test and the ordinary solve's disagreement there came from the swap itself.
+        const bool given_back = !relabelled.empty() && relabelled[i];
+        if ((take.position(f, c) - rebuilt[i]).norm() >= distance_bar[k] ||
+            (!given_back && d.mark_outliers && !rejected.empty() && rejected[i])) {
           bad[i] = 1;
           reason[i] = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
           continue;
         }
+        if (given_back) continue;
         for (const auto& a : subject.layout.markers[k].attachments) {
           if (joint_bad[static_cast<std::size_t>(f) * j + a.joint]) {
             bad[i] = 1;
@@ -303,11 +315,63 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     }
   };
   detect();
+  // Relabelling: in each frame, an observed sample found far from its own rebuilt marker but close to the
+  // rebuilt position of another marker that is itself marked (missing or far) is that marker's sample
+  // (a label swap): it is given back, nearest pairs first, and detection runs again on the relabelled take.
+  if (options.detect.relabel_swaps) {
+    relabelled_take = take;
+    relabelled.assign(static_cast<std::size_t>(n) * m, 0);
+    long moved = 0;
+    struct Candidate {
+      double distance;
+      int from, to;
+    };
+    std::vector<Candidate> candidates;
+    std::vector<std::uint8_t> used_from(static_cast<std::size_t>(m)), used_to(static_cast<std::size_t>(m));
+    const auto far = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
+    const auto missing = static_cast<std::uint8_t>(IntervalReason::kMissing);
+    for (int f = 0; f < n; ++f) {
+      const std::size_t row = static_cast<std::size_t>(f) * m;
+      candidates.clear();
+      for (int a = 0; a < m; ++a) {
+        if (!bad[row + a] || reason[row + a] != far) continue;
+        const Eigen::Vector3d& o = take.position(f, match.take_column[a]);
+        const double own = (o - rebuilt[row + a]).norm();
+        for (int b = 0; b < m; ++b) {
+          if (b == a || match.take_column[b] < 0 || !bad[row + b] || (reason[row + b] != far && reason[row + b] != missing))
+            continue;
+          const double dist = (o - rebuilt[row + b]).norm();
+          if (dist < distance_bar[b] && dist < 0.5 * own) candidates.push_back({dist, a, b});
+        }
+      }
+      if (candidates.empty()) continue;
+      std::sort(candidates.begin(), candidates.end(), [](const Candidate& p, const Candidate& q) {
+        return p.distance != q.distance ? p.distance < q.distance : (p.from != q.from ? p.from < q.from : p.to < q.to);
+      });
+      std::fill(used_from.begin(), used_from.end(), 0);
+      std::fill(used_to.begin(), used_to.end(), 0);
+      for (const Candidate& c : candidates) {
+        if (used_from[c.from] || used_to[c.to]) continue;
+        used_from[c.from] = used_to[c.to] = 1;
+        relabelled_take.set(f, match.take_column[c.to], take.position(f, match.take_column[c.from]));
+        relabelled[row + c.to] = 1;
+        ++moved;
+      }
+      for (int a = 0; a < m; ++a)  // gave its sample away and got none back: now missing
+        if (used_from[a] && !used_to[a]) relabelled_take.set_valid(f, match.take_column[a], false);
+    }
+    if (moved > 0) {
+      x = &relabelled_take;
+      std::fill(bad.begin(), bad.end(), 0);
+      std::fill(reason.begin(), reason.end(), 0);
+      detect();
+    }
+  }
   // Refinement: the reference solved again without the samples found missing, far or rejected (from its
   // own pose of each frame), and detection repeated with it. The first robust solve still had to resist
   // every bad marker at once; a marker swapped with a neighbour can pass the distance test and pull it.
   for (int pass = 0; pass < options.refine_passes && robust_channels.num_frames == n; ++pass) {
-    MarkerTake cleaned = take;
+    MarkerTake cleaned = *x;
     for (int f = 0; f < n; ++f)
       for (int k = 0; k < m; ++k) {
         const std::size_t i = static_cast<std::size_t>(f) * m + k;
@@ -331,7 +395,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
 
   // Filling (Algorithm 2).
   t0 = Clock::now();
-  result.repaired = take;
+  result.repaired = *x;
   std::vector<int> layout_of_column(static_cast<std::size_t>(take.num_markers()), -1);
   for (int k = 0; k < m; ++k)
     if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;
@@ -347,8 +411,35 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       }
       current = k;
     }
-    fill_interval(take, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired);
+    fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired);
     iv.fill = blend_name(options.fill.blend);
+  }
+  // Relabelled samples that no fill overwrote: intervals of their own (runs per marker).
+  if (!relabelled.empty()) {
+    for (int k = 0; k < m; ++k) {
+      const int c = match.take_column[k];
+      if (c < 0) continue;
+      for (int f = 0; f < n;) {
+        if (!relabelled[static_cast<std::size_t>(f) * m + k] || bad[static_cast<std::size_t>(f) * m + k]) {
+          ++f;
+          continue;
+        }
+        int e = f;
+        while (e + 1 < n && relabelled[static_cast<std::size_t>(e + 1) * m + k] && !bad[static_cast<std::size_t>(e + 1) * m + k]) ++e;
+        RepairInterval iv;
+        iv.marker = c;
+        iv.first = f;
+        iv.last = e;
+        iv.reason = IntervalReason::kRelabelled;
+        iv.fill = "relabelled";
+        for (int g = f; g <= e; ++g) iv.frames_missing += !take.valid(g, c);
+        result.intervals.push_back(iv);
+        f = e + 1;
+      }
+    }
+    std::sort(result.intervals.begin(), result.intervals.end(), [](const RepairInterval& a, const RepairInterval& b) {
+      return a.marker != b.marker ? a.marker < b.marker : a.first < b.first;
+    });
   }
   result.changed.assign(static_cast<std::size_t>(n) * take.num_markers(), 0);
   for (const auto& iv : result.intervals)
@@ -392,7 +483,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
     missing_filled += static_cast<std::size_t>(iv.frames_missing);
   }
   j["intervals"] = std::move(intervals);
-  nlohmann::json per_reason = {{"missing", 0}, {"far-from-reference", 0}, {"joint-disagreement", 0}};
+  nlohmann::json per_reason = {{"missing", 0}, {"far-from-reference", 0}, {"joint-disagreement", 0}, {"relabelled", 0}};
   for (const auto& iv : result.intervals) per_reason[interval_reason_name(iv.reason)] = per_reason[interval_reason_name(iv.reason)].get<int>() + 1;
   std::size_t missing_left = 0;
   for (int f = 0; f < result.repaired.num_frames(); ++f)
@@ -419,6 +510,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"joint_rotation_threshold_deg", d.joint_rotation_threshold_deg},
                    {"marker_distance_threshold_m", d.marker_distance_threshold_m},
                    {"marker_distance_factor", d.marker_distance_factor},
+                   {"relabel_swaps", d.relabel_swaps},
                    {"blend", blend_name(f.blend)},
                    {"padding_frames", f.padding_frames},
                    {"merge_gap_frames", f.merge_gap_frames},

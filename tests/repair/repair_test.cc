@@ -77,6 +77,7 @@ TEST(RepairFill, LinearlyDriftingOffsetIsRemovedExactlyByTheCubicBlend) {
   OneMarker o = one_marker(200, 60, 140, [](int f) { return Eigen::Vector3d(0.01 + 2e-4 * f, -1e-4 * f, 0.0); });
   IntervalFillOptions opt;
   opt.search_window = 0;
+  opt.max_velocity_offset_m_per_s = 0.5;  // the drift is 0.02 m/s: not clamped
   MarkerTake out = o.x;
   RepairInterval iv = interval(60, 140);
   fill_interval(o.x, o.rebuilt, 0, o.bad, iv, opt, o.x.rate, out);
@@ -89,6 +90,7 @@ TEST(RepairFill, VelocityOffsetsAreClamped) {
   OneMarker o = one_marker(200, 60, 140, [](int f) { return Eigen::Vector3d(0.01 * f, 0, 0); });
   IntervalFillOptions opt;
   opt.search_window = 0;
+  opt.max_velocity_offset_m_per_s = 0.5;
   MarkerTake out = o.x;
   RepairInterval iv = interval(60, 140);
   fill_interval(o.x, o.rebuilt, 0, o.bad, iv, opt, o.x.rate, out);
@@ -315,7 +317,8 @@ TEST(RepairTake, RepairsAGapASwapAndASpikeOfAnExactSubject) {
   ASSERT_NE(covered(knee, 150), nullptr);
   EXPECT_EQ(covered(knee, 150)->reason, IntervalReason::kMissing);
   ASSERT_NE(covered(elb, 320), nullptr);
-  EXPECT_EQ(covered(elb, 320)->reason, IntervalReason::kFarFromReference);
+  // The swapped samples sit on each other's rebuilt positions: given back (relabelled), not filled.
+  EXPECT_EQ(covered(elb, 320)->reason, IntervalReason::kRelabelled);
   ASSERT_NE(covered(wra, 320), nullptr);
   ASSERT_NE(covered(toe, 401), nullptr);
   // Untouched samples are the input's, bit for bit.
@@ -336,6 +339,33 @@ TEST(RepairTake, RepairsAGapASwapAndASpikeOfAnExactSubject) {
       worst2 = std::max(worst2, (r2.repaired.position(f, k) - s.clean.position(f, k)).norm());
   EXPECT_LT(worst2, 0.005);
   EXPECT_FALSE(r2.final.has_value());
+}
+
+TEST(RepairTake, ASwapOfTwoDistantMarkersIsGivenBackNotFilled) {
+  // Head and toe markers trade labels for half a second: each observation sits exactly on the other
+  // label's rebuilt position, so both are relabelled (exact), not filled from the reference.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  const int head = broken.find_marker("LFHD"), toe = broken.find_marker("RTOE");
+  for (int f = 200; f < 260; ++f) std::swap(broken.position(f, head), broken.position(f, toe));
+  RepairOptions opt;
+  opt.num_threads = 2;
+  opt.final_solve = false;
+  const RepairResult r = repair_take(s.subject, broken, opt);
+  bool relabelled = false;
+  for (const auto& iv : r.intervals)
+    if (iv.reason == IntervalReason::kRelabelled && (iv.marker == head || iv.marker == toe) && iv.first <= 230 &&
+        230 <= iv.last)
+      relabelled = true;
+  EXPECT_TRUE(relabelled);
+  for (int f = 200; f < 260; ++f) {
+    EXPECT_LT((r.repaired.position(f, head) - s.clean.position(f, head)).norm(), 1e-9);
+    EXPECT_LT((r.repaired.position(f, toe) - s.clean.position(f, toe)).norm(), 1e-9);
+  }
+  // Without relabelling the same samples are filled from the reference: close, but not the input's.
+  opt.detect.relabel_swaps = false;
+  const RepairResult f = repair_take(s.subject, broken, opt);
+  for (const auto& iv : f.intervals) EXPECT_NE(iv.reason, IntervalReason::kRelabelled);
 }
 
 TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {

@@ -31,8 +31,9 @@ enum class IntervalReason : std::uint8_t {
   kMissing,            // the marker was not observed (occlusion)
   kFarFromReference,   // the observed marker is far from where the reference puts it (swap, spike)
   kJointDisagreement,  // a joint it rides on differs between the ordinary and the robust solve
+  kRelabelled,         // the sample was another label's (a swap) and was given back to it, not filled
 };
-const char* interval_reason_name(IntervalReason r);  // "missing", "far-from-reference", "joint-disagreement"
+const char* interval_reason_name(IntervalReason r);  // "missing", "far-from-reference", "joint-disagreement", "relabelled"
 
 enum class BlendKind : std::uint8_t {
   kCubic,    // Algorithm 2: Hermite through position and velocity offsets
@@ -50,6 +51,9 @@ struct DetectOptions {
   double marker_distance_threshold_m = 0.05;
   double marker_distance_factor = 3.0;
   bool mark_outliers = true;  // samples the reference rejected as outliers are marked too
+  // A far sample that sits on another marked label's rebuilt position (within that label's bar and at
+  // less than half its distance to its own) is given back to that label before filling (label swaps).
+  bool relabel_swaps = true;
 };
 
 
@@ -59,8 +63,9 @@ struct IntervalFillOptions {
   int merge_gap_frames = 4;      // intervals of one marker at most this many good frames apart merge
   int search_window = 4;         // border frames are searched up to this many frames further out
   // Δ_max: clamp of each velocity offset component. It multiplies the interval length in the blend, so a
-  // large one lets border noise swing long fills (0.5 m/s: 17.9 cm on long gaps without padding).
-  double max_velocity_offset_m_per_s = 0.05;
+  // large one lets border noise swing long fills (0.5 m/s: 17.9 cm on long gaps without padding); on the
+  // evaluation suite 0 (a blend of the position offsets alone) measured best, see docs/repair.md.
+  double max_velocity_offset_m_per_s = 0.0;
 };
 
 struct RepairOptions {
