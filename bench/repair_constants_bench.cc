@@ -49,6 +49,10 @@ int run(int argc, char** argv) {
   };
   add("defaults", [](RepairOptions&) {});
   add("no relabelling", [](RepairOptions& o) { o.detect.relabel_swaps = false; });
+  add("interpolate < 15", [](RepairOptions& o) { o.fill.interpolate_frames = 15; });
+  add("interpolate < 30", [](RepairOptions& o) { o.fill.interpolate_frames = 30; });
+  add("interpolate < 60", [](RepairOptions& o) { o.fill.interpolate_frames = 60; });
+  add("interpolate < 120", [](RepairOptions& o) { o.fill.interpolate_frames = 120; });
   add("vmax 0.05 m/s", [](RepairOptions& o) { o.fill.max_velocity_offset_m_per_s = 0.05; });
   add("vmax 0.5, no padding/search", [](RepairOptions& o) {
     o.fill.max_velocity_offset_m_per_s = 0.5;

@@ -172,8 +172,23 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
   const Eigen::Vector3d p0 = offset(b0), p1 = offset(b1);
   const Eigen::Vector3d v0 = border_velocity(b0, -1), v1 = border_velocity(b1, +1);
   const double span = b1 - b0;
+  // Short intervals: the real trajectory's own Hermite interpolation between the borders is more exact
+  // than a reference a few cm off the path; blend towards it, fully at 1 frame, not at all from
+  // interpolate_frames frames on (chosen on the evaluation suite, docs/repair.md).
+  const int length = b1 - b0 - 1;
+  const double w = options.interpolate_frames > 0
+                       ? std::max(0.0, 1.0 - static_cast<double>(length - 1) / options.interpolate_frames)
+                       : 0.0;
+  Eigen::Vector3d x0 = input.position(b0, column), x1 = input.position(b1, column), xv0 = Eigen::Vector3d::Zero(),
+                  xv1 = Eigen::Vector3d::Zero();
+  if (w > 0.0) {
+    if (good(b0 - 1)) xv0 = x0 - input.position(b0 - 1, column);
+    if (good(b1 + 1)) xv1 = input.position(b1 + 1, column) - x1;
+  }
   for (int f = interval.first; f <= interval.last; ++f) {
-    out.set(f, column, rebuilt[f] - hermite(options.blend, f - b0, span, p0, v0, p1, v1));
+    Eigen::Vector3d p = rebuilt[f] - hermite(options.blend, f - b0, span, p0, v0, p1, v1);
+    if (w > 0.0) p = (1.0 - w) * p + w * hermite(BlendKind::kCubic, f - b0, span, x0, xv0, x1, xv1);
+    out.set(f, column, p);
   }
 }
 

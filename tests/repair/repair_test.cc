@@ -63,6 +63,7 @@ TEST(RepairFill, ConstantOffsetIsRemovedExactlyByEveryBlend) {
     OneMarker o = one_marker(200, 80, 120, [](int) { return Eigen::Vector3d(0.03, -0.02, 0.01); });
     IntervalFillOptions opt;
     opt.blend = blend;
+    opt.interpolate_frames = 0;  // the paper's blend alone
     MarkerTake out = o.x;
     RepairInterval iv = interval(80, 120);
     fill_interval(o.x, o.rebuilt, 0, o.bad, iv, opt, o.x.rate, out);
@@ -77,6 +78,7 @@ TEST(RepairFill, LinearlyDriftingOffsetIsRemovedExactlyByTheCubicBlend) {
   OneMarker o = one_marker(200, 60, 140, [](int f) { return Eigen::Vector3d(0.01 + 2e-4 * f, -1e-4 * f, 0.0); });
   IntervalFillOptions opt;
   opt.search_window = 0;
+  opt.interpolate_frames = 0;  // the paper's blend alone
   opt.max_velocity_offset_m_per_s = 0.5;  // the drift is 0.02 m/s: not clamped
   MarkerTake out = o.x;
   RepairInterval iv = interval(60, 140);
@@ -90,6 +92,7 @@ TEST(RepairFill, VelocityOffsetsAreClamped) {
   OneMarker o = one_marker(200, 60, 140, [](int f) { return Eigen::Vector3d(0.01 * f, 0, 0); });
   IntervalFillOptions opt;
   opt.search_window = 0;
+  opt.interpolate_frames = 0;  // the paper's blend alone
   opt.max_velocity_offset_m_per_s = 0.5;
   MarkerTake out = o.x;
   RepairInterval iv = interval(60, 140);
@@ -106,6 +109,8 @@ TEST(RepairFill, IntervalAtTheClipStartHoldsTheEndBordersOffset) {
   RepairInterval iv = interval(0, 30);
   IntervalFillOptions opt;
   opt.search_window = 0;
+  opt.interpolate_frames = 0;
+  opt.interpolate_frames = 0;  // the paper's blend alone
   fill_interval(o.x, o.rebuilt, 0, o.bad, iv, opt, o.x.rate, out);
   // Offset at frame 31 is (0.05, 0, 0.031); held, so frame t is off by 0.001 (t - 31) in z only.
   for (int f = 0; f <= 30; ++f) {
@@ -121,6 +126,27 @@ TEST(RepairFill, MarkerNeverValidGetsTheReferenceAsIs) {
   RepairInterval iv = interval(0, 49);
   fill_interval(o.x, o.rebuilt, 0, o.bad, iv, {}, o.x.rate, out);
   for (int f = 0; f < 50; ++f) EXPECT_EQ(out.position(f, 0), o.rebuilt[f]);
+}
+
+TEST(RepairFill, ShortIntervalsLeanOnTheObservedTrajectory) {
+  // A reference 3 cm off with a wobble: for a 5-frame interval the fill follows the real path's own
+  // interpolation (error of a cubic over 7 frames of a smooth curve: far below a millimetre), for a
+  // 200-frame one the reference's shape (the wobble stays).
+  auto wobble = [](int f) { return Eigen::Vector3d(0.03 + 0.01 * std::sin(0.3 * f), 0, 0); };
+  OneMarker shortgap = one_marker(300, 100, 104, wobble), longgap = one_marker(300, 50, 249, wobble);
+  IntervalFillOptions opt;
+  opt.search_window = 0;
+  MarkerTake a = shortgap.x, b = longgap.x;
+  RepairInterval ia = interval(100, 104), ib = interval(50, 249);
+  fill_interval(shortgap.x, shortgap.rebuilt, 0, shortgap.bad, ia, opt, 100.0, a);
+  fill_interval(longgap.x, longgap.rebuilt, 0, longgap.bad, ib, opt, 100.0, b);
+  EXPECT_LT(max_error(a, shortgap.truth, 100, 104), 0.002);
+  EXPECT_GT(max_error(b, longgap.truth, 50, 249), 0.005);
+  opt.interpolate_frames = 0;
+  MarkerTake c = shortgap.x;
+  RepairInterval ic = interval(100, 104);
+  fill_interval(shortgap.x, shortgap.rebuilt, 0, shortgap.bad, ic, opt, 100.0, c);
+  EXPECT_GT(max_error(c, shortgap.truth, 100, 104), max_error(a, shortgap.truth, 100, 104));
 }
 
 TEST(RepairFill, BorderSearchMovesTheBorderToWhereVelocitiesAgree) {

@@ -66,6 +66,9 @@ struct IntervalFillOptions {
   // large one lets border noise swing long fills (0.5 m/s: 17.9 cm on long gaps without padding); on the
   // evaluation suite 0 (a blend of the position offsets alone) measured best, see docs/repair.md.
   double max_velocity_offset_m_per_s = 0.0;
+  // Intervals shorter than this many frames are blended towards the cubic Hermite interpolation of the
+  // observed trajectory between their borders (weight 1 at 1 frame, falling linearly to 0 here); 0 = off.
+  int interpolate_frames = 60;
 };
 
 struct RepairOptions {
