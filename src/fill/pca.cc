@@ -72,7 +72,10 @@ std::vector<GapResult> fill_pca(const MarkerTake& take, const std::vector<GapJob
   for (std::size_t k = 0; k < jobs.size(); ++k) by_marker[jobs[k].marker].push_back(k);
   std::map<std::vector<int>, Moments> cache;
 
-  for (const auto& [i, job_ids] : by_marker) {
+  for (const auto& entry : by_marker) {
+    // Not a structured binding: clang 14 cannot capture those in the lambda below.
+    const int i = entry.first;
+    const std::vector<std::size_t>& job_ids = entry.second;
     auto fail = [&](const std::string& why) {
       for (std::size_t k : job_ids) results[k].why_not = why;
     };
