@@ -226,21 +226,7 @@ void smooth_motion(Motion& motion, const std::vector<std::uint8_t>& is_angle, in
   }
   const int n = motion.num_frames;
   const int h = window / 2;
-  // Quadratic least-squares fit over [-h, h] evaluated at offset s: weights w_s(i) (Savitzky-Golay).
-  // Rows for s = -h..h (ends evaluate the first / last full window's fit away from its centre).
-  Eigen::MatrixXd a(window, 3);
-  for (int i = 0; i < window; ++i) {
-    const double t = i - h;
-    a(i, 0) = 1.0;
-    a(i, 1) = t;
-    a(i, 2) = t * t;
-  }
-  const Eigen::MatrixXd pinv = (a.transpose() * a).ldlt().solve(a.transpose());  // 3 x window
-  Eigen::MatrixXd weights(window, window);                                      // row s+h: weights at s
-  for (int s = -h; s <= h; ++s) {
-    Eigen::RowVector3d basis(1.0, s, static_cast<double>(s) * s);
-    weights.row(s + h) = basis * pinv;
-  }
+  const Eigen::MatrixXd weights = savitzky_golay_weights(window);
   std::vector<double> x(static_cast<std::size_t>(n)), y(static_cast<std::size_t>(n));
   for (int c = 0; c < motion.num_channels; ++c) {
     for (int f = 0; f < n; ++f) x[f] = motion.at(f, c);
