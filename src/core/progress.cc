@@ -55,7 +55,20 @@ void Progress::set(std::int64_t done) {
   maybe_draw(false);
 }
 
+void Progress::set_total(std::int64_t total) {
+  if (total < 0) throw Error("progress: the total must not be negative (" + std::to_string(total) + ")");
+  total_.store(total, std::memory_order_relaxed);
+}
+
+ProgressCallback Progress::callback() {
+  return [this](std::int64_t done, std::int64_t total) {
+    if (total != this->total()) set_total(total);
+    set(done);
+  };
+}
+
 std::string Progress::bar_text(std::int64_t done, double elapsed) const {
+  const std::int64_t total_ = total();
   const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
   std::string text = label_ + " ";
   if (total_ > 0) {
@@ -74,6 +87,7 @@ std::string Progress::bar_text(std::int64_t done, double elapsed) const {
 }
 
 std::string Progress::line_text(std::int64_t done, double elapsed) const {
+  const std::int64_t total_ = total();
   const double rate = elapsed > 0 ? static_cast<double>(done) / elapsed : 0.0;
   std::string text = label_ + ": ";
   if (total_ > 0) {
@@ -104,6 +118,7 @@ void Progress::draw_locked(std::int64_t done, double t) {
     next_draw_ = t + options_.bar_interval_s;
   } else {
     std::fprintf(options_.stream, "%s\n", line_text(done, t - start_).c_str());
+    line_shown_ = true;
     next_draw_ = t + options_.line_interval_s;
   }
   std::fflush(options_.stream);
@@ -121,6 +136,21 @@ void Progress::message(const std::string& text) {
   std::fflush(options_.stream);
 }
 
+void Progress::print(std::FILE* stream, const std::string& text) {
+  std::lock_guard lock(mutex_);
+  const bool bar = options_.style == ProgressOptions::Style::kBar && bar_shown_ && !finished_;
+  if (bar) {
+    std::fputs("\r\033[2K", options_.stream);
+    std::fflush(options_.stream);
+  }
+  std::fprintf(stream, "%s\n", text.c_str());
+  std::fflush(stream);
+  if (bar) {
+    std::fputs(bar_text(done(), now() - start_).c_str(), options_.stream);
+    std::fflush(options_.stream);
+  }
+}
+
 void Progress::finish() {
   std::lock_guard lock(mutex_);
   if (finished_) return;
@@ -130,12 +160,42 @@ void Progress::finish() {
   const std::int64_t n = done();
   if (options_.style == ProgressOptions::Style::kBar) {
     std::fprintf(options_.stream, "\r\033[2K%s  %s\n", bar_text(n, elapsed).c_str(), format_duration(elapsed).c_str());
-  } else {
+  } else if (line_shown_) {
     std::string text = fmt::format("{}: {} {} in {}", label_, n, options_.unit, format_duration(elapsed));
     if (elapsed > 0 && n > 0) text += " (" + format_rate(static_cast<double>(n) / elapsed) + ")";
     std::fprintf(options_.stream, "%s\n", text.c_str());
   }
   std::fflush(options_.stream);
+}
+
+ProgressParts::ProgressParts(ProgressCallback out, std::int64_t total) : out_(std::move(out)), total_(total) {
+  if (total < 0) throw Error("progress: the total must not be negative (" + std::to_string(total) + ")");
+}
+
+void ProgressParts::report(std::int64_t done) {
+  done = std::clamp<std::int64_t>(done, 0, total_);
+  if (!out_ || done <= reported_) return;
+  reported_ = done;
+  out_(done, total_);
+}
+
+ProgressCallback ProgressParts::next(std::int64_t units) {
+  report(part_end_);
+  part_begin_ = part_end_;
+  part_end_ = std::min(total_, part_begin_ + std::max<std::int64_t>(0, units));
+  if (!out_) return {};
+  const std::int64_t begin = part_begin_, size = part_end_ - part_begin_;
+  return [this, begin, size](std::int64_t done, std::int64_t total) {
+    if (total <= 0) return;
+    const std::int64_t d = std::clamp<std::int64_t>(done, 0, total);
+    // The part's share, in floating point (no overflow); exact at the part's end (d == total).
+    report(begin + static_cast<std::int64_t>(static_cast<double>(size) * static_cast<double>(d) / static_cast<double>(total)));
+  };
+}
+
+void ProgressParts::finish() {
+  report(part_end_);
+  report(total_);
 }
 
 }  // namespace kinrepair

@@ -138,6 +138,102 @@ TEST(Progress, CountsFromManyThreads) {
   EXPECT_NE(out.text().find("40000/40000 frames"), std::string::npos);
 }
 
+TEST(Progress, ShortRunsLeaveNoLines) {
+  double t = 0;
+  Capture out;
+  {
+    Progress p("solve", 100, options_with(out.file(), ProgressOptions::Style::kLines, &t));
+    t = 3;
+    p.advance(100);  // done within the first interval: no line, and no closing line either
+  }
+  EXPECT_EQ(out.text(), "");
+}
+
+TEST(Progress, CallbackSetsTotalAndCount) {
+  double t = 0;
+  Capture out;
+  Progress p("repair", 0, options_with(out.file(), ProgressOptions::Style::kQuiet, &t));
+  const ProgressCallback hook = p.callback();
+  hook(30, 120);
+  EXPECT_EQ(p.total(), 120);
+  EXPECT_EQ(p.done(), 30);
+  hook(120, 120);
+  EXPECT_EQ(p.done(), 120);
+  EXPECT_THROW(p.set_total(-2), Error);
+}
+
+TEST(Progress, PrintClearsAndRedrawsTheBar) {
+  double t = 0;
+  Capture bar, output;
+  Progress p("repair", 4, options_with(bar.file(), ProgressOptions::Style::kBar, &t));
+  p.print(output.file(), "before any bar");
+  p.advance();  // draws the bar
+  p.print(output.file(), "take 1: 3 gaps");
+  EXPECT_EQ(output.text(), "before any bar\ntake 1: 3 gaps\n");
+  const std::string text = bar.text();
+  // The bar, then its line cleared, then the bar again.
+  const std::size_t first = text.find("repair [##");
+  const std::size_t clear = text.find("\r\033[2K", first);
+  ASSERT_NE(first, std::string::npos) << text;
+  ASSERT_NE(clear, std::string::npos) << text;
+  EXPECT_NE(text.find("repair [##", clear), std::string::npos) << text;
+}
+
+TEST(Progress, PrintWritesEvenWhenQuiet) {
+  double t = 0;
+  Capture bar, output;
+  Progress p("repair", 4, options_with(bar.file(), ProgressOptions::Style::kQuiet, &t));
+  p.advance(4);
+  p.print(output.file(), "the command's own line");
+  p.finish();
+  EXPECT_EQ(output.text(), "the command's own line\n");
+  EXPECT_EQ(bar.text(), "");
+}
+
+// Records every call of a ProgressCallback.
+struct Calls {
+  std::vector<std::pair<std::int64_t, std::int64_t>> seen;
+  ProgressCallback hook() {
+    return [this](std::int64_t done, std::int64_t total) { seen.emplace_back(done, total); };
+  }
+};
+
+TEST(ProgressParts, PartsAddUpToOneCount) {
+  Calls calls;
+  ProgressParts parts(calls.hook(), 300);
+  ProgressCallback a = parts.next(100);
+  a(50, 100);
+  a(100, 100);
+  ProgressCallback b = parts.next(100);  // a part reporting on its own scale
+  b(1, 4);
+  b(4, 4);
+  parts.next(100);  // a part that reports nothing
+  parts.finish();
+  const std::vector<std::pair<std::int64_t, std::int64_t>> want = {{50, 300}, {100, 300}, {125, 300}, {200, 300}, {300, 300}};
+  EXPECT_EQ(calls.seen, want);
+}
+
+TEST(ProgressParts, SkippedPartsStillAdvanceAndNothingRepeats) {
+  Calls calls;
+  ProgressParts parts(calls.hook(), 30);
+  parts.next(10);         // never reports
+  ProgressCallback b = parts.next(10);  // reports the first part complete when it starts
+  b(0, 10);               // nothing new
+  b(10, 10);
+  b(10, 10);              // a repeat is not reported again
+  parts.finish();
+  parts.finish();
+  const std::vector<std::pair<std::int64_t, std::int64_t>> want = {{10, 30}, {20, 30}, {30, 30}};
+  EXPECT_EQ(calls.seen, want);
+}
+
+TEST(ProgressParts, NoOutputMeansNoHooks) {
+  ProgressParts parts({}, 10);
+  EXPECT_FALSE(parts.next(10));
+  parts.finish();
+  EXPECT_THROW(ProgressParts({}, -1), Error);
+}
+
 TEST(Progress, DurationsForPeople) {
   EXPECT_EQ(format_duration(3.4), "3 s");
   EXPECT_EQ(format_duration(125), "2 min 05 s");
