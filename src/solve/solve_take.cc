@@ -1,6 +1,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <mutex>
 #include <thread>
 
 #include <fmt/format.h>
@@ -309,10 +310,22 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
   };
   const int threads = options.num_threads > 0 ? options.num_threads
                                               : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  // Progress: frames of the chunks solved so far, one serialised call per chunk.
+  std::mutex progress_mutex;
+  std::int64_t frames_done = 0;
+  auto chunk_done = [&](int k) {
+    if (!options.progress) return;
+    std::lock_guard lock(progress_mutex);
+    frames_done += std::min(n, (k + 1) * chunk) - k * chunk;
+    options.progress(frames_done, n);
+  };
   tbb::task_arena arena(threads);
   arena.execute([&] {
     tbb::parallel_for(tbb::blocked_range<int>(0, chunks, 1), [&](const tbb::blocked_range<int>& r) {
-      for (int k = r.begin(); k != r.end(); ++k) solve_chunk(k);
+      for (int k = r.begin(); k != r.end(); ++k) {
+        solve_chunk(k);
+        chunk_done(k);
+      }
     });
   });
 

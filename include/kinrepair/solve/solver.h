@@ -27,6 +27,7 @@
 #include <Eigen/Core>
 
 #include "kinrepair/core/marker_take.h"
+#include "kinrepair/core/progress.h"
 #include "kinrepair/skeleton/skeleton.h"
 #include "kinrepair/skeleton/transform.h"
 #include "kinrepair/subject/marker_layout.h"
@@ -92,6 +93,9 @@ struct SolveOptions {
   int num_threads = 0;  // 0: all hardware threads
   // solve_take: layout markers missing from the take are treated as never observed instead of an error.
   bool allow_missing_markers = false;
+  // solve_take: progress in frames (total = the take's frames), reported as each chunk is solved (the
+  // chunk handover afterwards is not counted). Does not change the result.
+  ProgressCallback progress;
 
   // Throws kinrepair::Error naming the first bad setting (negative counts, tolerances, weights...).
   void validate() const;
