@@ -222,6 +222,10 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   SolveOptions plain = options.ordinary_solve;
   plain.num_threads = options.num_threads;
   plain.allow_missing_markers = true;
+  // Progress: frames solved over every solve of the repair (RepairOptions::progress).
+  ProgressParts progress(options.progress, static_cast<std::int64_t>(n) *
+                                               (2 + std::max(0, options.refine_passes) + (options.final_solve ? 1 : 0)));
+  plain.progress = progress.next(n);
   JointTrajectory ordinary;
   {
     SolveResult y = solve_take(subject, take, plain);
@@ -241,7 +245,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
 
   // Ŷ and X̂.
   t0 = Clock::now();
-  const RobustSolveReference default_reference(options.robust);
+  RobustSolveOptions robust_options = options.robust;
+  robust_options.solve.progress = progress.next(n);
+  const RobustSolveReference default_reference(robust_options);
   if (reference == nullptr) reference = &default_reference;
   result.reference_name = reference->name();
   std::vector<std::uint8_t> rejected;
@@ -396,6 +402,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     SolveOptions so = options.robust.solve;
     so.num_threads = options.num_threads;
     so.allow_missing_markers = true;
+    so.progress = progress.next(n);
     SolveResult again = solve_take(subject, cleaned, so, &robust_channels);
     robust = joint_trajectory(skeleton, again.motion);
     smooth_trajectory(robust, options.robust.smoothing_window);
@@ -467,9 +474,11 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     // From the robust solve's pose of each frame when the reference has channels: the repaired markers
     // are close to it, so no cold starts (and no wrong minima) and few iterations.
     const bool from_robust = robust_channels.num_frames == n && robust_channels.num_channels == skeleton.num_channels();
+    plain.progress = progress.next(n);
     result.final = solve_take(subject, result.repaired, plain, from_robust ? &robust_channels : nullptr);
     result.seconds.final_solve = since(t0);
   }
+  progress.finish();
   result.seconds.total = since(t_start);
   return result;
 }

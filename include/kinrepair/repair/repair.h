@@ -81,6 +81,10 @@ struct RepairOptions {
   int refine_passes = 0;
   bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
   int num_threads = 0;          // 0: all hardware threads
+  // Progress in frames solved over the repair's solves: total = frames x (ordinary + reference +
+  // refine_passes + final when final_solve). A reference other than the default robust solve counts
+  // as done when it returns. Replaces the progress hooks of ordinary_solve and robust.solve.
+  ProgressCallback progress;
 };
 
 struct RepairInterval {
