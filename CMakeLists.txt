@@ -12,6 +12,7 @@ option(KINREPAIR_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(KINREPAIR_BUILD_BENCH "Build the Google Benchmark programs" ON)
 option(KINREPAIR_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(KINREPAIR_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(KINREPAIR_BUILD_TRAINER "Build the neural trainer kinrepair-train (needs LibTorch; tools/train)" OFF)
 # The one setting through which tests and benchmarks find the shared real data.
 set(KINREPAIR_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder with the real mocap data (see ../shared/data/SOURCES.md)")
@@ -48,6 +49,9 @@ target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads n
   PRIVATE TBB::tbb)
 target_compile_options(kinrepair PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(kinrepair PUBLIC KINREPAIR_VERSION="${PROJECT_VERSION}")
+# Where load_default_model finds the shipped neural models (src/neural/model.cc only).
+set_source_files_properties(${CMAKE_SOURCE_DIR}/src/neural/model.cc PROPERTIES
+  COMPILE_DEFINITIONS KINREPAIR_MODEL_DIR="${CMAKE_SOURCE_DIR}/models")
 
 # HTML report page: web/ bundled by npm/esbuild (or the committed web/dist/report.js) compiled in.
 include(cmake/web_bundle.cmake)
@@ -69,4 +73,7 @@ if(KINREPAIR_BUILD_BENCH)
 endif()
 if(KINREPAIR_BUILD_FUZZERS)
   add_subdirectory(fuzz)
+endif()
+if(KINREPAIR_BUILD_TRAINER)
+  add_subdirectory(tools/train)
 endif()

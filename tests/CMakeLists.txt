@@ -12,3 +12,13 @@ target_compile_definitions(kinrepair_tests PRIVATE
 add_dependencies(kinrepair_tests kinrepair-cli)
 gtest_discover_tests(kinrepair_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 add_subdirectory(browser)  # the HTML report in headless chromium (skipped without it)
+
+# The neural suite alone (its tests are also in kinrepair_tests): a quick target while working on
+# src/neural, not built by default. build/tests/kinrepair_neural_tests --gtest_filter=Neural*
+file(GLOB KINREPAIR_NEURAL_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/neural/*_test.cc)
+add_executable(kinrepair_neural_tests EXCLUDE_FROM_ALL ${KINREPAIR_NEURAL_TEST_SOURCES} test_support.cc)
+target_include_directories(kinrepair_neural_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
+target_link_libraries(kinrepair_neural_tests PRIVATE kinrepair GTest::gtest GTest::gtest_main nlohmann_json::nlohmann_json)
+target_compile_definitions(kinrepair_neural_tests PRIVATE
+  KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}"
+  KINREPAIR_CLI_PATH="$<TARGET_FILE:kinrepair-cli>")
