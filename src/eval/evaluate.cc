@@ -167,6 +167,8 @@ EvalReport evaluate(const MarkerTake& clean, const Subject* subject, const std::
   RepairContext context;
   context.subject = subject;
   context.num_threads = options.num_threads;
+  const std::int64_t runs = static_cast<std::int64_t>(methods.size() * corruptions.size());
+  std::int64_t runs_done = 0;
   for (const RepairMethodPtr& method : methods) {
     MethodScore score;
     score.method = method->name();
@@ -180,6 +182,7 @@ EvalReport evaluate(const MarkerTake& clean, const Subject* subject, const std::
       }
       score.seconds += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
       score_repair(reference, corruption, repaired, options, score);
+      if (options.progress) options.progress(++runs_done, runs);
     }
     report.rows.push_back(std::move(score));
   }

@@ -41,6 +41,9 @@ namespace kinrepair {
 struct EvalOptions {
   int num_threads = 0;  // for the solves and the methods (0: all hardware threads)
   SolveOptions solve;   // of the scoring solves (num_threads and allow_missing_markers are set by the harness)
+  // evaluate: progress in runs of a method on a corrupted take, each one counted once scored (total =
+  // methods x corruptions; in order: every corruption of the first method, then the next method...).
+  ProgressCallback progress;
 };
 
 // Sums of one table cell (the whole row, one bucket or one kind).
