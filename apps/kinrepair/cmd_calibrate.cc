@@ -1,6 +1,8 @@
 // kinrepair calibrate --markers TAKE (--motion MOTION [--skeleton ASF] | --template NAME) -o SUBJECT.json
 #include <cstdio>
 
+#include <fmt/format.h>
+
 #include "commands.h"
 #include "kinrepair/calibrate/from_markers.h"
 #include "kinrepair/calibrate/from_motion.h"
@@ -69,8 +71,8 @@ void add_calibrate_command(CLI::App& app) {
       std::fputs(cal.report.to_text().c_str(), stdout);
       std::fflush(stdout);
       write_file_atomically(args->output, subject_to_json(cal.subject).dump(2) + "\n", {args->markers});
-      std::fprintf(stderr, "wrote %s (%d markers, %d joints)\n", args->output.c_str(),
-                   cal.subject.layout.num_markers(), cal.subject.skeleton.num_joints());
+      status(fmt::format("wrote {} ({} markers, {} joints)", args->output, cal.subject.layout.num_markers(),
+                         cal.subject.skeleton.num_joints()));
       return;
     }
     if (args->motion.empty()) throw Error("calibrate: give --motion (the take's solve) or --template");
@@ -87,15 +89,15 @@ void add_calibrate_command(CLI::App& app) {
                    : std::filesystem::path(args->skeleton.empty() ? args->motion : args->skeleton).stem().string();
     const Calibration cal = calibrate_from_motion(take, sm.skeleton, sm.motion, options);
     for (const auto& w : cal.report.diagnostics.warnings)
-      std::fprintf(stderr, "kinrepair: warning: %s: %s\n", args->markers.c_str(), w.message.c_str());
+      if (!verbosity().quiet) std::fprintf(stderr, "kinrepair: warning: %s: %s\n", args->markers.c_str(), w.message.c_str());
     std::fputs(cal.report.to_text(cal.subject).c_str(), stdout);
     std::fflush(stdout);
 
     std::vector<std::filesystem::path> inputs = {args->markers, args->motion};
     if (!args->skeleton.empty()) inputs.emplace_back(args->skeleton);
     write_file_atomically(args->output, subject_to_json(cal.subject).dump(2) + "\n", inputs);
-    std::fprintf(stderr, "wrote %s (%d markers, %d joints)\n", args->output.c_str(),
-                 cal.subject.layout.num_markers(), cal.subject.skeleton.num_joints());
+    status(fmt::format("wrote {} ({} markers, {} joints)", args->output, cal.subject.layout.num_markers(),
+                       cal.subject.skeleton.num_joints()));
   });
 }
 

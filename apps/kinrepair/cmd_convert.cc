@@ -25,7 +25,7 @@ void add_convert_command(CLI::App& app) {
     const ConvertReport report = convert_file(args->input, args->output, options);
     print_warnings(args->input, report.diagnostics);
     for (const auto& lost : report.not_kept) note(report.to + " cannot hold " + lost + ": not written");
-    std::fprintf(stderr, "wrote %s (%s -> %s)\n", args->output.c_str(), report.from.c_str(), report.to.c_str());
+    status("wrote " + args->output + " (" + report.from + " -> " + report.to + ")");
   });
 }
 

@@ -2,6 +2,8 @@
 #include <cstdio>
 #include <filesystem>
 
+#include <fmt/format.h>
+
 #include "commands.h"
 #include "kinrepair/eval/corrupt.h"
 #include "kinrepair/io/c3d.h"
@@ -60,7 +62,13 @@ void add_corrupt_command(CLI::App& app) {
     for (const CorruptedInterval& iv : corruption.intervals) samples += iv.length();
     std::printf("%zu corrupted intervals, %ld samples (profile %s, seed %llu)\n", corruption.intervals.size(), samples,
                 profile.name.c_str(), static_cast<unsigned long long>(args->seed));
-    std::fprintf(stderr, "wrote %s and %s\n", args->output.c_str(), args->truth.c_str());
+    int per_kind[kNumCorruptionKinds] = {};
+    for (const CorruptedInterval& iv : corruption.intervals) ++per_kind[static_cast<int>(iv.kind)];
+    std::string kinds;
+    for (int k = 0; k < kNumCorruptionKinds; ++k)
+      kinds += fmt::format("{}{} {}", k ? ", " : "", per_kind[k], corruption_kind_name(static_cast<CorruptionKind>(k)));
+    detail("corrupt: " + kinds + " intervals" + (library.empty() ? "" : " (real gap patterns from " + args->patterns + ")"));
+        status("wrote " + args->output + " and " + args->truth);
   });
 }
 

@@ -1,4 +1,5 @@
 // kinrepair demo: the main job end to end on a take made by kinrepair itself.
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 
@@ -80,7 +81,17 @@ void add_demo_command(CLI::App& app) {
     // 3. Repair it.
     RepairOptions options;
     options.num_threads = a->threads;
-    const RepairResult r = repair_take(subject, broken.take, options);
+    RepairResult r;
+    {
+      ProgressDisplay progress("repair", 0, "frames");
+      options.progress = progress.callback();
+      r = repair_take(subject, broken.take, options);
+    }
+    options.progress = nullptr;
+    detail(fmt::format("demo: repair stages: ordinary solve {:.2f} s, reference {:.2f} s, rebuild {:.2f} s, detection "
+                       "{:.2f} s, fill {:.2f} s, final solve {:.2f} s",
+                       r.seconds.ordinary_solve, r.seconds.reference, r.seconds.rebuild, r.seconds.detect,
+                       r.seconds.fill, r.seconds.final_solve));
     c3d::write(dir / "repaired.c3d", c3d::from_marker_take(r.repaired));
     write_bvh(dir / "repaired.bvh", subject.skeleton, r.final->motion);
     nlohmann::json report =
@@ -105,6 +116,7 @@ void add_demo_command(CLI::App& app) {
     // 4. Score against the truth (same scoring as kinrepair eval, docs/accuracy.md).
     EvalOptions eo;
     eo.num_threads = a->threads;
+    const auto score_start = std::chrono::steady_clock::now();
     const CleanReference ref = make_clean_reference(clean, &subject, eo);
     RepairContext ctx;
     ctx.subject = &subject;
@@ -120,6 +132,9 @@ void add_demo_command(CLI::App& app) {
     score("broken take", broken.take);
     score("linear fill", make_fill_repair_method(FillMethod::kLinear)->repair(broken.take, ctx));
     score("kinrepair repair", r.repaired);
+    detail(fmt::format("demo: scoring {:.2f} s (clean solve {:.2f} s)",
+                       std::chrono::duration<double>(std::chrono::steady_clock::now() - score_start).count(),
+                       ref.seconds));
     std::printf("open %s to see what it changed\n", (dir / "report.html").c_str());
   });
 }

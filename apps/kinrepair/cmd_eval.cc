@@ -100,11 +100,29 @@ void add_eval_command(CLI::App& app) {
     long samples = 0;
     for (std::uint64_t seed : seeds) {
       corruptions.push_back(corrupt_take(clean, profile, seed, library.empty() ? nullptr : &library));
-      for (const CorruptedInterval& iv : corruptions.back().intervals) samples += iv.length();
+      long take_samples = 0;
+      for (const CorruptedInterval& iv : corruptions.back().intervals) take_samples += iv.length();
+      samples += take_samples;
+      detail(fmt::format("eval: seed {}: {} corrupted intervals, {} samples", seed,
+                         corruptions.back().intervals.size(), take_samples));
     }
     EvalOptions options;
     options.num_threads = args->threads;
-    const EvalReport report = evaluate(clean, &subject, corruptions, methods, options);
+    EvalReport report;
+    {
+      // Runs of a method on a seed's corrupted take, in the library's order (every seed of a method).
+      ProgressDisplay progress("eval", static_cast<std::int64_t>(seeds.size() * methods.size()), "runs");
+      const ProgressCallback show = progress.callback();
+      const auto eval_start = std::chrono::steady_clock::now();
+      options.progress = [&](std::int64_t done, std::int64_t total) {
+        show(done, total);
+        const std::size_t run = static_cast<std::size_t>(done - 1);
+        detail(fmt::format("eval: run {}/{}: {} on seed {} done, {:.2f} s in", done, total,
+                           methods[run / seeds.size()]->name(), seeds[run % seeds.size()],
+                           std::chrono::duration<double>(std::chrono::steady_clock::now() - eval_start).count()));
+      };
+      report = evaluate(clean, &subject, corruptions, methods, options);
+    }
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
     std::printf("%s: %d frames x %d markers, profile %s, seeds %s: %ld corrupted samples\n\n", args->clean.c_str(),

@@ -167,7 +167,7 @@ void add_fill_command(CLI::App& app) {
                                   {"gaps", std::move(gaps)}};
       write_file_atomically(args->json, out.dump(1) + "\n", {args->take, args->output});
     }
-    std::fprintf(stderr, "wrote %s\n", args->output.c_str());
+    status("wrote " + args->output);
   });
 }
 

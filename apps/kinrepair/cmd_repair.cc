@@ -2,9 +2,11 @@
 //   [--bvh OUT.bvh] [--json REPORT.json] [--solve Y.bvh|Y.amc --solve-skeleton Y.asf] [options]
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <fmt/format.h>
@@ -79,11 +81,15 @@ Subject subject_for(const RepairArgs& a, const MarkerTake& take, const std::stri
 
 struct TakeOutcome {
   std::string line;
+  std::string detail;  // --verbose: stage timings
   bool ok = false;
 };
 
 TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::path& out_c3d, const fs::path& out_bvh,
-                       const fs::path& out_json, const fs::path& out_html, int threads) {
+                       const fs::path& out_json, const fs::path& out_html, int threads, bool frames_bar) {
+  using Clock = std::chrono::steady_clock;
+  auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+  auto t0 = Clock::now();
   const fs::path in(path);
   Diagnostics diag;
   const bool is_c3d = detect_format(in) == FileFormat::kC3d;
@@ -103,8 +109,11 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
                               "that are there)",
                               path, w.where.to_string(), w.where.to_string().empty() ? "" : ": ", w.message));
   if (take.num_frames() == 0) throw Error(path + ": the take has no frames");
+  const double read_seconds = since(t0);
+  t0 = Clock::now();
   std::string how;
   const Subject subject = subject_for(a, take, path, how);
+  const double subject_seconds = since(t0);
   RepairOptions options = a.options;
   options.num_threads = threads;
   options.final_solve = !out_bvh.empty() || !out_json.empty() || !out_html.empty();
@@ -119,7 +128,17 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
                               subject.skeleton.num_channels()));
     user = std::move(sm.motion);
   }
-  const RepairResult r = repair_take(subject, take, options, nullptr, user ? &*user : nullptr);
+  RepairResult r;
+  {
+    std::optional<ProgressDisplay> progress;  // one take: frames solved; many: the caller's takes bar
+    if (frames_bar) {
+      progress.emplace("repair", 0, "frames");
+      options.progress = progress->callback();
+    }
+    r = repair_take(subject, take, options, nullptr, user ? &*user : nullptr);
+  }
+  options.progress = nullptr;
+  t0 = Clock::now();
 
   std::vector<fs::path> inputs = {in};
   if (!a.subject.empty()) inputs.emplace_back(a.subject);
@@ -148,8 +167,14 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
     write_html_report(out_html, ri, inputs);
   }
 
+  const double write_seconds = since(t0);
   const auto& s = report["summary"];
   TakeOutcome o;
+  const RepairTimings& ts = r.seconds;
+  o.detail = fmt::format("  {}: read {:.2f} s, subject {:.2f} s, ordinary solve {:.2f} s, reference {:.2f} s, "
+                         "rebuild {:.2f} s, detection {:.2f} s, fill {:.2f} s, final solve {:.2f} s, writing {:.2f} s",
+                         path, read_seconds, subject_seconds, ts.ordinary_solve, ts.reference, ts.rebuild, ts.detect,
+                         ts.fill, ts.final_solve, write_seconds);
   o.ok = true;
   o.line = fmt::format("{}: {} frames, {} intervals ({} missing, {} far from reference, {} joint disagreement), "
                        "{} samples filled, {} missing left; solve RMS {:.1f} mm -> {}; {:.2f} s ({:.0f} frames/s) -> {}",
@@ -242,28 +267,33 @@ void add_repair_command(CLI::App& app) {
     std::atomic<std::size_t> next{0};
     std::atomic<int> failures{0};
     std::mutex print;
+    // Many takes: a bar of takes done, the summary line of each printed above it.
+    std::optional<ProgressDisplay> takes_bar;
     auto work = [&] {
       for (std::size_t i; (i = next++) < jobs.size();) {
         const Job& j = jobs[i];
         try {
-          const TakeOutcome o = repair_one(*a, j.take, j.c3d, j.bvh, j.json, j.html, per_take);
+          const TakeOutcome o = repair_one(*a, j.take, j.c3d, j.bvh, j.json, j.html, per_take, jobs.size() == 1);
           std::lock_guard lock(print);
-          std::printf("%s\n", o.line.c_str());
-          std::fflush(stdout);
+          output_line(o.line);
+          detail(o.detail);
         } catch (const std::exception& e) {
           ++failures;
-          std::lock_guard lock(print);
-          std::fprintf(stderr, "kinrepair: error: %s\n", e.what());
           if (jobs.size() == 1) throw;
+          std::lock_guard lock(print);
+          print_error(e.what());
         }
+        if (takes_bar) takes_bar->progress().advance();
       }
     };
     if (jobs.size() == 1) {
       work();
     } else {
+      takes_bar.emplace("repair", static_cast<std::int64_t>(jobs.size()), "takes");
       std::vector<std::thread> pool;
       for (int w = 0; w < workers; ++w) pool.emplace_back(work);
       for (auto& t : pool) t.join();
+      takes_bar->finish();
       if (failures > 0) throw Error(fmt::format("repair: {} of {} takes failed (see above)", failures.load(), jobs.size()));
     }
   });

@@ -3,6 +3,8 @@
 
 #include <nlohmann/json.hpp>
 
+#include <fmt/format.h>
+
 #include "commands.h"
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/template.h"
@@ -86,8 +88,8 @@ void add_report_command(CLI::App& app) {
       inputs.emplace_back(args->bvh);
     }
     write_html_report(args->output, input, inputs);
-    std::fprintf(stderr, "wrote %s (%.1f MB)\n", args->output.c_str(),
-                 static_cast<double>(std::filesystem::file_size(args->output)) / 1e6);
+    status(fmt::format("wrote {} ({:.1f} MB)", args->output,
+                       static_cast<double>(std::filesystem::file_size(args->output)) / 1e6));
   });
 }
 

@@ -1,5 +1,8 @@
 // kinrepair solve TAKE (--subject S.json | --template NAME) -o OUT.bvh [--json STATS] [--threads N]
+#include <chrono>
 #include <cstdio>
+
+#include <fmt/format.h>
 
 #include <nlohmann/json.hpp>
 
@@ -57,6 +60,9 @@ void add_solve_command(CLI::App& app) {
       "Example:\n  kinrepair solve 135_02.c3d --template cmu41 -o 135_02.bvh --json stats.json");
   sub->callback([args] {
     if (args->subject.empty() && args->template_name.empty()) throw Error("solve: give --subject or --template");
+    using Clock = std::chrono::steady_clock;
+    auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
+    auto t0 = Clock::now();
     Diagnostics diag;
     const MarkerTake take = read_marker_take(args->take, &diag);
     print_warnings(args->take, diag);
@@ -65,7 +71,18 @@ void add_solve_command(CLI::App& app) {
     SolveOptions options;
     options.num_threads = args->threads;
     options.allow_missing_markers = args->allow_missing;
-    const SolveResult result = solve_take(subject, take, options);
+    const double read_seconds = since(t0);
+    SolveResult result;
+    {
+      ProgressDisplay progress("solve", take.num_frames(), "frames");
+      options.progress = progress.callback();
+      result = solve_take(subject, take, options);
+    }
+    detail(fmt::format("solve: read {:.2f} s; {} frames in chunks of {} frames on {} threads, {:.2f} s; {} chunks "
+                       "handed over",
+                       read_seconds, take.num_frames(), options.chunk_frames, result.summary.threads,
+                       result.summary.seconds, result.summary.handovers));
+    t0 = Clock::now();
     if (!result.match.missing.empty() || !result.match.extra.empty())
       note(result.match.describe(subject.layout, take.labels));
 
@@ -166,7 +183,8 @@ void add_solve_command(CLI::App& app) {
       }
     }
     if (!args->json.empty()) write_file_atomically(args->json, stats.dump(1) + "\n", inputs);
-    std::fprintf(stderr, "wrote %s\n", args->output.c_str());
+    detail(fmt::format("solve: statistics, comparison and writing {:.2f} s", since(t0)));
+    status("wrote " + args->output);
   });
 }
 

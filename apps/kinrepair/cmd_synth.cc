@@ -22,9 +22,8 @@ void add_synth_command(CLI::App& app) {
   sub->callback([options, output] {
     const MarkerTake take = synth::make_walker_take(*options);
     c3d::write(*output, c3d::from_marker_take(take));
-    std::fprintf(stderr, "%s\n",
-                 fmt::format("wrote {}: {} markers, {} frames at {:g} Hz", *output, take.num_markers(),
-                             take.num_frames(), take.rate).c_str());
+    status(fmt::format("wrote {}: {} markers, {} frames at {:g} Hz", *output, take.num_markers(), take.num_frames(),
+                       take.rate));
   });
 }
 

@@ -3,9 +3,12 @@
 #pragma once
 
 #include <CLI/CLI.hpp>
+#include <cstdint>
+#include <memory>
 #include <string>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/core/progress.h"
 
 namespace kinrepair::cli {
 
@@ -21,8 +24,44 @@ void add_repair_command(CLI::App& app);
 void add_report_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
 
-// Messages to the user on stderr: warnings of a read, notes about what a format cannot hold.
+// --quiet and --verbose, options of the tool and of every command (add_output_flags).
+struct Verbosity {
+  bool quiet = false;    // no progress, no warnings, notes or "wrote ..." lines: errors and stdout only
+  bool verbose = false;  // more detail on stderr: stage timings, per-take and per-run lines
+};
+Verbosity& verbosity();
+// Adds -q,--quiet and -v,--verbose to `app` (the tool itself and each command).
+void add_output_flags(CLI::App& app);
+
+// Messages to the user on stderr (above the progress bar while one is shown): warnings of a read,
+// notes about what a format cannot hold, status lines ("wrote ..."); all three silent with --quiet.
 void print_warnings(const std::string& path, const Diagnostics& diag);
 void note(const std::string& message);
+void status(const std::string& message);
+// Only with --verbose.
+void detail(const std::string& message);
+// "kinrepair: error: ...", always.
+void print_error(const std::string& message);
+// A line of the command's own output on stdout (flushed), above the progress bar while one is shown.
+void output_line(const std::string& line);
+
+// The progress of a command's long part on stderr: a bar on a terminal, a plain line every 10 s
+// otherwise (nothing at all for shorter runs), nothing with --quiet. While it lives the messages above
+// are printed above it. `total` 0: set later by callback().
+class ProgressDisplay {
+ public:
+  ProgressDisplay(std::string label, std::int64_t total, std::string unit);
+  ~ProgressDisplay();
+  ProgressDisplay(const ProgressDisplay&) = delete;
+  ProgressDisplay& operator=(const ProgressDisplay&) = delete;
+  Progress& progress() { return *progress_; }
+  // For a library call's ProgressCallback (its total and count become the display's).
+  ProgressCallback callback() { return progress_->callback(); }
+  // The final state now (the destructor does it otherwise).
+  void finish();
+
+ private:
+  std::unique_ptr<Progress> progress_;
+};
 
 }  // namespace kinrepair::cli

@@ -1,22 +1,11 @@
 // kinrepair command-line tool: thin subcommands over the library.
+#include <chrono>
 #include <cstdio>
 #include <exception>
 
+#include <fmt/format.h>
+
 #include "commands.h"
-
-namespace kinrepair::cli {
-
-void print_warnings(const std::string& path, const Diagnostics& diag) {
-  for (const auto& w : diag.warnings) {
-    const std::string where = w.where.to_string();
-    std::fprintf(stderr, "kinrepair: warning: %s: %s%s%s\n", path.c_str(), where.c_str(), where.empty() ? "" : ": ",
-                 w.message.c_str());
-  }
-}
-
-void note(const std::string& message) { std::fprintf(stderr, "kinrepair: note: %s\n", message.c_str()); }
-
-}  // namespace kinrepair::cli
 
 int main(int argc, char** argv) {
   CLI::App app{"kinrepair: repair optical motion-capture marker data (C3D, TRC, BVH, ASF/AMC)"};
@@ -34,19 +23,26 @@ int main(int argc, char** argv) {
   kinrepair::cli::add_repair_command(app);
   kinrepair::cli::add_report_command(app);
   kinrepair::cli::add_demo_command(app);
+  // --quiet and --verbose before the command or among its options.
+  kinrepair::cli::add_output_flags(app);
+  for (CLI::App* sub : app.get_subcommands({})) kinrepair::cli::add_output_flags(*sub);
+  const auto start = std::chrono::steady_clock::now();
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
     return app.exit(e);
   } catch (const kinrepair::Error& e) {
-    std::fprintf(stderr, "kinrepair: error: %s\n", e.what());
+    kinrepair::cli::print_error(e.what());
     return 1;
   } catch (const std::bad_alloc&) {
-    std::fprintf(stderr, "kinrepair: error: out of memory\n");
+    kinrepair::cli::print_error("out of memory");
     return 1;
   } catch (const std::exception& e) {
     std::fprintf(stderr, "kinrepair: internal error: %s\n", e.what());
     return 2;
   }
+  for (const CLI::App* sub : app.get_subcommands())
+    kinrepair::cli::detail(fmt::format("kinrepair {}: done in {:.2f} s", sub->get_name(),
+                                       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count()));
   return 0;
 }

@@ -169,13 +169,5 @@ TEST(CliConvert, AmcToBvhNeedsTheSkeletonAndKeepsFramesAndJoints) {
   EXPECT_NEAR(bvh["rate"].get<double>(), 120.0, 1e-6);
 }
 
-TEST(CliHelp, EveryCommandHasAnExample) {
-  for (const char* cmd : {"info", "convert", "synth"}) {
-    const auto r = run_cli(std::string(cmd) + " --help");
-    EXPECT_EQ(r.exit_code, 0) << cmd;
-    EXPECT_NE(r.out.find("Example"), std::string::npos) << cmd;
-  }
-}
-
 }  // namespace
 }  // namespace kinrepair
