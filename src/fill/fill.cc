@@ -126,6 +126,39 @@ FillReport fill_gaps(MarkerTake& take, FillMethod method, const FillOptions& opt
   return report;
 }
 
+SpanFill fill_span(const MarkerTake& take, int marker, int first, int last, FillMethod method,
+                   const FillOptions& options) {
+  check_options(take, options);
+  const int n = take.num_frames();
+  if (method == FillMethod::kPca) throw Error("fill_span: pca fills every gap at once, not one span");
+  if (marker < 0 || marker >= take.num_markers() || first < 0 || last >= n || first > last)
+    throw Error("fill_span: marker " + std::to_string(marker) + " frames " + std::to_string(first) + "-" +
+                std::to_string(last) + " outside the take (" + std::to_string(n) + " frames x " +
+                std::to_string(take.num_markers()) + " markers)");
+  SpanFill out;
+  const bool has_before = first > 0, has_after = last < n - 1;
+  if ((has_before && !take.valid(first - 1, marker)) || (has_after && !take.valid(last + 1, marker))) {
+    out.why_not = "a border frame of the span is not valid";
+    return out;
+  }
+  if (!has_before && !has_after) {
+    out.why_not = "marker never valid";
+    return out;
+  }
+  if ((!has_before || !has_after) && !options.fill_edges) {
+    out.why_not = std::string("touches the ") + (has_before ? "last" : "first") + " frame (fill_edges is off)";
+    return out;
+  }
+  const fill_internal::GapJob job{marker, first, last, has_before, has_after};
+  fill_internal::GapResult r = method == FillMethod::kPattern ? fill_internal::fill_pattern(take, job, options)
+                               : method == FillMethod::kRigid ? fill_internal::fill_rigid(take, job, options)
+                                                              : fill_internal::fill_interpolating(take, job, method, options);
+  out.filled = r.filled;
+  out.why_not = std::move(r.why_not);
+  out.positions = std::move(r.positions);
+  return out;
+}
+
 RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options) {
   return std::make_unique<FillRepairMethod>(method, options);
 }

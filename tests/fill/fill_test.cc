@@ -169,6 +169,37 @@ TEST(Fill, PatternFollowsATranslatingDonorExactly) {
   EXPECT_GT(max_error(u, truth, 1, 150, 249), 0.05);
 }
 
+TEST(Fill, SpanFillIgnoresTheMarkersOwnSamplesAndLeavesTheTakeAlone) {
+  // The repair's donor check fills an interval whose samples are present (its own fill's): fill_span must
+  // give what fill_gaps gives for the same frames as a gap, and change nothing.
+  const Trajectory truth = rigid_cluster();
+  const MarkerTake t = make_take(400, 8, truth);
+  MarkerTake moved = t;
+  for (int f = 100; f <= 219; ++f) moved.position(f, 2) += Eigen::Vector3d(0.3, 0, 0);  // garbage inside: unused
+  const SpanFill r = fill_span(moved, 2, 100, 219, FillMethod::kRigid);
+  ASSERT_TRUE(r.filled) << r.why_not;
+  ASSERT_EQ(r.positions.size(), 120u);
+  for (int f = 100; f <= 219; ++f) EXPECT_LT((r.positions[f - 100] - truth(f, 2)).norm(), 1e-9);
+  EXPECT_EQ(moved.position(150, 2), t.position(150, 2) + Eigen::Vector3d(0.3, 0, 0));
+  MarkerTake gapped = t;
+  remove(gapped, 2, 100, 219);
+  fill_gaps(gapped, FillMethod::kSpline);
+  const SpanFill s = fill_span(moved, 2, 100, 219, FillMethod::kSpline);
+  ASSERT_TRUE(s.filled);
+  for (int f = 100; f <= 219; ++f) EXPECT_EQ(s.positions[f - 100], gapped.position(f, 2));
+  // A border frame missing: not filled, said why; an edge span needs fill_edges; pca and bad frames throw.
+  MarkerTake holed = t;
+  holed.set_valid(99, 2, false);
+  EXPECT_FALSE(fill_span(holed, 2, 100, 219, FillMethod::kRigid).filled);
+  EXPECT_FALSE(fill_span(t, 2, 0, 50, FillMethod::kRigid).filled);
+  FillOptions edges;
+  edges.fill_edges = true;
+  EXPECT_TRUE(fill_span(t, 2, 0, 50, FillMethod::kRigid, edges).filled);
+  EXPECT_THROW(fill_span(t, 2, 100, 219, FillMethod::kPca), Error);
+  EXPECT_THROW(fill_span(t, 2, 300, 400, FillMethod::kRigid), Error);
+  EXPECT_THROW(fill_span(t, 9, 100, 219, FillMethod::kRigid), Error);
+}
+
 // Markers 0..4 move with three latent signals (each marker its own mix) on top of a common drift,
 // as markers of one body do; marker 5 is a fixed affine combination of them (weights summing to 1,
 // so it drifts with the subject as a real marker does). The data have rank 3 about their mean.

@@ -88,6 +88,19 @@ struct FillReport {
 // Throws kinrepair::Error for options out of range (a donor index outside the take, negative counts).
 FillReport fill_gaps(MarkerTake& take, FillMethod method, const FillOptions& options = {});
 
+// Fills the frames [first, last] of `marker` as if they were one gap (the marker's own samples there
+// are ignored; those around them are used as fill_gaps would), without changing `take`: the repair uses
+// it to try a donor fill on an interval it has already filled another way. `filled` is false, with
+// `why_not`, when the method cannot fill it (no donor valid over the span, a border frame missing and
+// fill_edges off). Throws kinrepair::Error for pca (it needs every gap at once) and out-of-range frames.
+struct SpanFill {
+  bool filled = false;
+  std::string why_not;
+  std::vector<Eigen::Vector3d> positions;  // one per frame of the span when filled
+};
+SpanFill fill_span(const MarkerTake& take, int marker, int first, int last, FillMethod method,
+                   const FillOptions& options = {});
+
 // RepairMethod adapter for the evaluation harness: name() == fill_method_name(method); repair()
 // copies the take, fills it with `options` and returns it (the context is not used).
 RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options = {});
