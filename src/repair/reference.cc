@@ -255,6 +255,73 @@ void smooth_motion(Motion& motion, const std::vector<std::uint8_t>& is_angle, in
   }
 }
 
+long interpolate_unobserved_joints(const Subject& subject, const std::vector<std::uint8_t>& used,
+                                   JointTrajectory& trajectory) {
+  const int n = trajectory.num_frames;
+  const int j = trajectory.num_joints;
+  const int m = subject.layout.num_markers();
+  const Skeleton& skeleton = subject.skeleton;
+  if (j != skeleton.num_joints() || used.size() != static_cast<std::size_t>(n) * m) {
+    throw Error("interpolate_unobserved_joints: trajectory or marker mask does not fit the subject");
+  }
+  // seen[f * j + i]: some used marker rides on joint i or below it at frame f.
+  std::vector<std::uint8_t> seen(static_cast<std::size_t>(n) * j, 0);
+  for (int f = 0; f < n; ++f) {
+    std::uint8_t* row = seen.data() + static_cast<std::size_t>(f) * j;
+    for (int k = 0; k < m; ++k) {
+      if (!used[static_cast<std::size_t>(f) * m + k]) continue;
+      for (const auto& a : subject.layout.markers[static_cast<std::size_t>(k)].attachments) row[a.joint] = 1;
+    }
+    for (int i = j - 1; i > 0; --i)  // parents come before children: fold each subtree into its parent
+      if (row[i]) row[skeleton.joint(i).parent] = 1;
+  }
+  auto local = [&](int f, int i) {
+    const RigidTransform* g = trajectory.frame(f);
+    const int p = skeleton.joint(i).parent;
+    return p < 0 ? g[i] : g[p].inverse().compose(g[i]);
+  };
+  // New local transforms of the unobserved runs, applied frame by frame afterwards.
+  std::vector<RigidTransform> locals(static_cast<std::size_t>(n) * j);
+  std::vector<std::uint8_t> changed(static_cast<std::size_t>(n) * j, 0);
+  long count = 0;
+  for (int i = 0; i < j; ++i) {
+    for (int f = 0; f < n;) {
+      if (seen[static_cast<std::size_t>(f) * j + i]) {
+        ++f;
+        continue;
+      }
+      int e = f;
+      while (e + 1 < n && !seen[static_cast<std::size_t>(e + 1) * j + i]) ++e;
+      const int b0 = f - 1, b1 = e + 1;
+      if (b0 >= 0 || b1 < n) {
+        const RigidTransform l0 = local(b0 >= 0 ? b0 : b1, i), l1 = local(b1 < n ? b1 : b0, i);
+        const Eigen::Quaterniond q0(l0.rotation), q1(l1.rotation);
+        for (int g = f; g <= e; ++g) {
+          const double u = (b0 >= 0 && b1 < n) ? static_cast<double>(g - b0) / (b1 - b0) : 0.0;
+          RigidTransform& l = locals[static_cast<std::size_t>(g) * j + i];
+          l.rotation = q0.slerp(u, q1).normalized().toRotationMatrix();
+          l.translation = (1 - u) * l0.translation + u * l1.translation;
+          changed[static_cast<std::size_t>(g) * j + i] = 1;
+          ++count;
+        }
+      }
+      f = e + 1;
+    }
+  }
+  for (int f = 0; f < n; ++f) {
+    const std::uint8_t* row = changed.data() + static_cast<std::size_t>(f) * j;
+    if (std::find(row, row + j, 1) == row + j) continue;
+    RigidTransform* g = trajectory.frame(f);
+    std::vector<RigidTransform> l(static_cast<std::size_t>(j));
+    for (int i = 0; i < j; ++i) l[i] = row[i] ? locals[static_cast<std::size_t>(f) * j + i] : local(f, i);
+    for (int i = 0; i < j; ++i) {
+      const int p = skeleton.joint(i).parent;
+      g[i] = p < 0 ? l[i] : g[p].compose(l[i]);
+    }
+  }
+  return count;
+}
+
 JointTrajectory RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
                                             const JointTrajectory* ordinary, int num_threads,
                                             std::vector<std::uint8_t>* rejected, Motion* channels) const {
@@ -306,6 +373,7 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
   so.allow_missing_markers = true;
   SolveResult robust = solve_take(subject, cleaned, so);
   JointTrajectory out = joint_trajectory(subject.skeleton, robust.motion);
+  if (options_.interpolate_unobserved) interpolate_unobserved_joints(subject, cleaned.valid_mask(), out);
   smooth_trajectory(out, options_.smoothing_window);
   if (channels != nullptr) *channels = std::move(robust.motion);
   return out;

@@ -10,6 +10,7 @@
 #include <fmt/format.h>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/fill/fill.h"
 #include "kinrepair/subject/skinning.h"
 
 namespace kinrepair {
@@ -41,6 +42,62 @@ Eigen::Vector3d hermite(BlendKind kind, double t, double span, const Eigen::Vect
   const double h01 = -2 * u3 + 3 * u2;
   const double h11 = u3 - u2;
   return h00 * p0 + h10 * span * v0 + h01 * p1 + h11 * span * v1;
+}
+
+// Donor check (IntervalFillOptions::donor_check_m, repair.h): neighbours whose distance to the marker
+// stays nearly constant around an interval, and how far a fill moves those distances.
+struct NearRigidDonor {
+  int column;
+  double d0, d1;  // distances at the border frames first - 1 and last + 1
+};
+
+std::vector<NearRigidDonor> near_rigid_donors(const MarkerTake& unmarked, int column, int first, int last,
+                                              const std::vector<int>& candidates, const IntervalFillOptions& o) {
+  const int n = unmarked.num_frames();
+  std::vector<std::pair<double, NearRigidDonor>> found;
+  for (int c : candidates) {
+    if (c == column) continue;
+    bool throughout = true;
+    for (int f = first - 1; f <= last + 1 && throughout; ++f) throughout = unmarked.valid(f, c);
+    if (!throughout) continue;
+    double sum = 0, sum2 = 0;
+    int count = 0;
+    auto add = [&](int f) {
+      if (!unmarked.valid(f, c) || !unmarked.valid(f, column)) return;
+      const double d = (unmarked.position(f, c) - unmarked.position(f, column)).norm();
+      sum += d, sum2 += d * d, ++count;
+    };
+    for (int f = std::max(0, first - o.donor_window_frames); f < first; ++f) add(f);
+    for (int f = last + 1; f <= std::min(n - 1, last + o.donor_window_frames); ++f) add(f);
+    if (count < 10) continue;  // too little seen together to call it rigid
+    const double mean = sum / count;
+    const double spread = std::sqrt(std::max(0.0, sum2 / count - mean * mean));
+    if (spread >= o.donor_rigidity_m) continue;
+    found.push_back({spread,
+                     {c, (unmarked.position(first - 1, c) - unmarked.position(first - 1, column)).norm(),
+                      (unmarked.position(last + 1, c) - unmarked.position(last + 1, column)).norm()}});
+  }
+  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) {
+    return a.first != b.first ? a.first < b.first : a.second.column < b.second.column;
+  });
+  std::vector<NearRigidDonor> out;
+  for (std::size_t i = 0; i < found.size() && i < 3; ++i) out.push_back(found[i].second);
+  return out;
+}
+
+// Mean |distance to each donor - its value interpolated linearly between the borders| over the span.
+template <typename PositionAt>
+double distance_drift(const MarkerTake& unmarked, const std::vector<NearRigidDonor>& donors, int first, int last,
+                      PositionAt position_at) {
+  double sum = 0;
+  const double span = last - first + 2;
+  for (int f = first; f <= last; ++f) {
+    const double u = (f - first + 1) / span;
+    const Eigen::Vector3d p = position_at(f);
+    for (const auto& d : donors)
+      sum += std::abs((p - unmarked.position(f, d.column)).norm() - ((1 - u) * d.d0 + u * d.d1));
+  }
+  return sum / (static_cast<double>(last - first + 1) * static_cast<double>(donors.size()));
 }
 
 }  // namespace
@@ -190,6 +247,67 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
     if (w > 0.0) p = (1.0 - w) * p + w * hermite(BlendKind::kCubic, f - b0, span, x0, xv0, x1, xv1);
     out.set(f, column, p);
   }
+}
+
+bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
+                               const IntervalFillOptions& options, MarkerTake& out) {
+  const int n = unmarked.num_frames();
+  const int c = iv.marker;
+  if (iv.first < 1 || iv.last > n - 2 || !unmarked.valid(iv.first - 1, c) || !unmarked.valid(iv.last + 1, c)) return false;
+  if (unmarked.rate > 0 && iv.last - iv.first + 1 > options.donor_check_max_s * unmarked.rate) return false;
+  const std::vector<NearRigidDonor> donors = near_rigid_donors(unmarked, c, iv.first, iv.last, candidates, options);
+  if (donors.empty()) return false;
+  FillOptions fo;
+  fo.donor_window_frames = options.donor_window_frames;
+  for (const auto& d : donors) fo.donors.push_back(d.column);
+  auto use = [&](const SpanFill& fill, FillMethod method) {
+    for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
+    iv.fill = fill_method_name(method);
+    return true;
+  };
+  // Cross-validation of a donor fill: the same fill on spans as long as the interval just before and just
+  // after it, where the marker was seen, against what was seen (mean error; -1 when neither span is
+  // usable). The donors are seen there too, so this is the error the fill makes here.
+  auto validation_error = [&](FillMethod method) {
+    const int length = iv.last - iv.first + 1;
+    double sum = 0;
+    int count = 0;
+    for (int side = 0; side < 2; ++side) {
+      const int a = side == 0 ? iv.first - 1 - length : iv.last + 2;
+      const int b = a + length - 1;
+      if (a < 1 || b > n - 2) continue;
+      bool seen = true;
+      for (int f = a - 1; f <= b + 1 && seen; ++f) seen = unmarked.valid(f, c);
+      if (!seen) continue;
+      const SpanFill trial = fill_span(unmarked, c, a, b, method, fo);
+      if (!trial.filled) continue;
+      for (int f = a; f <= b; ++f) sum += (trial.positions[f - a] - unmarked.position(f, c)).norm();
+      count += length;
+    }
+    return count > 0 ? sum / count : -1.0;
+  };
+  // Three or more: the rigid body they form places the marker. A fill that strays from it by more than the
+  // bar and by more than three times the rigid fill's own validated error followed the reference's error.
+  if (donors.size() >= 3) {
+    const SpanFill rigid = fill_span(unmarked, c, iv.first, iv.last, FillMethod::kRigid, fo);
+    if (rigid.filled) {
+      double deviation = 0;
+      for (int f = iv.first; f <= iv.last; ++f) deviation += (out.position(f, c) - rigid.positions[f - iv.first]).norm();
+      deviation /= iv.last - iv.first + 1;
+      if (deviation <= options.donor_check_m) return false;
+      const double error = validation_error(FillMethod::kRigid);
+      return error >= 0 && 3 * error < deviation && use(rigid, FillMethod::kRigid);
+    }
+  }
+  // Fewer: the distances to them must stay as they were at the borders; else the pattern fill of the
+  // steadiest one, when it keeps them at least twice as well.
+  const double kinematic = distance_drift(unmarked, donors, iv.first, iv.last, [&](int f) { return out.position(f, c); });
+  if (kinematic <= options.donor_check_m) return false;
+  const SpanFill pattern = fill_span(unmarked, c, iv.first, iv.last, FillMethod::kPattern, fo);
+  if (!pattern.filled) return false;
+  const double drift =
+      distance_drift(unmarked, donors, iv.first, iv.last, [&](int f) { return pattern.positions[f - iv.first]; });
+  return drift < 0.5 * kinematic && use(pattern, FillMethod::kPattern);
 }
 
 RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options,
@@ -423,6 +541,17 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;
   std::vector<Eigen::Vector3d> rebuilt_column(static_cast<std::size_t>(n));
   std::vector<std::uint8_t> bad_column(static_cast<std::size_t>(n));
+  // The donor check works on the input without its marked samples (no donor carries a swap or a spike).
+  MarkerTake unmarked;
+  std::vector<int> layout_columns;
+  if (options.fill.donor_check_m > 0) {
+    unmarked = *x;
+    for (int f = 0; f < n; ++f)
+      for (int k = 0; k < m; ++k)
+        if (match.take_column[k] >= 0 && bad[static_cast<std::size_t>(f) * m + k]) unmarked.set_valid(f, match.take_column[k], false);
+    for (int k = 0; k < m; ++k)
+      if (match.take_column[k] >= 0) layout_columns.push_back(match.take_column[k]);
+  }
   int current = -1;
   for (auto& iv : result.intervals) {
     const int k = layout_of_column[iv.marker];
@@ -435,6 +564,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     }
     fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired);
     iv.fill = blend_name(options.fill.blend);
+    if (options.fill.donor_check_m > 0 && options.fill.blend != BlendKind::kNone)
+      check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired);
   }
   // Relabelled samples that no fill overwrote: intervals of their own (runs per marker).
   if (!relabelled.empty()) {

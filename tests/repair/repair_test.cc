@@ -425,6 +425,128 @@ TEST(RepairTake, AllMarkersMissingForASecondIsBridgedAndFilled) {
   EXPECT_GT(r.input_solve.bridged_frames, 100);
 }
 
+TEST(RepairReference, UnobservedLimbsAreInterpolatedBetweenTheirObservedPoses) {
+  // The left leg's markers unused for 40 frames and the leg's pose there replaced by nonsense (as a solve
+  // holding it does): the interpolation brings back a pose near the true one; nothing else changes.
+  SyntheticTake s = synthetic_take(240);
+  const Skeleton& sk = s.subject.skeleton;
+  const JointTrajectory truth = joint_trajectory(sk, s.motion);
+  const int femur = sk.find_joint("lfemur");
+  ASSERT_GE(femur, 0);
+  std::vector<std::uint8_t> below(static_cast<std::size_t>(sk.num_joints()), 0);
+  below[femur] = 1;
+  for (int i = femur + 1; i < sk.num_joints(); ++i) below[i] = sk.joint(i).parent >= 0 && below[sk.joint(i).parent];
+  const int m = s.subject.layout.num_markers();
+  std::vector<std::uint8_t> used(static_cast<std::size_t>(240) * m, 1);
+  int leg_markers = 0;
+  for (int k = 0; k < m; ++k) {
+    bool on_leg = false;
+    for (const auto& a : s.subject.layout.markers[k].attachments) on_leg = on_leg || below[a.joint];
+    if (!on_leg) continue;
+    ++leg_markers;
+    for (int f = 100; f < 140; ++f) used[static_cast<std::size_t>(f) * m + k] = 0;
+  }
+  ASSERT_GE(leg_markers, 5);
+  JointTrajectory t = truth;
+  const Eigen::Matrix3d twist = Eigen::AngleAxisd(0.8, Eigen::Vector3d::UnitX()).toRotationMatrix();
+  for (int f = 100; f < 140; ++f) {
+    RigidTransform* g = t.frame(f);
+    const RigidTransform hip = g[femur];
+    for (int i = 0; i < sk.num_joints(); ++i) {
+      if (!below[i]) continue;  // the leg turned about the hip
+      g[i].rotation = twist * g[i].rotation;
+      g[i].translation = hip.translation + twist * (g[i].translation - hip.translation);
+    }
+  }
+  const long changed = interpolate_unobserved_joints(s.subject, used, t);
+  // Changed: the joints every marker of whose subtree is a leg marker (the leg, and a marker-less joint
+  // above it such as lhipjoint), 40 frames each; joints never observed (no marker below them) are left.
+  std::vector<std::uint8_t> has_other(static_cast<std::size_t>(sk.num_joints()), 0);
+  for (int k = 0; k < m; ++k) {
+    if (!used[static_cast<std::size_t>(120) * m + k]) continue;
+    for (const auto& a : s.subject.layout.markers[k].attachments)
+      for (int i = a.joint; i >= 0; i = sk.joint(i).parent) has_other[i] = 1;
+  }
+  std::vector<std::uint8_t> has_any(static_cast<std::size_t>(sk.num_joints()), 0);  // else never observed: left
+  for (const auto& mk : s.subject.layout.markers)
+    for (const auto& a : mk.attachments)
+      for (int i = a.joint; i >= 0; i = sk.joint(i).parent) has_any[i] = 1;
+  long expected = 0;
+  for (int i = 0; i < sk.num_joints(); ++i) expected += has_any[i] && !has_other[i] ? 40 : 0;
+  int leg_joints = 0;
+  for (auto b : below) leg_joints += b;
+  EXPECT_GE(expected, 40L * leg_joints);
+  EXPECT_EQ(changed, expected);
+  double worst_pos = 0, worst_rot = 0;
+  for (int f = 0; f < 240; ++f)
+    for (int i = 0; i < sk.num_joints(); ++i) {
+      const RigidTransform& a = t.frame(f)[i];
+      const RigidTransform& b = truth.frame(f)[i];
+      if (f < 100 || f >= 140 || !below[i]) {
+        ASSERT_LT((a.translation - b.translation).norm(), 1e-9) << f << " " << i;
+        ASSERT_LT((a.rotation - b.rotation).norm(), 1e-9) << f << " " << i;
+        continue;
+      }
+      worst_pos = std::max(worst_pos, (a.translation - b.translation).norm() * s.subject.lab.scale);
+      worst_rot = std::max(worst_rot, Eigen::AngleAxisd(a.rotation * b.rotation.transpose()).angle());
+    }
+  // Channels swing at 1.3 rad/s: over 1/3 s a chord of the sine is within a few hundredths of a radian.
+  EXPECT_LT(worst_rot, 0.08);
+  EXPECT_LT(worst_pos, 0.03);  // metres
+  EXPECT_GT(worst_rot, 0.0);
+}
+
+TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
+  // A marker of a rigid cluster of four turning in space; its interval was filled 8 cm off in the middle
+  // (a reference that turned the segment the wrong way). The three others stayed rigid with it around
+  // the interval and the rigid fill validates on the frames beside it, so the rigid fill replaces it.
+  const int n = 400;
+  MarkerTake take(n, 5);
+  take.rate = 120;
+  take.labels = {"A", "B", "C", "D", "E"};
+  const Eigen::Vector3d local[4] = {{0.08, 0.05, 0}, {0.08, -0.05, 0}, {-0.08, 0.06, 0.02}, {-0.07, -0.06, 0.03}};
+  auto truth = [&](int f, int k) -> Eigen::Vector3d {
+    const double t = f / 120.0;
+    if (k == 4) return Eigen::Vector3d(std::sin(3 * t), std::cos(2 * t), 1.0);  // unrelated
+    const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.9 * std::sin(1.3 * t), Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(0.4 * std::sin(2.1 * t), Eigen::Vector3d::UnitX()))
+                                  .toRotationMatrix();
+    return Eigen::Vector3d(0.5 * t, 0.2 * std::sin(t), 1.6) + r * local[k];
+  };
+  for (int f = 0; f < n; ++f)
+    for (int k = 0; k < 5; ++k) take.set(f, k, truth(f, k));
+  RepairInterval iv;
+  iv.marker = 2;
+  iv.first = 150;
+  iv.last = 199;
+  iv.fill = "kinematic-cubic";
+  MarkerTake out = take;
+  MarkerTake unmarked = take;
+  for (int f = iv.first; f <= iv.last; ++f) {
+    unmarked.set_valid(f, 2, false);
+    const double bump = std::sin(std::numbers::pi * (f - 149) / 51.0);
+    out.set(f, 2, truth(f, 2) + Eigen::Vector3d(0, 0, 0.08 * bump));
+  }
+  const std::vector<int> all = {0, 1, 2, 3, 4};
+  IntervalFillOptions o;
+  RepairInterval checked = iv;
+  EXPECT_TRUE(check_fill_against_donors(unmarked, all, checked, o, out));
+  EXPECT_EQ(checked.fill, "rigid");
+  for (int f = iv.first; f <= iv.last; ++f) EXPECT_LT((out.position(f, 2) - truth(f, 2)).norm(), 1e-9) << f;
+  // A fill that keeps to the cluster is left as it is; so is any fill when the check is off or the
+  // interval is longer than donor_check_max_s.
+  RepairInterval again = iv;
+  EXPECT_FALSE(check_fill_against_donors(unmarked, all, again, o, out));
+  EXPECT_EQ(again.fill, "kinematic-cubic");
+  MarkerTake off = take;
+  for (int f = iv.first; f <= iv.last; ++f) off.position(f, 2) += Eigen::Vector3d(0, 0, 0.08);
+  IntervalFillOptions shorter = o;
+  shorter.donor_check_max_s = 0.2;
+  EXPECT_FALSE(check_fill_against_donors(unmarked, all, again, shorter, off));
+  // Only unrelated markers as candidates: nothing rigid to check against.
+  EXPECT_FALSE(check_fill_against_donors(unmarked, {4}, again, o, off));
+}
+
 TEST(RepairMethods, TheHarnessRowsNeedASubjectAndNameThemselves) {
   const auto methods = make_repair_methods();
   ASSERT_GE(methods.size(), 2u);

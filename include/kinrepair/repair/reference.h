@@ -87,6 +87,10 @@ struct RobustSolveOptions {
   // Zero-phase temporal filter of the joint transforms afterwards: Savitzky-Golay (quadratic) over this
   // many frames (odd; 1 or 0 = none), see smooth_trajectory.
   int smoothing_window = 7;
+  // Joints none of whose markers (those of the joint and of every joint below it) were used in a run of
+  // frames (all missing or rejected: a leg out of view) keep no pose of their own there; their local
+  // rotations are interpolated between the run's borders instead (interpolate_unobserved_joints).
+  bool interpolate_unobserved = true;
 };
 
 // The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved
@@ -102,6 +106,16 @@ class RobustSolveReference : public KinematicReference {
  private:
   RobustSolveOptions options_;
 };
+
+// For each joint and each run of frames in which no marker of the joint or of any joint below it is
+// valid in `used` (frame-major, one per layout marker), the joint's local transform (relative to its
+// parent) is interpolated between the run's border frames (rotation by slerp, translation linearly; held
+// from the one border at a clip end; left alone in a take where it is never observed), and the globals of
+// those frames are rebuilt. An optimisation solve holds such a limb at its last pose relative to its
+// parent (the smoothness pull), which drifts far from a limb that moves; the interpolation follows the
+// limb from one observed pose to the next. Returns the number of (frame, joint) pairs changed.
+long interpolate_unobserved_joints(const Subject& subject, const std::vector<std::uint8_t>& used,
+                                   JointTrajectory& trajectory);
 
 // Savitzky-Golay smoothing (quadratic, `window` frames, odd) of global joint transforms in place:
 // translations filtered directly; rotations as unit quaternions sign-aligned to the window's centre,
