@@ -48,6 +48,14 @@ int run(int argc, char** argv) {
     rows.push_back(std::make_unique<Variant>(name, o));
   };
   add("defaults", [](RepairOptions&) {});
+  add("no donor check", [](RepairOptions& o) { o.fill.donor_check_m = 0; });
+  add("donor check of any length", [](RepairOptions& o) { o.fill.donor_check_max_s = 1e9; });
+  add("donor check bar 4 cm", [](RepairOptions& o) { o.fill.donor_check_m = 0.04; });
+  add("no limb interpolation", [](RepairOptions& o) { o.robust.interpolate_unobserved = false; });
+  add("neither", [](RepairOptions& o) {
+    o.fill.donor_check_m = 0;
+    o.robust.interpolate_unobserved = false;
+  });
   add("no relabelling", [](RepairOptions& o) { o.detect.relabel_swaps = false; });
   add("interpolate < 15", [](RepairOptions& o) { o.fill.interpolate_frames = 15; });
   add("interpolate < 30", [](RepairOptions& o) { o.fill.interpolate_frames = 30; });
@@ -59,11 +67,17 @@ int run(int argc, char** argv) {
     o.fill.padding_frames = 0;
     o.fill.search_window = 0;
   });
-  add("vmax 0.5, padding/search", [](RepairOptions& o) { o.fill.max_velocity_offset_m_per_s = 0.5; });
-  add("no padding/search", [](RepairOptions& o) {
-    o.fill.padding_frames = 0;
-    o.fill.search_window = 0;
+  add("vmax 0.5, padding 2/search 4", [](RepairOptions& o) {
+    o.fill.max_velocity_offset_m_per_s = 0.5;
+    o.fill.padding_frames = 2;
+    o.fill.search_window = 4;
   });
+  add("padding 2/search 4", [](RepairOptions& o) {
+    o.fill.padding_frames = 2;
+    o.fill.search_window = 4;
+  });
+  add("padding 1", [](RepairOptions& o) { o.fill.padding_frames = 1; });
+  add("search 4", [](RepairOptions& o) { o.fill.search_window = 4; });
   add("quintic", [](RepairOptions& o) { o.fill.blend = BlendKind::kQuintic; });
   add("refine 1 pass", [](RepairOptions& o) { o.refine_passes = 1; });
   add("far 10 cm", [](RepairOptions& o) { o.detect.marker_distance_threshold_m = 0.10; });

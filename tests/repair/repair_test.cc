@@ -157,9 +157,16 @@ TEST(RepairFill, BorderSearchMovesTheBorderToWhereVelocitiesAgree) {
   });
   MarkerTake out = o.x;
   RepairInterval iv = interval(80, 120);
-  fill_interval(o.x, o.rebuilt, 0, o.bad, iv, {}, o.x.rate, out);
+  IntervalFillOptions search;
+  search.search_window = 4;  // off by default (measured, docs/repair.md)
+  fill_interval(o.x, o.rebuilt, 0, o.bad, iv, search, o.x.rate, out);
   EXPECT_LT(iv.first, 80);
   EXPECT_GE(iv.first, 76);
+  // Without the search the borders stay where they are.
+  RepairInterval fixed = interval(80, 120);
+  fill_interval(o.x, o.rebuilt, 0, o.bad, fixed, {}, o.x.rate, out);
+  EXPECT_EQ(fixed.first, 80);
+  EXPECT_EQ(fixed.last, 120);
 }
 
 TEST(RepairIntervals, PaddingMergingAndReasons) {

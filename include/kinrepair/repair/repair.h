@@ -59,9 +59,11 @@ struct DetectOptions {
 
 struct IntervalFillOptions {
   BlendKind blend = BlendKind::kCubic;
-  int padding_frames = 2;        // each interval grows by this many frames on both sides
+  // Padding and border search protected long fills while Δ_max was 0.5 m/s; with Δ_max 0 they measured
+  // worse (docs/repair.md), so both are off by default.
+  int padding_frames = 0;        // each interval grows by this many frames on both sides
   int merge_gap_frames = 4;      // intervals of one marker at most this many good frames apart merge
-  int search_window = 4;         // border frames are searched up to this many frames further out
+  int search_window = 0;         // border frames are searched up to this many frames further out
   // Δ_max: clamp of each velocity offset component. It multiplies the interval length in the blend, so a
   // large one lets border noise swing long fills (0.5 m/s: 17.9 cm on long gaps without padding); on the
   // evaluation suite 0 (a blend of the position offsets alone) measured best, see docs/repair.md.
