@@ -51,6 +51,7 @@ int run(int argc, char** argv) {
   add("no donor check", [](RepairOptions& o) { o.fill.donor_check_m = 0; });
   add("donor check of any length", [](RepairOptions& o) { o.fill.donor_check_max_s = 1e9; });
   add("donor check bar 4 cm", [](RepairOptions& o) { o.fill.donor_check_m = 0.04; });
+  add("no limb check", [](RepairOptions& o) { o.fill.limb_check_factor = 0; });
   add("no limb interpolation", [](RepairOptions& o) { o.robust.interpolate_unobserved = false; });
   add("neither", [](RepairOptions& o) {
     o.fill.donor_check_m = 0;

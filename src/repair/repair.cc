@@ -310,6 +310,112 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
   return drift < 0.5 * kinematic && use(pattern, FillMethod::kPattern);
 }
 
+// Limb check (IntervalFillOptions::limb_check): an interval of a marker whose whole limb was out of view
+// (no marker of its joints or below them seen throughout) has a reference that only bridged the limb's
+// two observed poses (interpolate_unobserved_joints). That bridge and the pattern / rigid fills from the
+// markers still in view are tried on equally long spans just before and after, where the marker was
+// seen, with the same markers hidden; the donor fill replaces the kinematic one when it validates
+// clearly better there. Returns true when it did.
+bool check_unobserved_limb(const Subject& subject, const JointTrajectory& reference, const MarkerTake& unmarked,
+                           const std::vector<int>& take_column, int k, RepairInterval& iv,
+                           const IntervalFillOptions& options, MarkerTake& out) {
+  const int n = unmarked.num_frames();
+  const int m = subject.layout.num_markers();
+  const int nj = subject.skeleton.num_joints();
+  const int c = iv.marker;
+  const int length = iv.last - iv.first + 1;
+  if (iv.first < 1 || iv.last > n - 2 || !unmarked.valid(iv.first - 1, c) || !unmarked.valid(iv.last + 1, c)) return false;
+  if (unmarked.rate > 0 && length > options.donor_check_max_s * unmarked.rate) return false;
+  // Which markers were out of view at each frame of the interval (that pattern is replayed on the spans
+  // beside it), and in how many frames no marker on marker k's joints or below them was in view.
+  std::vector<std::uint8_t> hidden(static_cast<std::size_t>(length) * m, 1), never_hidden(static_cast<std::size_t>(m), 1);
+  int unseen_frames = 0;
+  std::vector<std::uint8_t> seen(static_cast<std::size_t>(nj));
+  for (int i = 0; i < length; ++i) {
+    std::fill(seen.begin(), seen.end(), 0);
+    for (int q = 0; q < m; ++q) {
+      const int col = take_column[q];
+      const bool in_view = col >= 0 && unmarked.valid(iv.first + i, col);
+      hidden[static_cast<std::size_t>(i) * m + q] = !in_view;
+      if (!in_view) never_hidden[q] = 0;
+      if (in_view && q != k)
+        for (const auto& a : subject.layout.markers[q].attachments) seen[a.joint] = 1;
+    }
+    for (int j = nj - 1; j > 0; --j)
+      if (seen[j]) seen[subject.skeleton.joint(j).parent] = 1;
+    bool any = false;
+    for (const auto& a : subject.layout.markers[k].attachments) any = any || seen[a.joint];
+    unseen_frames += !any;
+  }
+  // The reference saw the limb most of the time: the bridge does not model it (the donor check's business).
+  if (2 * unseen_frames < length) return false;
+  FillOptions fo;
+  fo.donor_window_frames = options.donor_window_frames;
+  for (int q = 0; q < m; ++q)
+    if (never_hidden[q] && take_column[q] >= 0 && take_column[q] != c) fo.donors.push_back(take_column[q]);
+  if (fo.donors.empty()) return false;
+
+  double err_bridge = 0, err_fill[2] = {0, 0};
+  int count = 0, fill_count[2] = {0, 0};
+  const FillMethod methods[2] = {FillMethod::kPattern, FillMethod::kRigid};
+  std::vector<Eigen::Vector3d> skinned(static_cast<std::size_t>(m));
+  for (int side = 0; side < 2; ++side) {
+    const int a = side == 0 ? iv.first - 1 - length : iv.last + 2;
+    const int b = a + length - 1;
+    if (a < 1 || b > n - 2) continue;
+    bool seen_k = true;
+    for (int f = a - 1; f <= b + 1 && seen_k; ++f) seen_k = unmarked.valid(f, c);
+    if (!seen_k) continue;
+    // The bridge on [a, b]: the reference's poses from a - 1 to b + 1 with the hidden markers unused inside.
+    JointTrajectory window;
+    window.num_frames = length + 2;
+    window.num_joints = nj;
+    window.globals.assign(reference.frame(a - 1), reference.frame(b + 1) + nj);
+    std::vector<std::uint8_t> used(static_cast<std::size_t>(window.num_frames) * m, 0);
+    for (int f = a - 1; f <= b + 1; ++f)
+      for (int q = 0; q < m; ++q) {
+        const int col = take_column[q];
+        const bool inside = f >= a && f <= b;
+        used[static_cast<std::size_t>(f - a + 1) * m + q] =
+            col >= 0 && unmarked.valid(f, col) && !(inside && hidden[static_cast<std::size_t>(f - a) * m + q]);
+      }
+    interpolate_unobserved_joints(subject, used, window);
+    auto rebuilt_k = [&](int f) {
+      skin_markers(subject, window.frame(f - a + 1), skinned.data());
+      return skinned[k];
+    };
+    const Eigen::Vector3d p0 = rebuilt_k(a - 1) - unmarked.position(a - 1, c);
+    const Eigen::Vector3d p1 = rebuilt_k(b + 1) - unmarked.position(b + 1, c);
+    for (int f = a; f <= b; ++f) {
+      const Eigen::Vector3d est = rebuilt_k(f) - hermite(BlendKind::kCubic, f - a + 1, length + 1, p0, Eigen::Vector3d::Zero(),
+                                                        p1, Eigen::Vector3d::Zero());
+      err_bridge += (est - unmarked.position(f, c)).norm();
+    }
+    count += length;
+    for (int t = 0; t < 2; ++t) {
+      const SpanFill trial = fill_span(unmarked, c, a, b, methods[t], fo);
+      if (!trial.filled) continue;
+      for (int f = a; f <= b; ++f) err_fill[t] += (trial.positions[f - a] - unmarked.position(f, c)).norm();
+      fill_count[t] += length;
+    }
+  }
+  if (count == 0) return false;
+  err_bridge /= count;
+  int best = -1;
+  double best_error = options.limb_check_factor * err_bridge;
+  for (int t = 0; t < 2; ++t) {
+    if (fill_count[t] != count) continue;  // validated on fewer spans than the bridge: not comparable
+    const double e = err_fill[t] / fill_count[t];
+    if (e < best_error) best_error = e, best = t;
+  }
+  if (best < 0) return false;
+  const SpanFill fill = fill_span(unmarked, c, iv.first, iv.last, methods[best], fo);
+  if (!fill.filled) return false;
+  for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
+  iv.fill = fill_method_name(methods[best]);
+  return true;
+}
+
 RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options,
                          const KinematicReference* reference, const Motion* user_solve) {
   const auto t_start = Clock::now();
@@ -544,7 +650,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   // The donor check works on the input without its marked samples (no donor carries a swap or a spike).
   MarkerTake unmarked;
   std::vector<int> layout_columns;
-  if (options.fill.donor_check_m > 0) {
+  if (options.fill.donor_check_m > 0 || options.fill.limb_check_factor > 0) {
     unmarked = *x;
     for (int f = 0; f < n; ++f)
       for (int k = 0; k < m; ++k)
@@ -566,6 +672,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     iv.fill = blend_name(options.fill.blend);
     if (options.fill.donor_check_m > 0 && options.fill.blend != BlendKind::kNone)
       check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired);
+    if (options.fill.limb_check_factor > 0 && options.fill.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
+        iv.fill == blend_name(options.fill.blend))
+      check_unobserved_limb(subject, robust, unmarked, match.take_column, k, iv, options.fill, result.repaired);
   }
   // Relabelled samples that no fill overwrote: intervals of their own (runs per marker).
   if (!relabelled.empty()) {

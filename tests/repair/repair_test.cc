@@ -1,5 +1,6 @@
 // The repair pipeline: interval filling (known answers), detection bookkeeping, outlier removal,
 // smoothing, and the whole method on a synthetic take with known truth and on real takes.
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -552,6 +553,57 @@ TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
   EXPECT_FALSE(check_fill_against_donors(unmarked, all, again, shorter, off));
   // Only unrelated markers as candidates: nothing rigid to check against.
   EXPECT_FALSE(check_fill_against_donors(unmarked, {4}, again, o, off));
+}
+
+TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {
+  // Every left-leg marker gone for half a second. The exact subject's reference bridges the leg between
+  // its two observed poses; the limb check compares that bridge with donor fills on the spans beside the
+  // gap. On this smooth motion both are about as good (a donor fill for some markers, within a few mm of
+  // the bridge), and the leg stays within 3 cm. With a factor that accepts any donor fill, exactly the
+  // leg's intervals get one (not the lone wrist gap, whose limb the reference saw).
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  std::vector<int> leg;
+  for (const char* label : {"LTHI", "LKNE", "LSHN", "LANK", "LHEE", "LTOE", "LMT5"}) leg.push_back(broken.find_marker(label));
+  for (int c : leg) {
+    ASSERT_GE(c, 0);
+    for (int f = 200; f < 260; ++f) broken.set_valid(f, c, false);
+  }
+  const int wrist = broken.find_marker("RWRA");
+  for (int f = 300; f < 340; ++f) broken.set_valid(f, wrist, false);
+  RepairOptions opt;
+  opt.num_threads = 2;
+  opt.final_solve = false;
+  auto leg_error = [&](const RepairResult& r, double& worst) {
+    double sum = 0;
+    worst = 0;
+    for (int c : leg)
+      for (int f = 200; f < 260; ++f) {
+        const double e = (r.repaired.position(f, c) - s.clean.position(f, c)).norm();
+        sum += e;
+        worst = std::max(worst, e);
+      }
+    return sum / (60.0 * leg.size());
+  };
+  RepairOptions off = opt;
+  off.fill.limb_check_factor = 0;
+  double worst_on = 0, worst_off = 0;
+  const double mean_on = leg_error(repair_take(s.subject, broken, opt), worst_on);
+  const double mean_off = leg_error(repair_take(s.subject, broken, off), worst_off);
+  EXPECT_LT(worst_on, 0.03);
+  EXPECT_LT(worst_off, 0.03);
+  EXPECT_LT(mean_on, 1.2 * mean_off + 0.001);
+  opt.fill.limb_check_factor = 1e9;
+  opt.fill.donor_check_m = 0;
+  const RepairResult any = repair_take(s.subject, broken, opt);
+  int replaced = 0;
+  for (const auto& iv : any.intervals) {
+    if (iv.fill == "kinematic-cubic") continue;
+    EXPECT_NE(std::find(leg.begin(), leg.end(), iv.marker), leg.end()) << broken.labels[iv.marker];
+    EXPECT_TRUE(iv.fill == "pattern" || iv.fill == "rigid") << iv.fill;
+    ++replaced;
+  }
+  EXPECT_EQ(replaced, static_cast<int>(leg.size()));
 }
 
 TEST(RepairMethods, TheHarnessRowsNeedASubjectAndNameThemselves) {
