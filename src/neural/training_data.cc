@@ -487,21 +487,28 @@ NeuralAccuracy evaluate_neural_model(const NeuralModel& model, const NeuralSampl
   sampler.sample(seed, n, in.data(), truth.data(), num_threads, corrupt ? 1 : 0);
   model.forward(in.data(), n, pred.data(), num_threads);
   double pos = 0.0, rot = 0.0;
+  std::vector<double> jpos(static_cast<std::size_t>(nj), 0.0), jrot(static_cast<std::size_t>(nj), 0.0);
   for (int i = 0; i < n; ++i) {
     for (int j = 0; j < nj; ++j) {
       const std::size_t o = static_cast<std::size_t>(i) * no + 12 * j;
       const RigidTransform t = floats_to_transform(truth.data() + o);
       RigidTransform p = floats_to_transform(pred.data() + o);
       p.rotation = nearest_rotation(p.rotation);
-      pos += (p.translation - t.translation).norm();
+      const double dp = (p.translation - t.translation).norm();
       const double c = std::clamp(((t.rotation.transpose() * p.rotation).trace() - 1.0) / 2.0, -1.0, 1.0);
-      rot += std::acos(c);
+      const double dr = std::acos(c);
+      pos += dp;
+      rot += dr;
+      jpos[j] += dp / n;
+      jrot[j] += dr / n;
     }
   }
   NeuralAccuracy a;
   a.samples = n;
   a.position_m = pos / (static_cast<double>(n) * nj);
   a.rotation_rad = rot / (static_cast<double>(n) * nj);
+  a.joint_position_m = std::move(jpos);
+  a.joint_rotation_rad = std::move(jrot);
   return a;
 }
 

@@ -159,9 +159,15 @@ int main(int argc, char** argv) {
       const NeuralAccuracy clean = evaluate_neural_model(model, val_sampler, 7001, eval_samples, false, threads);
       const NeuralAccuracy hold = evaluate_neural_model(model, holden_val, 7002, eval_samples, true, threads);
       const NeuralAccuracy all = evaluate_neural_model(model, val_sampler, 7003, eval_samples, true, threads);
-      auto row = [](const NeuralAccuracy& a) {
-        return nlohmann::json{{"position_cm", 100.0 * a.position_m}, {"rotation_deg", a.rotation_rad * 180.0 / M_PI},
-                              {"samples", a.samples}};
+      auto row = [&](const NeuralAccuracy& a) {
+        nlohmann::json r{{"position_cm", 100.0 * a.position_m}, {"rotation_deg", a.rotation_rad * 180.0 / M_PI},
+                         {"samples", a.samples}};
+        if (!eval_only.empty()) {  // per joint only on request (kept out of the model header)
+          for (std::size_t j = 0; j < a.joint_position_m.size(); ++j)
+            r["joints"][joints[j]] = {std::round(1000.0 * a.joint_position_m[j]) / 10.0,
+                                      std::round(10.0 * a.joint_rotation_rad[j] * 180.0 / M_PI) / 10.0};
+        }
+        return r;
       };
       e["clean"] = row(clean);
       e["holden"] = row(hold);
@@ -271,6 +277,11 @@ int main(int argc, char** argv) {
                      running / running_n, v, best_val, current_lr, step * batch / (t - loop_start), t / 60.0);
         running = 0.0;
         running_n = 0;
+        // The total the progress line counts towards: the step limit or what the wall-clock limit
+        // leaves at the rate so far, whichever comes first (so its time left is the real one).
+        const double rate = step * batch / std::max(1e-9, t - loop_start);
+        const double by_time = step * batch + rate * std::max(0.0, max_minutes * 60.0 - (t - loop_start));
+        progress.set_total(static_cast<std::int64_t>(std::min(static_cast<double>(max_steps) * batch, by_time)));
         if (v < best_val) {
           best_val = v;
           best_step = step;

@@ -153,6 +153,7 @@ struct NeuralAccuracy {
   double position_m = 0.0;
   double rotation_rad = 0.0;
   int samples = 0;
+  std::vector<double> joint_position_m, joint_rotation_rad;  // per joint (sampler joint order)
 };
 NeuralAccuracy evaluate_neural_model(const NeuralModel& model, const NeuralSampler& sampler, std::uint64_t seed, int n,
                                      bool corrupt, int num_threads = 0);
