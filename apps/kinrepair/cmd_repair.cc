@@ -21,6 +21,7 @@
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/io/trc.h"
+#include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/report/html_report.h"
 #include "kinrepair/templates/builtin.h"
@@ -33,6 +34,13 @@ namespace fs = std::filesystem;
 struct RepairArgs {
   std::vector<std::string> takes;
   std::string subject, template_name, output, out_dir, bvh, json, report, solve, solve_skeleton, blend = "cubic";
+  // The robust solve by default: the shipped neural model (a first one, trained 48 min on 2 CPU threads)
+  // is behind it on every row of the evaluation suite (docs/neural.md); auto becomes the default when
+  // a model beats it.
+  std::string reference = "robust-solve";
+  std::shared_ptr<const NeuralModel> model;  // the shipped cmu41 model, loaded once when a take may use it
+  std::once_flag model_once;
+  std::string model_error;
   int threads = 0;
   bool allow_truncated = false;
   RepairOptions options;
@@ -42,6 +50,40 @@ bool same_file(const fs::path& a, const fs::path& b) {
   std::error_code ec;
   if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
   return fs::absolute(a).lexically_normal() == fs::absolute(b).lexically_normal();
+}
+
+// Model labels or joints the subject lacks ("" when it fits).
+std::string model_misfit(const NeuralModel& model, const Subject& subject) {
+  std::vector<std::string> missing;
+  for (const auto& label : model.markers)
+    if (subject.layout.find(label) < 0) missing.push_back("marker " + label);
+  for (const auto& joint : model.joints)
+    if (subject.skeleton.find_joint(joint) < 0) missing.push_back("joint " + joint);
+  if (missing.empty()) return "";
+  return fmt::format("{} of the model's markers and joints are not in the subject ({}{})", missing.size(),
+                     fmt::join(missing.begin(), missing.begin() + std::min<std::size_t>(missing.size(), 5), ", "),
+                     missing.size() > 5 ? ", ..." : "");
+}
+
+// The reference a take is repaired with (--reference): null for the robust solve. auto: the neural
+// solver when the shipped model fits the subject; neural: that, or an error saying why not.
+std::unique_ptr<NeuralReference> reference_for(RepairArgs& a, const Subject& subject, std::string& why) {
+  if (a.reference == "robust-solve") return nullptr;
+  std::call_once(a.model_once, [&a] {
+    try {
+      a.model = std::make_shared<const NeuralModel>(load_default_model("cmu41"));
+    } catch (const Error& e) {
+      a.model_error = e.what();
+    }
+  });
+  if (!a.model) {
+    why = a.model_error;
+  } else {
+    why = model_misfit(*a.model, subject);
+    if (why.empty()) return std::make_unique<NeuralReference>(a.model);
+  }
+  if (a.reference == "neural") throw Error("--reference neural: " + why);
+  return nullptr;
 }
 
 // The subject for a take: the given file, a calibration with the named template, or (neither given)
@@ -85,7 +127,7 @@ struct TakeOutcome {
   bool ok = false;
 };
 
-TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::path& out_c3d, const fs::path& out_bvh,
+TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& out_c3d, const fs::path& out_bvh,
                        const fs::path& out_json, const fs::path& out_html, int threads, bool frames_bar) {
   using Clock = std::chrono::steady_clock;
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
@@ -128,6 +170,8 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
                               subject.skeleton.num_channels()));
     user = std::move(sm.motion);
   }
+  std::string no_neural;
+  const std::unique_ptr<NeuralReference> neural = reference_for(a, subject, no_neural);
   RepairResult r;
   {
     std::optional<ProgressDisplay> progress;  // one take: frames solved; many: the caller's takes bar
@@ -135,7 +179,7 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
       progress.emplace("repair", 0, "frames");
       options.progress = progress->callback();
     }
-    r = repair_take(subject, take, options, nullptr, user ? &*user : nullptr);
+    r = repair_take(subject, take, options, neural.get(), user ? &*user : nullptr);
   }
   options.progress = nullptr;
   t0 = Clock::now();
@@ -185,6 +229,8 @@ TakeOutcome repair_one(const RepairArgs& a, const std::string& path, const fs::p
                        r.final ? fmt::format("{:.1f} mm", 1e3 * r.final->summary.marker_rms) : std::string("(not solved)"),
                        r.seconds.total, take.num_frames() / std::max(1e-9, r.seconds.total), out_c3d.string());
   if (how.rfind("calibrated", 0) == 0) o.line += "\n  " + how;
+  o.detail += "\n  reference: " + r.reference_name;
+  if (!neural && a.reference == "auto") o.detail += " (the neural solver was not used: " + no_neural + ")";
   if (r.untouched_markers > 0) o.line += fmt::format("\n  {} take markers are not in the subject's layout and were left as they are", r.untouched_markers);
   return o;
 }
@@ -221,6 +267,11 @@ void add_repair_command(CLI::App& app) {
                   "Metres from the rebuilt marker beyond which an observed marker is marked")
       ->capture_default_str();
   sub->add_option("--padding", a->options.fill.padding_frames, "Frames added to each interval on both sides")
+      ->capture_default_str();
+  sub->add_option("--reference", a->reference,
+                  "Kinematic reference: robust-solve, neural (the shipped cmu41 model; an error when it does not "
+                  "fit the subject), auto (neural when it fits, else robust-solve)")
+      ->check(CLI::IsMember({"auto", "neural", "robust-solve"}))
       ->capture_default_str();
   sub->add_flag("--allow-truncated", a->allow_truncated, "Repair the complete frames of a truncated C3D");
   sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);

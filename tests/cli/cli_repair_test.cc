@@ -91,6 +91,25 @@ TEST(CliRepair, RefusesToOverwriteTheInputAndExplainsBadInput) {
   EXPECT_EQ(r.exit_code, 1);
 }
 
+TEST(CliRepair, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
+  testing::TempDir dir;
+  ASSERT_EQ(run_cli("synth -o " + quoted(dir / "walk.c3d") + " --frames 240").exit_code, 0);
+  auto reference_of = [&](const std::string& extra) {
+    const auto r = run_cli("repair " + quoted(dir / "walk.c3d") + " --template cmu41 -o " + quoted(dir / "out.c3d") +
+                           " --json " + quoted(dir / "out.json") + " --threads 2" + extra);
+    EXPECT_EQ(r.exit_code, 0) << r.err;
+    return nlohmann::json::parse(read_file(dir / "out.json"))["settings"]["reference"].get<std::string>();
+  };
+  EXPECT_EQ(reference_of(""), "robust-solve");
+  EXPECT_EQ(reference_of(" --reference robust-solve"), "robust-solve");
+  // The shipped cmu41 model fits a cmu41 subject.
+  EXPECT_EQ(reference_of(" --reference neural"), "neural");
+  EXPECT_EQ(reference_of(" --reference auto"), "neural");
+  const auto bad = run_cli("repair " + quoted(dir / "walk.c3d") + " --template cmu41 -o " + quoted(dir / "x.c3d") +
+                           " --reference magic");
+  EXPECT_NE(bad.exit_code, 0);
+}
+
 TEST(CliRepairSlow, ManyTakesInParallelOneLineEach) {
   KINREPAIR_REQUIRE_DATA();
   testing::TempDir dir;

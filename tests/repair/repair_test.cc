@@ -619,6 +619,16 @@ TEST(RepairMethods, TheHarnessRowsNeedASubjectAndNameThemselves) {
   const MarkerTake out = methods[1]->repair(s.clean, ctx);
   EXPECT_EQ(out.num_frames(), 30);
   EXPECT_EQ(out.labels, s.clean.labels);
+  // The shipped model is in the source tree, so the neural rows are there and run.
+  std::vector<std::string> names;
+  for (const auto& m : methods) names.push_back(m->name());
+  const std::vector<std::string> expected = {"reference-robust", "kinematic-robust", "kinematic-robust-quintic",
+                                             "reference-neural", "kinematic-neural"};
+  EXPECT_EQ(names, expected);
+  MarkerTake broken = s.clean;
+  for (int f = 10; f < 20; ++f) broken.set_valid(f, 3, false);
+  const MarkerTake neural = methods[4]->repair(broken, ctx);
+  for (int f = 10; f < 20; ++f) EXPECT_TRUE(neural.valid(f, 3));
 }
 
 TEST(RepairSlow, RealGapsOf01_01AreAllFilled) {
