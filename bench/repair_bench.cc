@@ -6,12 +6,16 @@
 // the command line (`kinrepair repair PATH --template cmu41 -o out.c3d`).
 #include <benchmark/benchmark.h>
 
+#include <filesystem>
+#include <memory>
+
 #include <cstdio>
 #include <cstring>
 #include <string>
 
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/io/c3d.h"
+#include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/repair/repair.h"
 
 namespace kinrepair {
@@ -55,6 +59,7 @@ const Fixture& fixture() {
   return fx;
 }
 
+// range(0): threads; range(1): 1 = the neural reference (the shipped cmu41 model), 0 = the robust solve.
 void BM_RepairTake(benchmark::State& state) {
   const Fixture& fx = fixture();
   if (!fx.ok) {
@@ -63,10 +68,18 @@ void BM_RepairTake(benchmark::State& state) {
   }
   RepairOptions options;
   options.num_threads = static_cast<int>(state.range(0));
+  std::unique_ptr<NeuralReference> neural;
+  if (state.range(1) == 1) {
+    if (!std::filesystem::exists(default_model_path("cmu41"))) {
+      state.SkipWithError("no shipped cmu41 model (models/cmu41.krnn)");
+      return;
+    }
+    neural = std::make_unique<NeuralReference>(NeuralReference::with_default_model("cmu41"));
+  }
   RepairTimings sum;
   int runs = 0;
   for (auto _ : state) {
-    const RepairResult r = repair_take(fx.subject, fx.take, options);
+    const RepairResult r = repair_take(fx.subject, fx.take, options, neural.get());
     benchmark::DoNotOptimize(r.repaired.positions().data());
     sum.ordinary_solve += r.seconds.ordinary_solve;
     sum.reference += r.seconds.reference;
@@ -86,7 +99,11 @@ void BM_RepairTake(benchmark::State& state) {
   state.counters["fill_s"] = sum.fill / runs;
   state.counters["final_s"] = sum.final_solve / runs;
 }
-BENCHMARK(BM_RepairTake)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(BM_RepairTake)
+    ->ArgsProduct({{1, 2}, {0, 1}})
+    ->ArgNames({"threads", "neural"})
+    ->Unit(benchmark::kMillisecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace kinrepair
