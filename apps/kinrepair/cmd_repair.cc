@@ -280,6 +280,7 @@ void add_repair_command(CLI::App& app) {
       "marker distances, Cauchy loss, temporal smoothing), marks markers that are missing, far from the robust\n"
       "solve's rebuilt markers, or ride on joints where the two solves disagree (10 cm / 30 deg), and fills\n"
       "those intervals from the rebuilt markers with a Hermite blend that meets the real path at both ends.\n"
+      "With --reference neural the robust solve is replaced by the shipped neural solver (docs/neural.md).\n"
       "Only marker data changes in the output C3D; repaired samples are marked as filled (residual 0).\n"
       "Examples:\n"
       "  kinrepair repair take.c3d --subject subject.json -o repaired.c3d --bvh repaired.bvh --json report.json\n"
