@@ -91,7 +91,8 @@ TEST(CliRepair, RefusesToOverwriteTheInputAndExplainsBadInput) {
   EXPECT_EQ(r.exit_code, 1);
 }
 
-TEST(CliRepair, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
+// Four repairs with a calibration each: a "Slow" suite (skipped under the sanitizers, scripts/test.sh).
+TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
   testing::TempDir dir;
   ASSERT_EQ(run_cli("synth -o " + quoted(dir / "walk.c3d") + " --frames 240").exit_code, 0);
   auto reference_of = [&](const std::string& extra) {
