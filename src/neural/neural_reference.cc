@@ -180,38 +180,11 @@ JointTrajectory NeuralReference::solve_markers(const Subject& subject, const std
 JointTrajectory NeuralReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
                                        const JointTrajectory* ordinary, int num_threads,
                                        std::vector<std::uint8_t>* rejected, Motion* channels) const {
+  const LayoutMarkers markers =
+      remove_take_outliers(subject, take, match, ordinary, options_.outliers, num_threads, rejected, "neural reference");
+  const std::vector<Eigen::Vector3d>& observed = markers.observed;
+  const std::vector<std::uint8_t>& valid = markers.valid;
   const int n = take.num_frames();
-  const int m = subject.layout.num_markers();
-  if (match.take_column.size() != static_cast<std::size_t>(m))
-    throw Error("neural reference: the marker match does not fit the subject's layout");
-  JointTrajectory own_ordinary;
-  if (ordinary == nullptr) {
-    SolveOptions plain;
-    plain.num_threads = num_threads;
-    plain.allow_missing_markers = true;
-    own_ordinary = joint_trajectory(subject.skeleton, solve_take(subject, take, plain).motion);
-    ordinary = &own_ordinary;
-  }
-  if (ordinary->num_frames != n || ordinary->num_joints != subject.skeleton.num_joints())
-    throw Error("neural reference: the ordinary solve does not match the take's frames or the skeleton");
-  const MarkerDistanceRanges ranges = MarkerDistanceRanges::from_trajectory(subject, *ordinary);
-
-  std::vector<Eigen::Vector3d> observed(static_cast<std::size_t>(n) * m, Eigen::Vector3d::Zero());
-  std::vector<std::uint8_t> valid(static_cast<std::size_t>(n) * m, 0);
-  for (int f = 0; f < n; ++f) {
-    for (int k = 0; k < m; ++k) {
-      const int col = match.take_column[k];
-      if (col < 0 || !take.valid(f, col)) continue;
-      observed[static_cast<std::size_t>(f) * m + k] = take.position(f, col);
-      valid[static_cast<std::size_t>(f) * m + k] = 1;
-    }
-  }
-  const std::vector<std::uint8_t> valid_before = valid;
-  remove_outlier_markers(ranges, observed, valid, n, options_.outliers, num_threads);
-  if (rejected != nullptr) {
-    rejected->assign(valid.size(), 0);
-    for (std::size_t i = 0; i < valid.size(); ++i) (*rejected)[i] = valid_before[i] && !valid[i];
-  }
   JointTrajectory out = solve_markers(subject, observed, valid, n, num_threads);
   smooth_trajectory(out, options_.smoothing_window);
   if (channels != nullptr) *channels = Motion();

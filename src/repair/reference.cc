@@ -322,13 +322,13 @@ long interpolate_unobserved_joints(const Subject& subject, const std::vector<std
   return count;
 }
 
-JointTrajectory RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                            const JointTrajectory* ordinary, int num_threads,
-                                            std::vector<std::uint8_t>* rejected, Motion* channels) const {
+LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                                   const JointTrajectory* ordinary, const OutlierOptions& options, int num_threads,
+                                   std::vector<std::uint8_t>* rejected, const char* who) {
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
   if (match.take_column.size() != static_cast<std::size_t>(m)) {
-    throw Error("robust reference: the marker match does not fit the subject's layout");
+    throw Error(fmt::format("{}: the marker match does not fit the subject's layout", who));
   }
   JointTrajectory own_ordinary;
   if (ordinary == nullptr) {
@@ -339,34 +339,44 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
     ordinary = &own_ordinary;
   }
   if (ordinary->num_frames != n || ordinary->num_joints != subject.skeleton.num_joints()) {
-    throw Error("robust reference: the ordinary solve does not match the take's frames or the skeleton");
+    throw Error(fmt::format("{}: the ordinary solve does not match the take's frames or the skeleton", who));
   }
   const MarkerDistanceRanges ranges = MarkerDistanceRanges::from_trajectory(subject, *ordinary);
 
-  // Observed markers in layout order.
-  std::vector<Eigen::Vector3d> observed(static_cast<std::size_t>(n) * m, Eigen::Vector3d::Zero());
-  std::vector<std::uint8_t> valid(static_cast<std::size_t>(n) * m, 0);
+  LayoutMarkers out;
+  out.observed.assign(static_cast<std::size_t>(n) * m, Eigen::Vector3d::Zero());
+  out.valid.assign(static_cast<std::size_t>(n) * m, 0);
   for (int f = 0; f < n; ++f) {
     for (int k = 0; k < m; ++k) {
       const int col = match.take_column[k];
       if (col < 0 || !take.valid(f, col)) continue;
-      observed[static_cast<std::size_t>(f) * m + k] = take.position(f, col);
-      valid[static_cast<std::size_t>(f) * m + k] = 1;
+      out.observed[static_cast<std::size_t>(f) * m + k] = take.position(f, col);
+      out.valid[static_cast<std::size_t>(f) * m + k] = 1;
     }
   }
-  const std::vector<std::uint8_t> valid_before = valid;
-  remove_outlier_markers(ranges, observed, valid, n, options_.outliers, num_threads);
+  const std::vector<std::uint8_t> valid_before = out.valid;
+  remove_outlier_markers(ranges, out.observed, out.valid, n, options, num_threads);
   if (rejected != nullptr) {
-    rejected->assign(valid.size(), 0);
-    for (std::size_t i = 0; i < valid.size(); ++i) (*rejected)[i] = valid_before[i] && !valid[i];
+    rejected->assign(out.valid.size(), 0);
+    for (std::size_t i = 0; i < out.valid.size(); ++i) (*rejected)[i] = valid_before[i] && !out.valid[i];
   }
+  return out;
+}
+
+JointTrajectory RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                                            const JointTrajectory* ordinary, int num_threads,
+                                            std::vector<std::uint8_t>* rejected, Motion* channels) const {
+  const int n = take.num_frames();
+  const int m = subject.layout.num_markers();
+  LayoutMarkers markers =
+      remove_take_outliers(subject, take, match, ordinary, options_.outliers, num_threads, rejected, "robust reference");
 
   // The cleaned take in layout order (so the solve's match is the identity).
   MarkerTake cleaned(n, m);
   cleaned.rate = take.rate;
   for (int k = 0; k < m; ++k) cleaned.labels[k] = subject.layout.markers[static_cast<std::size_t>(k)].label;
-  cleaned.positions() = std::move(observed);
-  cleaned.valid_mask() = std::move(valid);
+  cleaned.positions() = std::move(markers.observed);
+  cleaned.valid_mask() = std::move(markers.valid);
 
   SolveOptions so = options_.solve;
   so.num_threads = num_threads;

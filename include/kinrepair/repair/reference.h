@@ -58,6 +58,19 @@ int remove_outlier_markers(const MarkerDistanceRanges& ranges, const std::vector
                            std::vector<std::uint8_t>& valid, int num_frames, const OutlierOptions& options = {},
                            int num_threads = 0);
 
+// Both references' first step: the take's markers in layout order with Holden 2018's run-time outlier
+// removal applied, the distance ranges taken from `ordinary` (the take's ordinary solve; solved here
+// with default SolveOptions when null). `rejected`, when not null, gets 1 per frame and layout marker
+// where an observed sample was dropped. `who` names the caller in errors (a match that does not fit the
+// layout, an ordinary solve of the wrong size).
+struct LayoutMarkers {
+  std::vector<Eigen::Vector3d> observed;  // frame-major, one per layout marker, lab metres
+  std::vector<std::uint8_t> valid;        // observed and not rejected
+};
+LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                                   const JointTrajectory* ordinary, const OutlierOptions& options, int num_threads,
+                                   std::vector<std::uint8_t>* rejected, const char* who);
+
 class KinematicReference {
  public:
   virtual ~KinematicReference() = default;
