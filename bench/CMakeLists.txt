@@ -6,3 +6,8 @@ foreach(src ${KINREPAIR_BENCH_SOURCES})
   target_link_libraries(${name} PRIVATE kinrepair benchmark::benchmark)
   target_compile_definitions(${name} PRIVATE KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}")
 endforeach()
+
+# Not a Google Benchmark: joint errors of the kinematic references on held-out takes (docs/accuracy.md).
+add_executable(reference_accuracy reference_accuracy.cc)
+target_link_libraries(reference_accuracy PRIVATE kinrepair CLI11::CLI11)
+target_compile_definitions(reference_accuracy PRIVATE KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}")
