@@ -1,8 +1,10 @@
 // The repair's unpublished constants on the evaluation harness (docs/repair.md "Constants"): each
 // variant of RepairOptions as one row, on corrupted copies of a clean take (profile "default").
-//   build/bench/repair_constants_bench CLEAN.c3d SUBJECT.json [SEEDS]
+//   build/bench/repair_constants_bench CLEAN.c3d SUBJECT.json [SEEDS [all|oracle [PROFILE]]]
 // prints the harness's markdown tables (docs/accuracy.md explains the columns). Not a Google
 // Benchmark: the figure of merit is accuracy, the seconds column is only indicative.
+// `oracle`: only the defaults and the two oracle rows (also in `all`, the default), whose reference is the solve of the CLEAN take (what
+// the subject's body model allows when the reference is as good as it can be; docs/repair.md).
 #include <cstdio>
 #include <cstdlib>
 #include <functional>
@@ -10,44 +12,82 @@
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/eval/corrupt.h"
 #include "kinrepair/eval/evaluate.h"
+#include "kinrepair/repair/reference.h"
 #include "kinrepair/repair/repair.h"
+#include "kinrepair/solve/solver.h"
 
 namespace kinrepair {
 namespace {
 
+// The best reference the body model allows: the ordinary solve of the clean take, whatever is corrupted.
+class OracleReference : public KinematicReference {
+ public:
+  explicit OracleReference(JointTrajectory clean) : clean_(std::move(clean)) {}
+  std::string name() const override { return "oracle"; }
+  JointTrajectory solve(const Subject&, const MarkerTake&, const MarkerMatch&, const JointTrajectory*, int,
+                        std::vector<std::uint8_t>*, Motion*) const override {
+    return clean_;
+  }
+
+ private:
+  JointTrajectory clean_;
+};
+
 class Variant : public RepairMethod {
  public:
-  Variant(std::string name, RepairOptions options) : name_(std::move(name)), options_(std::move(options)) {}
+  Variant(std::string name, RepairOptions options, const KinematicReference* reference = nullptr)
+      : name_(std::move(name)), options_(std::move(options)), reference_(reference) {}
   std::string name() const override { return name_; }
   MarkerTake repair(const MarkerTake& corrupted, const RepairContext& context) const override {
     RepairOptions o = options_;
     o.final_solve = false;
     o.num_threads = context.num_threads;
-    return repair_take(*context.subject, corrupted, o).repaired;
+    return repair_take(*context.subject, corrupted, o, reference_).repaired;
   }
 
  private:
   std::string name_;
   RepairOptions options_;
+  const KinematicReference* reference_;
 };
 
 int run(int argc, char** argv) {
   if (argc < 3) {
-    std::fprintf(stderr, "usage: %s CLEAN.c3d SUBJECT.json [SEEDS]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s CLEAN.c3d SUBJECT.json [SEEDS [all|oracle [PROFILE]]]\n", argv[0]);
     return 2;
   }
   const Subject subject = read_subject(argv[2]);
   const MarkerTake clean = read_marker_take(argv[1]);
   const int seeds = argc > 3 ? std::atoi(argv[3]) : 1;
+  const bool oracle_only = argc > 4 && std::string(argv[4]) == "oracle";
+  const std::string profile = argc > 5 ? argv[5] : "default";
   std::vector<Corruption> corruptions;
-  for (int s = 1; s <= seeds; ++s) corruptions.push_back(corrupt_take(clean, CorruptionProfile::named("default"), s));
+  for (int s = 1; s <= seeds; ++s) corruptions.push_back(corrupt_take(clean, CorruptionProfile::named(profile), s));
   std::vector<RepairMethodPtr> rows;
   auto add = [&](const char* name, const std::function<void(RepairOptions&)>& change) {
     RepairOptions o;
     change(o);
     rows.push_back(std::make_unique<Variant>(name, o));
   };
+  SolveOptions clean_solve;
+  clean_solve.allow_missing_markers = true;
+  const OracleReference oracle(joint_trajectory(subject.skeleton, solve_take(subject, clean, clean_solve).motion));
   add("defaults", [](RepairOptions&) {});
+  {
+    RepairOptions o;
+    rows.push_back(std::make_unique<Variant>("oracle reference, kinematic fill", o, &oracle));
+    o.fill.blend = BlendKind::kNone;
+    o.fill.interpolate_frames = 0;
+    o.fill.donor_check_m = 0;
+    o.fill.limb_check_factor = 0;
+    rows.push_back(std::make_unique<Variant>("oracle reference alone (X-hat in the intervals)", o, &oracle));
+  }
+  if (oracle_only) {
+    EvalOptions eo;
+    const EvalReport report = evaluate(clean, &subject, corruptions, rows, eo);
+    std::printf("%s\n", report_to_markdown(report, true).c_str());
+    return 0;
+  }
   add("no donor check", [](RepairOptions& o) { o.fill.donor_check_m = 0; });
   add("donor check of any length", [](RepairOptions& o) { o.fill.donor_check_max_s = 1e9; });
   add("donor check bar 4 cm", [](RepairOptions& o) { o.fill.donor_check_m = 0.04; });
@@ -57,6 +97,9 @@ int run(int argc, char** argv) {
     o.fill.donor_check_m = 0;
     o.robust.interpolate_unobserved = false;
   });
+  add("no partly-observed prior", [](RepairOptions& o) { o.robust.prior_weight = 0; });
+  add("prior 1e-4", [](RepairOptions& o) { o.robust.prior_weight = 1e-4; });
+  add("prior 1e-3", [](RepairOptions& o) { o.robust.prior_weight = 1e-3; });
   add("no relabelling", [](RepairOptions& o) { o.detect.relabel_swaps = false; });
   add("interpolate < 15", [](RepairOptions& o) { o.fill.interpolate_frames = 15; });
   add("interpolate < 30", [](RepairOptions& o) { o.fill.interpolate_frames = 30; });

@@ -255,6 +255,74 @@ void smooth_motion(Motion& motion, const std::vector<std::uint8_t>& is_angle, in
   }
 }
 
+long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_t>& used, int max_markers,
+                           Motion& motion) {
+  const Skeleton& skeleton = subject.skeleton;
+  const int n = motion.num_frames;
+  const int j = skeleton.num_joints();
+  const int m = subject.layout.num_markers();
+  if (motion.num_channels != skeleton.num_channels() || used.size() != static_cast<std::size_t>(n) * m) {
+    throw Error("partly_observed_prior: motion or marker mask does not fit the subject");
+  }
+  // Markers on each joint or below it (a marker blended over joints counts for each).
+  std::vector<std::vector<int>> below(static_cast<std::size_t>(j));
+  for (int k = 0; k < m; ++k) {
+    std::vector<std::uint8_t> on(static_cast<std::size_t>(j), 0);
+    for (const auto& a : subject.layout.markers[static_cast<std::size_t>(k)].attachments) on[a.joint] = 1;
+    for (int i = j - 1; i > 0; --i)
+      if (on[i]) on[skeleton.joint(i).parent] = 1;
+    for (int i = 0; i < j; ++i)
+      if (on[i]) below[i].push_back(k);
+  }
+  long count = 0;
+  std::vector<std::uint8_t> full(static_cast<std::size_t>(n));
+  for (int i = 1; i < j; ++i) {
+    const Joint& joint = skeleton.joint(i);
+    const auto& ks = below[i];
+    if (ks.empty() || static_cast<int>(ks.size()) > max_markers || joint.num_channels() == 0) continue;
+    // Markers never used at all in the take do not count against a frame.
+    std::vector<int> present;
+    for (int k : ks) {
+      for (int f = 0; f < n; ++f)
+        if (used[static_cast<std::size_t>(f) * m + k]) {
+          present.push_back(k);
+          break;
+        }
+    }
+    if (present.empty()) continue;
+    for (int f = 0; f < n; ++f) {
+      bool all = true;
+      for (int k : present) all = all && used[static_cast<std::size_t>(f) * m + k];
+      full[f] = all;
+    }
+    for (int f = 0; f < n;) {
+      if (full[f]) {
+        ++f;
+        continue;
+      }
+      int e = f;
+      while (e + 1 < n && !full[e + 1]) ++e;
+      const int b0 = f - 1, b1 = e + 1;
+      if (b0 >= 0 || b1 < n) {
+        for (int ci = 0; ci < joint.num_channels(); ++ci) {
+          if (is_translation(joint.channels[ci])) continue;
+          const int c = joint.first_channel + ci;
+          const double v0 = motion.at(b0 >= 0 ? b0 : b1, c);
+          double v1 = motion.at(b1 < n ? b1 : b0, c);
+          v1 -= 2.0 * std::numbers::pi * std::round((v1 - v0) / (2.0 * std::numbers::pi));
+          for (int g = f; g <= e; ++g) {
+            const double u = (b0 >= 0 && b1 < n) ? static_cast<double>(g - b0) / (b1 - b0) : 0.0;
+            motion.at(g, c) = (1 - u) * v0 + u * v1;
+          }
+        }
+        count += e - f + 1;
+      }
+      f = e + 1;
+    }
+  }
+  return count;
+}
+
 long interpolate_unobserved_joints(const Subject& subject, const std::vector<std::uint8_t>& used,
                                    JointTrajectory& trajectory) {
   const int n = trajectory.num_frames;
@@ -382,6 +450,34 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
   so.num_threads = num_threads;
   so.allow_missing_markers = true;
   SolveResult robust = solve_take(subject, cleaned, so);
+  if (options_.prior_weight > 0.0) {
+    Motion prior = robust.motion;
+    if (partly_observed_prior(subject, cleaned.valid_mask(), options_.prior_max_markers, prior) > 0) {
+      // Only the frames whose prior differs are solved again: each frame is solved on its own from its
+      // prior pose, so they go into a take of their own and back.
+      const int nc = prior.num_channels;
+      std::vector<int> frames;
+      for (int f = 0; f < n; ++f)
+        if (!std::equal(prior.frame(f), prior.frame(f) + nc, robust.motion.frame(f))) frames.push_back(f);
+      const int nf = static_cast<int>(frames.size());
+      MarkerTake part(nf, m);
+      part.rate = cleaned.rate;
+      part.labels = cleaned.labels;
+      Motion start(nf, nc, prior.frame_time);
+      for (int i = 0; i < nf; ++i) {
+        const int f = frames[static_cast<std::size_t>(i)];
+        for (int k = 0; k < m; ++k)
+          if (cleaned.valid(f, k)) part.set(i, k, cleaned.position(f, k));
+        std::copy(prior.frame(f), prior.frame(f) + nc, start.frame(i));
+      }
+      SolveOptions po = so;
+      po.smoothness_weight = options_.prior_weight;
+      const SolveResult again = solve_take(subject, part, po, &start);
+      for (int i = 0; i < nf; ++i)  // a frame bridged there has other neighbours than here: keep the first
+        if (!(again.flags[static_cast<std::size_t>(i)] & kFrameBridged))
+          std::copy(again.motion.frame(i), again.motion.frame(i) + nc, robust.motion.frame(frames[static_cast<std::size_t>(i)]));
+    }
+  }
   JointTrajectory out = joint_trajectory(subject.skeleton, robust.motion);
   if (options_.interpolate_unobserved) interpolate_unobserved_joints(subject, cleaned.valid_mask(), out);
   smooth_trajectory(out, options_.smoothing_window);

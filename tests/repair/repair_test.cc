@@ -504,6 +504,63 @@ TEST(RepairReference, UnobservedLimbsAreInterpolatedBetweenTheirObservedPoses) {
   EXPECT_GT(worst_rot, 0.0);
 }
 
+TEST(RepairReference, PartlyObservedLimbJointsGetInterpolatedPriorChannels) {
+  // One wrist marker unused for 40 frames: every limb joint with that marker on it or below it (and at
+  // most max_markers markers there) gets its rotation channels there interpolated linearly between
+  // frames 99 and 140; every other value stays. A marker unused all through counts for nothing.
+  SyntheticTake s = synthetic_take(240);
+  const Skeleton& sk = s.subject.skeleton;
+  const int m = s.subject.layout.num_markers();
+  const int wrist = s.subject.layout.find("LWRB");
+  const int never = s.subject.layout.find("RFIN");
+  ASSERT_GE(wrist, 0);
+  ASSERT_GE(never, 0);
+  std::vector<std::uint8_t> used(static_cast<std::size_t>(240) * m, 1);
+  for (int f = 100; f < 140; ++f) used[static_cast<std::size_t>(f) * m + wrist] = 0;
+  for (int f = 0; f < 240; ++f) used[static_cast<std::size_t>(f) * m + never] = 0;
+  // Markers on each joint or below it, worked out here from the attachments.
+  std::vector<int> count(static_cast<std::size_t>(sk.num_joints()), 0);
+  std::vector<std::uint8_t> has_wrist(static_cast<std::size_t>(sk.num_joints()), 0);
+  for (int k = 0; k < m; ++k) {
+    std::vector<std::uint8_t> on(static_cast<std::size_t>(sk.num_joints()), 0);
+    for (const auto& a : s.subject.layout.markers[k].attachments)
+      for (int i = a.joint; i >= 0; i = sk.joint(i).parent) on[i] = 1;
+    for (int i = 0; i < sk.num_joints(); ++i) {
+      count[i] += on[i];
+      if (k == wrist && on[i]) has_wrist[i] = 1;
+    }
+  }
+  const int max_markers = 8;
+  Motion prior = s.motion;
+  const long changed = partly_observed_prior(s.subject, used, max_markers, prior);
+  long expected = 0;
+  int limb_joints = 0;
+  for (int i = 1; i < sk.num_joints(); ++i) {
+    const Joint& joint = sk.joint(i);
+    const bool limb = has_wrist[i] && count[i] <= max_markers && joint.num_channels() > 0;
+    limb_joints += limb;
+    expected += limb ? 40 : 0;
+    for (int ci = 0; ci < joint.num_channels(); ++ci) {
+      const int c = joint.first_channel + ci;
+      for (int f = 0; f < 240; ++f) {
+        double want = s.motion.at(f, c);
+        if (limb && !is_translation(joint.channels[ci]) && f >= 100 && f < 140) {
+          const double u = (f - 99) / 41.0;
+          want = (1 - u) * s.motion.at(99, c) + u * s.motion.at(140, c);
+        }
+        ASSERT_NEAR(prior.at(f, c), want, 1e-12) << joint.name << " channel " << ci << " frame " << f;
+      }
+    }
+  }
+  EXPECT_GE(limb_joints, 2);  // the wrist and the joints above it up to the arm
+  EXPECT_EQ(changed, expected);
+  Motion untouched = s.motion;
+  EXPECT_EQ(partly_observed_prior(s.subject, used, 0, untouched), 0);
+  EXPECT_EQ(untouched.values, s.motion.values);
+  std::vector<std::uint8_t> short_mask(used.begin(), used.end() - m);
+  EXPECT_THROW(partly_observed_prior(s.subject, short_mask, max_markers, untouched), Error);
+}
+
 TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
   // A marker of a rigid cluster of four turning in space; its interval was filled 8 cm off in the middle
   // (a reference that turned the segment the wrong way). The three others stayed rigid with it around

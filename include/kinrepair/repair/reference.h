@@ -104,6 +104,15 @@ struct RobustSolveOptions {
   // frames (all missing or rejected: a leg out of view) keep no pose of their own there; their local
   // rotations are interpolated between the run's borders instead (interpolate_unobserved_joints).
   bool interpolate_unobserved = true;
+  // Partly observed limbs: a limb joint (one with at most prior_max_markers layout markers on it and
+  // below it) that lost some of those markers in a run of frames is underdetermined there (e.g. the
+  // forearm's twist with one wrist marker gone), and the solve alone puts it wherever its iterations
+  // stop. With prior_weight > 0 the take is solved a second time, every frame from a prior pose whose
+  // rotation channels of such joints are interpolated between the run's fully observed borders and with
+  // a pull of prior_weight toward it (SolveOptions::smoothness_weight), so that what the markers in view
+  // leave open follows the interpolation (partly_observed_prior). Measured in docs/repair.md.
+  double prior_weight = 3e-4;
+  int prior_max_markers = 8;
 };
 
 // The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved
@@ -127,6 +136,14 @@ class RobustSolveReference : public KinematicReference {
 // those frames are rebuilt. An optimisation solve holds such a limb at its last pose relative to its
 // parent (the smoothness pull), which drifts far from a limb that moves; the interpolation follows the
 // limb from one observed pose to the next. Returns the number of (frame, joint) pairs changed.
+// The prior pose of RobustSolveOptions::prior_weight: `motion` (the solve) with, for every joint with
+// at most max_markers layout markers on it and below it and every run of frames in which some of them
+// were not used (`used`: frame-major, per layout marker), that joint's rotation channels interpolated
+// linearly (angles unwrapped) between the run's borders, held at a clip end. Returns the number of
+// (frame, joint) values changed.
+long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_t>& used, int max_markers,
+                           Motion& motion);
+
 long interpolate_unobserved_joints(const Subject& subject, const std::vector<std::uint8_t>& used,
                                    JointTrajectory& trajectory);
 
