@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Trains the shipped neural model models/cmu41.krnn (docs/neural.md) with the exact settings used:
-#   scripts/train-neural.sh                 # CPU, 2 threads, ~50 min wall clock
-#   MAX_MINUTES=5 OUT=/tmp/m.krnn scripts/train-neural.sh   # a quick try
+#   scripts/train-neural.sh                 # CPU, 2 threads: 10-50 min as the 2-core machine's load varies
+#   MAX_STEPS=500 OUT=/tmp/m.krnn scripts/train-neural.sh   # a quick try
+# The run is limited by steps, not by time, so that a rerun does the same work on any machine: with the
+# same thread count it reproduces the log's losses to the printed digits (docs/neural.md).
 # Installs libtorch-dev with apt-get when missing, configures a build with -DKINREPAIR_BUILD_TRAINER=ON,
 # builds kinrepair and kinrepair-train, calibrates the two subjects whose marker placements give the
 # offset spread (their motion is not used), and trains.
@@ -11,7 +13,10 @@ ROOT=$(pwd)
 BUILD=${BUILD:-build-neural}
 DATA=${DATA:-../shared/data}
 OUT=${OUT:-models/cmu41.krnn}
-MAX_MINUTES=${MAX_MINUTES:-48}
+MAX_STEPS=${MAX_STEPS:-18750}
+MAX_MINUTES=${MAX_MINUTES:-600}
+WIDTH=${WIDTH:-256}
+BLOCKS=${BLOCKS:-3}
 THREADS=${THREADS:-2}
 EXTRA=${EXTRA:-}
 
@@ -33,5 +38,5 @@ mkdir -p "$SUBJ"
 
 nice -n 10 "$BUILD/tools/train/kinrepair-train" --data "$DATA" -o "$OUT" \
   --placement-subject "$SUBJ/hdm05-dg.json" --placement-subject "$SUBJ/cmu-01.json" \
-  --width 256 --blocks 3 --batch 256 --lr 1e-3 --seed 1 --threads "$THREADS" \
-  --max-minutes "$MAX_MINUTES" $EXTRA
+  --width "$WIDTH" --blocks "$BLOCKS" --batch 256 --lr 1e-3 --seed 1 --threads "$THREADS" \
+  --max-steps "$MAX_STEPS" --max-minutes "$MAX_MINUTES" $EXTRA
