@@ -59,7 +59,8 @@ const Fixture& fixture() {
   return fx;
 }
 
-// range(0): threads; range(1): 1 = the neural reference (the shipped cmu41 model), 0 = the robust solve.
+// range(0): threads; range(1): 1 = the neural reference (the shipped cmu41 model), 0 = the robust solve;
+// range(2): 0 = the robust solve without its prior for partly observed limbs (what that costs).
 void BM_RepairTake(benchmark::State& state) {
   const Fixture& fx = fixture();
   if (!fx.ok) {
@@ -68,6 +69,7 @@ void BM_RepairTake(benchmark::State& state) {
   }
   RepairOptions options;
   options.num_threads = static_cast<int>(state.range(0));
+  if (state.range(2) == 0) options.robust.prior_weight = 0.0;
   std::unique_ptr<NeuralReference> neural;
   if (state.range(1) == 1) {
     if (!std::filesystem::exists(default_model_path("cmu41"))) {
@@ -100,8 +102,13 @@ void BM_RepairTake(benchmark::State& state) {
   state.counters["final_s"] = sum.final_solve / runs;
 }
 BENCHMARK(BM_RepairTake)
-    ->ArgsProduct({{1, 2}, {0, 1}})
-    ->ArgNames({"threads", "neural"})
+    ->Args({1, 0, 1})
+    ->Args({2, 0, 1})
+    ->Args({1, 1, 1})
+    ->Args({2, 1, 1})
+    ->Args({1, 0, 0})
+    ->Args({2, 0, 0})
+    ->ArgNames({"threads", "neural", "prior"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
 

@@ -3,8 +3,9 @@
 //   build/bench/repair_constants_bench CLEAN.c3d SUBJECT.json [SEEDS [all|oracle [PROFILE]]]
 // prints the harness's markdown tables (docs/accuracy.md explains the columns). Not a Google
 // Benchmark: the figure of merit is accuracy, the seconds column is only indicative.
-// `oracle`: only the defaults and the two oracle rows (also in `all`, the default), whose reference is the solve of the CLEAN take (what
-// the subject's body model allows when the reference is as good as it can be; docs/repair.md).
+// `oracle`: only the defaults and the two oracle rows (also in `all`, the default), whose reference is
+// the solve of the CLEAN take: what the method gives when its reference is as good as the subject's body
+// model allows (docs/repair.md).
 #include <cstdio>
 #include <cstdlib>
 #include <functional>

@@ -116,7 +116,9 @@ struct RobustSolveOptions {
 };
 
 // The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved
-// here with default options when the caller passes none), then the robust solve, then the filter.
+// here with default options when the caller passes none), then the robust solve, the second solve of
+// partly observed limbs from their interpolated prior (prior_weight), the interpolation of unobserved
+// limbs (interpolate_unobserved), then the filter.
 class RobustSolveReference : public KinematicReference {
  public:
   explicit RobustSolveReference(RobustSolveOptions options = {}) : options_(std::move(options)) {}
