@@ -87,11 +87,70 @@ MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subjec
   return r;
 }
 
+std::vector<std::uint8_t> jump_suspects(const Subject& subject, const std::vector<Eigen::Vector3d>& observed,
+                                        const std::vector<std::uint8_t>& valid, int num_frames, double rate,
+                                        const OutlierOptions& options) {
+  const int m = subject.layout.num_markers();
+  const int n = num_frames;
+  if (observed.size() != static_cast<std::size_t>(n) * m || valid.size() != observed.size()) {
+    throw Error("jump_suspects: observed/valid sizes do not match frames x markers");
+  }
+  std::vector<std::uint8_t> suspect(valid.size(), 0);
+  if (!(options.jump_m > 0.0) || n < 2) return suspect;
+  // Each marker's joint: its attachment of largest weight; the other markers on that joint are its group
+  // (measured on the suite against single-joint markers only: better on HDM05, whose subject blends
+  // many markers over two joints, about the same on 135_02; docs/repair.md).
+  std::vector<int> joint(static_cast<std::size_t>(m), -1);
+  for (int k = 0; k < m; ++k) {
+    double best = -1;
+    for (const auto& a : subject.layout.markers[static_cast<std::size_t>(k)].attachments)
+      if (a.weight > best) best = a.weight, joint[k] = a.joint;
+  }
+  const int max_frames = std::max(1, static_cast<int>(std::lround(options.jump_max_s * (rate > 0 ? rate : 120.0))));
+  auto at = [m](int f, int k) { return static_cast<std::size_t>(f) * m + k; };
+  std::vector<double> dx[3];
+  for (int k = 0; k < m; ++k) {
+    bool on = false;
+    int since = 0;
+    for (int f = 0; f < n; ++f) {
+      if (!valid[at(f, k)]) {
+        on = false;
+        continue;
+      }
+      if (f > 0 && valid[at(f - 1, k)]) {
+        for (auto& d : dx) d.clear();
+        for (int q = 0; q < m; ++q) {
+          if (q == k || joint[k] < 0 || joint[q] != joint[k] || !valid[at(f, q)] || !valid[at(f - 1, q)]) continue;
+          const Eigen::Vector3d d = observed[at(f, q)] - observed[at(f - 1, q)];
+          for (int c = 0; c < 3; ++c) dx[c].push_back(d(c));
+        }
+        if (dx[0].size() >= 2) {
+          Eigen::Vector3d median;
+          for (int c = 0; c < 3; ++c) {
+            auto mid = dx[c].begin() + static_cast<std::ptrdiff_t>(dx[c].size() / 2);
+            std::nth_element(dx[c].begin(), mid, dx[c].end());
+            median(c) = *mid;
+          }
+          const Eigen::Vector3d own = observed[at(f, k)] - observed[at(f - 1, k)];
+          if ((own - median).norm() > options.jump_m) {
+            on = !on;
+            since = 0;
+          }
+        }
+      }
+      if (on && ++since > max_frames) on = false;
+      suspect[at(f, k)] = on;
+    }
+  }
+  return suspect;
+}
+
 int remove_outlier_markers(const MarkerDistanceRanges& ranges, const std::vector<Eigen::Vector3d>& observed,
                            std::vector<std::uint8_t>& valid, int num_frames, const OutlierOptions& options,
-                           int num_threads) {
+                           int num_threads, const std::vector<std::uint8_t>* suspect) {
   const int m = ranges.num_markers;
-  if (observed.size() != static_cast<std::size_t>(num_frames) * m || valid.size() != observed.size()) {
+  if (observed.size() != static_cast<std::size_t>(num_frames) * m || valid.size() != observed.size() ||
+      (suspect != nullptr && suspect->size() != valid.size())) {
     throw Error("remove_outlier_markers: observed/valid sizes do not match frames x markers");
   }
   // Widened bounds, once.
@@ -143,10 +202,14 @@ int remove_outlier_markers(const MarkerDistanceRanges& ranges, const std::vector
           }
         }
         if (!any) break;
+        const std::uint8_t* s = suspect != nullptr ? suspect->data() + static_cast<std::size_t>(f) * m : nullptr;
+        auto rank = [&](int a) { return s != nullptr && s[a] ? 1 : 0; };
         int worst = -1;
         for (int a = 0; a < m; ++a) {
           if (count[a] == 0) continue;
-          if (worst < 0 || count[a] > count[worst] || (count[a] == count[worst] && excess[a] > excess[worst])) {
+          if (worst < 0 || rank(a) > rank(worst) ||
+              (rank(a) == rank(worst) &&
+               (count[a] > count[worst] || (count[a] == count[worst] && excess[a] > excess[worst])))) {
             worst = a;
           }
         }
@@ -423,7 +486,8 @@ LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& tak
     }
   }
   const std::vector<std::uint8_t> valid_before = out.valid;
-  remove_outlier_markers(ranges, out.observed, out.valid, n, options, num_threads);
+  const std::vector<std::uint8_t> suspects = jump_suspects(subject, out.observed, out.valid, n, take.rate, options);
+  remove_outlier_markers(ranges, out.observed, out.valid, n, options, num_threads, &suspects);
   if (rejected != nullptr) {
     rejected->assign(out.valid.size(), 0);
     for (std::size_t i = 0; i < out.valid.size(); ++i) (*rejected)[i] = valid_before[i] && !out.valid[i];

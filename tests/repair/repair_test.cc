@@ -561,6 +561,65 @@ TEST(RepairReference, PartlyObservedLimbJointsGetInterpolatedPriorChannels) {
   EXPECT_THROW(partly_observed_prior(s.subject, short_mask, max_markers, untouched), Error);
 }
 
+TEST(RepairOutliers, JumpTestPicksTheSwappedHalfOfASymmetricSwap) {
+  // Two of the synthetic take's four head markers traded for frames 100..139 (the front pair, then the
+  // back pair): every head distance the swap breaks pairs one traded marker with one that is not, so
+  // distances alone cannot say which pair is wrong (the tie-break then keeps one pair whichever was
+  // traded). The jump test flags exactly the two traded markers over the swap, and with it outlier
+  // removal drops them and keeps the other pair, in both cases.
+  SyntheticTake s = synthetic_take(240);
+  const int m = s.subject.layout.num_markers();
+  const int lf = s.subject.layout.find("LFHD"), rf = s.subject.layout.find("RFHD");
+  const int lb = s.subject.layout.find("LBHD"), rb = s.subject.layout.find("RBHD");
+  ASSERT_TRUE(lf >= 0 && rf >= 0 && lb >= 0 && rb >= 0);
+  const MarkerMatch match = match_markers(s.subject.layout, s.clean);
+  // Only the head's own distances are checked (as when the other markers' ranges are too wide to
+  // tell, as on a calibrated subject of a real take), so the four head markers tie on violations.
+  MarkerDistanceRanges ranges =
+      MarkerDistanceRanges::from_trajectory(s.subject, joint_trajectory(s.subject.skeleton, s.motion));
+  const auto head = [&](int k) { return k == lf || k == rf || k == lb || k == rb; };
+  for (int p = 0; p < m; ++p)
+    for (int q = 0; q < m; ++q)
+      if (!head(p) || !head(q)) {
+        ranges.lo[static_cast<std::size_t>(p) * m + q] = 1.0f;  // lo > hi: never seen together, no check
+        ranges.hi[static_cast<std::size_t>(p) * m + q] = 0.0f;
+      }
+  const OutlierOptions options;
+  for (int trial = 0; trial < 2; ++trial) {
+    const int a = trial == 0 ? lf : lb, b = trial == 0 ? rf : rb;  // traded
+    const int c = trial == 0 ? lb : lf, d = trial == 0 ? rb : rf;  // kept
+    std::vector<Eigen::Vector3d> x(static_cast<std::size_t>(240) * m);
+    std::vector<std::uint8_t> valid(x.size(), 1);
+    for (int f = 0; f < 240; ++f)
+      for (int k = 0; k < m; ++k) x[static_cast<std::size_t>(f) * m + k] = s.clean.position(f, match.take_column[k]);
+    for (int f = 100; f < 140; ++f) std::swap(x[static_cast<std::size_t>(f) * m + a], x[static_cast<std::size_t>(f) * m + b]);
+    const std::vector<std::uint8_t> suspect = jump_suspects(s.subject, x, valid, 240, 120.0, options);
+    for (int f = 0; f < 240; ++f)
+      for (int k = 0; k < m; ++k) {
+        const bool want = (k == a || k == b) && f >= 100 && f < 140;
+        ASSERT_EQ(suspect[static_cast<std::size_t>(f) * m + k] != 0, want)
+            << trial << " " << s.subject.layout.markers[k].label << " " << f;
+      }
+    std::vector<std::uint8_t> v = valid;
+    remove_outlier_markers(ranges, x, v, 240, options, 2, &suspect);
+    for (int f = 100; f < 140; ++f) {
+      const std::uint8_t* row = v.data() + static_cast<std::size_t>(f) * m;
+      ASSERT_TRUE(!row[a] && !row[b] && row[c] && row[d]) << trial << " " << f;
+    }
+    if (trial == 1) {
+      const std::vector<std::uint8_t> short_suspect(suspect.begin(), suspect.end() - m);
+      EXPECT_THROW(remove_outlier_markers(ranges, x, v, 240, options, 2, &short_suspect), Error);
+    }
+  }
+  // Off, nothing is suspect.
+  OutlierOptions off;
+  off.jump_m = 0;
+  std::vector<Eigen::Vector3d> x(static_cast<std::size_t>(240) * m, Eigen::Vector3d::Zero());
+  std::vector<std::uint8_t> valid(x.size(), 1);
+  const std::vector<std::uint8_t> none = jump_suspects(s.subject, x, valid, 240, 120.0, off);
+  EXPECT_EQ(std::count(none.begin(), none.end(), 1), 0);
+}
+
 TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
   // A marker of a rigid cluster of four turning in space; its interval was filled 8 cm off in the middle
   // (a reference that turned the segment the wrong way). The three others stayed rigid with it around

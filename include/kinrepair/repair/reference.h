@@ -48,15 +48,30 @@ struct MarkerDistanceRanges {
 
 // Run-time outlier removal: in each frame, while some valid marker pair has a distance outside its
 // range widened by margin_fraction of the range plus margin_m, the marker with the most violations
-// (largest total excess on ties) is marked invalid. `valid` (frame-major, one per layout marker, over
-// `observed` in layout order) is updated in place; returns the number of samples removed.
+// (largest total excess on ties) is marked invalid; a `suspect` sample (same layout as `valid`, may be
+// null) is dropped before any other among those with violations. `valid` (frame-major, one per layout
+// marker, over `observed` in layout order) is updated in place; returns the number of samples removed.
 struct OutlierOptions {
   double margin_fraction = 0.10;
   double margin_m = 0.03;
+  // Jump test (remove_take_outliers, our addition): distances alone cannot tell which half of a
+  // symmetric swap is wrong (LFHD and RFHD traded keep every distance the back head markers could
+  // check, so the pair is kept and the back markers dropped). A marker that moves more than jump_m
+  // between two frames relative to the markers on its own joint (the median of their displacements)
+  // jumped; jumps toggle it suspect and back (a swap starts and ends with one), for at most
+  // jump_max_s, and suspects go first when violations must be resolved. 0 = off.
+  double jump_m = 0.05;
+  double jump_max_s = 2.0;
 };
 int remove_outlier_markers(const MarkerDistanceRanges& ranges, const std::vector<Eigen::Vector3d>& observed,
                            std::vector<std::uint8_t>& valid, int num_frames, const OutlierOptions& options = {},
-                           int num_threads = 0);
+                           int num_threads = 0, const std::vector<std::uint8_t>* suspect = nullptr);
+
+// The jump test's suspects (OutlierOptions::jump_m): frame-major, one per layout marker, over
+// `observed` / `valid` in layout order; rate in Hz (0: jump_max_s counts 120 frames per second).
+std::vector<std::uint8_t> jump_suspects(const Subject& subject, const std::vector<Eigen::Vector3d>& observed,
+                                        const std::vector<std::uint8_t>& valid, int num_frames, double rate,
+                                        const OutlierOptions& options);
 
 // Both references' first step: the take's markers in layout order with Holden 2018's run-time outlier
 // removal applied, the distance ranges taken from `ordinary` (the take's ordinary solve; solved here
