@@ -111,20 +111,23 @@ std::vector<std::uint8_t> jump_suspects(const Subject& subject, const std::vecto
   std::vector<double> dx[3];
   for (int k = 0; k < m; ++k) {
     bool on = false;
-    int since = 0;
-    for (int f = 0; f < n; ++f) {
+    int since = 0, seen = 0;  // seen: valid frames in a row before f
+    for (int f = 0; f < n; ++f, ++seen) {
       if (!valid[at(f, k)]) {
         on = false;
+        seen = -1;
         continue;
       }
-      if (f > 0 && valid[at(f - 1, k)]) {
+      // A jump right after a gap may leave a sample that was itself off (a spike as the marker came
+      // back): it turns the marker suspect only after two sound frames.
+      if (f > 0 && valid[at(f - 1, k)] && (on || seen >= 2)) {
         for (auto& d : dx) d.clear();
         for (int q = 0; q < m; ++q) {
           if (q == k || joint[k] < 0 || joint[q] != joint[k] || !valid[at(f, q)] || !valid[at(f - 1, q)]) continue;
           const Eigen::Vector3d d = observed[at(f, q)] - observed[at(f - 1, q)];
           for (int c = 0; c < 3; ++c) dx[c].push_back(d(c));
         }
-        if (dx[0].size() >= 2) {
+        if (dx[0].size() >= 3) {
           Eigen::Vector3d median;
           for (int c = 0; c < 3; ++c) {
             auto mid = dx[c].begin() + static_cast<std::ptrdiff_t>(dx[c].size() / 2);

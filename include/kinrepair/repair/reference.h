@@ -57,9 +57,10 @@ struct OutlierOptions {
   // Jump test (remove_take_outliers, our addition): distances alone cannot tell which half of a
   // symmetric swap is wrong (LFHD and RFHD traded keep every distance the back head markers could
   // check, so the pair is kept and the back markers dropped). A marker that moves more than jump_m
-  // between two frames relative to the markers on its own joint (the median of their displacements)
-  // jumped; jumps toggle it suspect and back (a swap starts and ends with one), for at most
-  // jump_max_s, and suspects go first when violations must be resolved. 0 = off.
+  // between two frames relative to the markers on its heaviest joint (the median of the displacements
+  // of at least three of them) jumped; jumps toggle it suspect and back (a swap starts and ends with
+  // one), for at most jump_max_s; a gap ends it and a jump within two frames after a gap does not start
+  // it. Suspects go first when violations must be resolved. 0 = off.
   double jump_m = 0.05;
   double jump_max_s = 2.0;
 };
