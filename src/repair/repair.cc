@@ -780,7 +780,28 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"merge_gap_frames", f.merge_gap_frames},
                    {"search_window", f.search_window},
                    {"max_velocity_offset_m_per_s", f.max_velocity_offset_m_per_s},
+                   {"interpolate_frames", f.interpolate_frames},
+                   {"donor_check_m", f.donor_check_m},
+                   {"donor_rigidity_m", f.donor_rigidity_m},
+                   {"donor_window_frames", f.donor_window_frames},
+                   {"donor_check_max_s", f.donor_check_max_s},
+                   {"limb_check_factor", f.limb_check_factor},
+                   {"refine_passes", options.refine_passes},
                    {"reference", result.reference_name}};
+  // The robust solve's settings, when it was the reference.
+  if (result.reference_name == "robust-solve") {
+    const RobustSolveOptions& r = options.robust;
+    j["settings"]["robust"] = {{"outlier_margin_fraction", r.outliers.margin_fraction},
+                               {"outlier_margin_m", r.outliers.margin_m},
+                               {"jump_m", r.outliers.jump_m},
+                               {"jump_max_s", r.outliers.jump_max_s},
+                               {"loss_scale_m", r.solve.loss_scale},
+                               {"smoothness_weight", r.solve.smoothness_weight},
+                               {"prior_weight", r.prior_weight},
+                               {"prior_max_markers", r.prior_max_markers},
+                               {"interpolate_unobserved", r.interpolate_unobserved},
+                               {"smoothing_window", r.smoothing_window}};
+  }
   return j;
 }
 

@@ -4,6 +4,8 @@
 
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/io/c3d.h"
+#include "kinrepair/repair/reference.h"
+#include "kinrepair/repair/repair.h"
 #include "test_support.h"
 
 namespace kinrepair {
@@ -99,7 +101,18 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     const auto r = run_cli("repair " + quoted(dir / "walk.c3d") + " --template cmu41 -o " + quoted(dir / "out.c3d") +
                            " --json " + quoted(dir / "out.json") + " --threads 2" + extra);
     EXPECT_EQ(r.exit_code, 0) << r.err;
-    return nlohmann::json::parse(read_file(dir / "out.json"))["settings"]["reference"].get<std::string>();
+    const nlohmann::json settings = nlohmann::json::parse(read_file(dir / "out.json"))["settings"];
+    // The robust solve's own settings are listed only when it was the reference (the library defaults).
+    const std::string name = settings["reference"].get<std::string>();
+    EXPECT_EQ(settings.contains("robust"), name == "robust-solve") << settings.dump();
+    if (settings.contains("robust")) {
+      const RobustSolveOptions defaults;
+      EXPECT_EQ(settings["robust"]["prior_weight"].get<double>(), defaults.prior_weight);
+      EXPECT_EQ(settings["robust"]["jump_m"].get<double>(), defaults.outliers.jump_m);
+      EXPECT_EQ(settings["robust"]["loss_scale_m"].get<double>(), defaults.solve.loss_scale);
+    }
+    EXPECT_EQ(settings["donor_check_m"].get<double>(), IntervalFillOptions{}.donor_check_m);
+    return name;
   };
   EXPECT_EQ(reference_of(""), "robust-solve");
   EXPECT_EQ(reference_of(" --reference robust-solve"), "robust-solve");
