@@ -1,5 +1,6 @@
 // --quiet, --verbose and the progress display of the CLI (not on a terminal here: plain lines, and
 // none for runs shorter than the first line's 10 s), and every command's --help.
+#include <chrono>
 #include <regex>
 #include <set>
 #include <sstream>
@@ -75,11 +76,26 @@ TEST(CliOutput, ShortRunsOffATerminalShowNoProgress) {
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_EQ(r.err, "wrote " + (in.dir / "a.bvh").string() + "\n");
   EXPECT_EQ(count_lines(r.out), 1) << r.out;
+  const auto start = std::chrono::steady_clock::now();
   r = run_cli("repair " + quoted(in.broken) + " " + quoted(in.broken2) + " --subject " + quoted(in.subject) +
               " --out-dir " + quoted(in.dir / "many") + " --threads 2");
+  const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  EXPECT_EQ(r.err, "");
   EXPECT_EQ(count_lines(r.out), 2) << r.out;
+  if (seconds < 9.5) {
+    EXPECT_EQ(r.err, "") << "took " << seconds << " s";
+  } else {
+    // Under the sanitizers on a loaded machine the two takes can pass the first line's 10 s: then
+    // stderr holds progress lines and one closing line (or, near 10 s, nothing), nothing else.
+    const std::regex progress_line(R"(repair: [0-2]/2 takes \([0-9]+%\)(, [0-9.]+/s)?(, .+ left)?|repair: 2 takes in .+ \([0-9.]+/s\))");
+    std::istringstream lines(r.err);
+    int closing = 0;
+    for (std::string line; std::getline(lines, line);) {
+      EXPECT_TRUE(std::regex_match(line, progress_line)) << line;
+      closing += line.find(" takes in ") != std::string::npos;
+    }
+    EXPECT_EQ(closing, r.err.empty() ? 0 : 1) << r.err;
+  }
 }
 
 TEST(CliOutput, VerboseShowsStageTimings) {
