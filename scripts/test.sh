@@ -22,7 +22,11 @@ ctest --test-dir build --output-on-failure -j"$jobs"
 ((quick)) && exit 0
 
 echo "== 2/3 sanitizer build (ASan + UBSan) and tests"
+# -O1 and line tables only (not full debug info): the sanitizers' reports keep file:line stacks,
+# and the build, the longest step of CI, is about a fifth shorter than at RelWithDebInfo's -O2 -g.
 CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+  -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
+  -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
   -DKINREPAIR_SANITIZE=ON -DKINREPAIR_BUILD_FUZZERS=ON -DKINREPAIR_BUILD_BENCH=OFF \
   -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
 cmake --build build-asan -j"$jobs"

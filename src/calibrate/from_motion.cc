@@ -23,6 +23,14 @@ using Eigen::Vector3d;
 using Vec7 = Eigen::Matrix<double, 7, 1>;
 using Mat7 = Eigen::Matrix<double, 7, 7>;
 
+// Every rank-deficient solve here goes through one dynamic-size decomposition: each fixed-size
+// instantiation of CompleteOrthogonalDecomposition costs tens of seconds of compile time, and at
+// 6 or 7 unknowns the dynamic one is just as fast in practice.
+Eigen::MatrixXd pseudo_inverse(const Eigen::MatrixXd& h) { return h.completeOrthogonalDecomposition().pseudoInverse(); }
+Eigen::VectorXd min_norm_solve(const Eigen::MatrixXd& h, const Eigen::VectorXd& g) {
+  return h.completeOrthogonalDecomposition().solve(g);
+}
+
 // Markers far worse than this weigh less in the lab-transform fit (see the header).
 constexpr double kWeightScale = 0.03;
 constexpr int kMaxSelections = 5;
@@ -135,11 +143,11 @@ double blend_fit(const Problem& p, const std::vector<Vector3d>& x, const std::ve
   if (!fixed) {
     const double h66 = h(6, 6);
     const Eigen::Matrix<double, 6, 1> c = h.block<6, 1>(0, 6);
-    const double schur = h66 - c.dot(h.topLeftCorner<6, 6>().completeOrthogonalDecomposition().solve(c));
+    const double schur = h66 - c.dot(min_norm_solve(h.topLeftCorner<6, 6>(), c));
     if (!(schur > 1e-9 * h66)) return blend_fit(p, x, s, j1, j2, true, wmin, out);
   }
   // Hinges leave one direction of (a, b) undetermined: the minimum-norm solution.
-  Vec7 theta = h.completeOrthogonalDecomposition().solve(g);
+  Vec7 theta = min_norm_solve(h, g);
   const double w1 = fixed ? 0.5 : theta[6];
   if (!(w1 >= wmin && w1 <= 1.0 - wmin)) return std::numeric_limits<double>::infinity();
   out->j1 = j1;
@@ -378,7 +386,7 @@ void linear_step(const Problem& p, std::vector<Fit>& fits, const std::vector<dou
       inv[m] = hi;
     } else {
       accumulate<7>(p, p.samples[m], fits[m], r, weights[m], blends[m], hg, b);
-      const Eigen::Matrix<double, 7, 7> hi = blends[m].hmm.completeOrthogonalDecomposition().pseudoInverse();
+      const Mat7 hi = pseudo_inverse(blends[m].hmm);
       schur -= blends[m].hmg.transpose() * hi * blends[m].hmg;
       rhs -= blends[m].hmg.transpose() * hi * blends[m].bm;
       inv[m] = hi;
@@ -508,7 +516,7 @@ void lm_apply(const LmSystem& sys, double lambda, const std::vector<Fit>& fits, 
     Eigen::MatrixXd h = sys.hmm[m];
     h.diagonal() *= 1.0 + lambda;
     // Pseudo-inverse: a fixed weight or a hinge leaves a block singular.
-    inv[m] = h.completeOrthogonalDecomposition().pseudoInverse();
+    inv[m] = pseudo_inverse(h);
     schur -= sys.hmg[m].transpose() * inv[m] * sys.hmg[m];
     rhs += sys.hmg[m].transpose() * inv[m] * sys.bm[m];
   }
