@@ -24,6 +24,17 @@ SolveOptions scoring_solve_options(const EvalOptions& options) {
   return s;
 }
 
+// The scoring solves started from the clean poses: a frame may start far from its optimum (a repair
+// that turned the whole body), so it gets a cold start's iterations and tight tolerances (the root and
+// the spine trade a turn along a shallow valley, where the default tolerances stop early).
+SolveOptions started_scoring_solve_options(const EvalOptions& options) {
+  SolveOptions s = scoring_solve_options(options);
+  s.max_iterations = std::max(s.max_iterations, s.cold_max_iterations);
+  s.step_tolerance = std::min(s.step_tolerance, 1e-8);
+  s.cost_tolerance = std::min(s.cost_tolerance, 1e-10);
+  return s;
+}
+
 // acos((tr(A^T B) - 1) / 2) computed as 2 asin(|A - B|_F / (2 sqrt 2)), which is the same angle for
 // rotations and exact near 0 (acos loses half the digits there).
 double geodesic_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
@@ -42,9 +53,16 @@ CleanReference make_clean_reference(const MarkerTake& clean, const Subject* subj
   ref.clean = &clean;
   ref.subject = subject;
   if (subject == nullptr) return ref;
-  const SolveResult solve = solve_take(*subject, clean, scoring_solve_options(options));
+  // The scoring solves start each frame from the clean solve's pose: what the markers leave open (a
+  // toe's or a hand's twist) then stays where the clean solve put it, and only what a repair's markers
+  // pull away counts. Started cold, such a degree of freedom wanders along the warm-start chain and
+  // adds tenths of a degree of noise between otherwise equal repairs. The clean solve itself goes
+  // through the same step, so that the clean markers score exactly 0.
+  const SolveResult cold = solve_take(*subject, clean, scoring_solve_options(options));
+  const SolveResult solve = solve_take(*subject, clean, started_scoring_solve_options(options), &cold.motion);
   ref.globals = forward_kinematics(subject->skeleton, solve.motion);
-  ref.seconds = solve.summary.seconds;
+  ref.motion = solve.motion;
+  ref.seconds = cold.summary.seconds + solve.summary.seconds;
   for (int j = 0; j < subject->skeleton.num_joints(); ++j) {
     const Joint& joint = subject->skeleton.joint(j);
     if (std::any_of(joint.channels.begin(), joint.channels.end(), is_rotation)) ref.rotation_joints.push_back(j);
@@ -134,7 +152,7 @@ void score_repair(const CleanReference& reference, const Corruption& corruption,
   // Rotations: the solve of the scored markers against the clean solve, per frame summed over joints.
   if (reference.subject != nullptr) {
     const Subject& subject = *reference.subject;
-    const SolveResult solve = solve_take(subject, scored, scoring_solve_options(options));
+    const SolveResult solve = solve_take(subject, scored, started_scoring_solve_options(options), &reference.motion);
     const int joints = subject.skeleton.num_joints();
     std::vector<RigidTransform> globals(joints);
     const long per_frame = static_cast<long>(reference.rotation_joints.size());

@@ -322,7 +322,7 @@ void smooth_motion(Motion& motion, const std::vector<std::uint8_t>& is_angle, in
 }
 
 long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_t>& used, int max_markers,
-                           Motion& motion) {
+                           Motion& motion, int trunk_min_markers) {
   const Skeleton& skeleton = subject.skeleton;
   const int n = motion.num_frames;
   const int j = skeleton.num_joints();
@@ -340,13 +340,17 @@ long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_
     for (int i = 0; i < j; ++i)
       if (on[i]) below[i].push_back(k);
   }
-  long count = 0;
-  std::vector<std::uint8_t> full(static_cast<std::size_t>(n));
-  for (int i = 1; i < j; ++i) {
-    const Joint& joint = skeleton.joint(i);
-    const auto& ks = below[i];
-    if (ks.empty() || static_cast<int>(ks.size()) > max_markers || joint.num_channels() == 0) continue;
-    // Markers never used at all in the take do not count against a frame.
+  // Markers riding mostly on each joint (attachment of largest weight).
+  std::vector<std::vector<int>> own(static_cast<std::size_t>(j));
+  for (int k = 0; k < m; ++k) {
+    const auto& att = subject.layout.markers[static_cast<std::size_t>(k)].attachments;
+    own[static_cast<std::size_t>(std::max_element(att.begin(), att.end(), [](const auto& a, const auto& b) {
+                                   return a.weight < b.weight;
+                                 })->joint)]
+        .push_back(k);
+  }
+  // Markers never used at all in the take do not count against a frame.
+  auto present_of = [&](const std::vector<int>& ks) {
     std::vector<int> present;
     for (int k : ks) {
       for (int f = 0; f < n; ++f)
@@ -355,11 +359,26 @@ long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_
           break;
         }
     }
+    return present;
+  };
+  long count = 0;
+  std::vector<std::uint8_t> full(static_cast<std::size_t>(n));
+  for (int i = 0; i < j; ++i) {
+    const Joint& joint = skeleton.joint(i);
+    const auto& ks = below[i];
+    if (ks.empty() || joint.num_channels() == 0) continue;
+    const bool limb = i > 0 && static_cast<int>(ks.size()) <= max_markers;
+    if (!limb && trunk_min_markers <= 0) continue;
+    // A limb joint needs all of its markers and those below it; a trunk joint (the root, the spine)
+    // trunk_min_markers of its own, enough to fix it whatever the rest of the body does.
+    const std::vector<int> present = present_of(limb ? ks : own[static_cast<std::size_t>(i)]);
     if (present.empty()) continue;
+    const int need = limb ? static_cast<int>(present.size())
+                          : std::min(trunk_min_markers, static_cast<int>(present.size()));
     for (int f = 0; f < n; ++f) {
-      bool all = true;
-      for (int k : present) all = all && used[static_cast<std::size_t>(f) * m + k];
-      full[f] = all;
+      int seen = 0;
+      for (int k : present) seen += used[static_cast<std::size_t>(f) * m + k] != 0;
+      full[f] = seen >= need;
     }
     for (int f = 0; f < n;) {
       if (full[f]) {
@@ -371,11 +390,12 @@ long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_
       const int b0 = f - 1, b1 = e + 1;
       if (b0 >= 0 || b1 < n) {
         for (int ci = 0; ci < joint.num_channels(); ++ci) {
-          if (is_translation(joint.channels[ci])) continue;
+          const bool translation = is_translation(joint.channels[ci]);
+          if (translation && joint.parent >= 0) continue;
           const int c = joint.first_channel + ci;
           const double v0 = motion.at(b0 >= 0 ? b0 : b1, c);
           double v1 = motion.at(b1 < n ? b1 : b0, c);
-          v1 -= 2.0 * std::numbers::pi * std::round((v1 - v0) / (2.0 * std::numbers::pi));
+          if (!translation) v1 -= 2.0 * std::numbers::pi * std::round((v1 - v0) / (2.0 * std::numbers::pi));
           for (int g = f; g <= e; ++g) {
             const double u = (b0 >= 0 && b1 < n) ? static_cast<double>(g - b0) / (b1 - b0) : 0.0;
             motion.at(g, c) = (1 - u) * v0 + u * v1;
@@ -519,7 +539,8 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
   SolveResult robust = solve_take(subject, cleaned, so);
   if (options_.prior_weight > 0.0) {
     Motion prior = robust.motion;
-    if (partly_observed_prior(subject, cleaned.valid_mask(), options_.prior_max_markers, prior) > 0) {
+    if (partly_observed_prior(subject, cleaned.valid_mask(), options_.prior_max_markers, prior,
+                              options_.prior_trunk_min_markers) > 0) {
       // Only the frames whose prior differs are solved again: each frame is solved on its own from its
       // prior pose, so they go into a take of their own and back.
       const int nc = prior.num_channels;

@@ -355,9 +355,13 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
     if (never_hidden[q] && take_column[q] >= 0 && take_column[q] != c) fo.donors.push_back(take_column[q]);
   if (fo.donors.empty()) return false;
 
-  double err_bridge = 0, err_fill[2] = {0, 0};
-  int count = 0, fill_count[2] = {0, 0};
-  const FillMethod methods[2] = {FillMethod::kPattern, FillMethod::kRigid};
+  // Candidates: the donor fills from the markers in view, and the marker's own spline through the
+  // interval (with the whole chain above a limb out of view, e.g. a lower body hidden for half a second,
+  // the bridge hangs the limb from a guessed pelvis; the marker's own smooth path is often closer).
+  constexpr int kCandidates = 3;
+  const FillMethod methods[kCandidates] = {FillMethod::kPattern, FillMethod::kRigid, FillMethod::kSpline};
+  double err_bridge = 0, err_fill[kCandidates] = {0, 0, 0};
+  int count = 0, fill_count[kCandidates] = {0, 0, 0};
   std::vector<Eigen::Vector3d> skinned(static_cast<std::size_t>(m));
   for (int side = 0; side < 2; ++side) {
     const int a = side == 0 ? iv.first - 1 - length : iv.last + 2;
@@ -392,7 +396,7 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
       err_bridge += (est - unmarked.position(f, c)).norm();
     }
     count += length;
-    for (int t = 0; t < 2; ++t) {
+    for (int t = 0; t < kCandidates; ++t) {
       const SpanFill trial = fill_span(unmarked, c, a, b, methods[t], fo);
       if (!trial.filled) continue;
       for (int f = a; f <= b; ++f) err_fill[t] += (trial.positions[f - a] - unmarked.position(f, c)).norm();
@@ -403,7 +407,7 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
   err_bridge /= count;
   int best = -1;
   double best_error = options.limb_check_factor * err_bridge;
-  for (int t = 0; t < 2; ++t) {
+  for (int t = 0; t < kCandidates; ++t) {
     if (fill_count[t] != count) continue;  // validated on fewer spans than the bridge: not comparable
     const double e = err_fill[t] / fill_count[t];
     if (e < best_error) best_error = e, best = t;

@@ -561,6 +561,84 @@ TEST(RepairReference, PartlyObservedLimbJointsGetInterpolatedPriorChannels) {
   EXPECT_THROW(partly_observed_prior(s.subject, short_mask, max_markers, untouched), Error);
 }
 
+TEST(RepairReference, TrunkJointsWithTooFewOwnMarkersGetInterpolatedPriorChannels) {
+  // The root's own markers (three pelvis markers in cmu41) all gone in frames 100..139, all but two in
+  // 160..179. With trunk_min_markers 2 only the first run leaves the root with fewer than 2: there its
+  // rotation and translation channels are interpolated between frames 99 and 140; the second run keeps
+  // the solve's values.
+  SyntheticTake s = synthetic_take(240);
+  const Skeleton& sk = s.subject.skeleton;
+  const int m = s.subject.layout.num_markers();
+  std::vector<int> pelvis;
+  for (int k = 0; k < m; ++k) {
+    const auto& att = s.subject.layout.markers[k].attachments;
+    const auto heaviest = std::max_element(att.begin(), att.end(), [](const auto& a, const auto& b) { return a.weight < b.weight; });
+    if (heaviest->joint == 0) pelvis.push_back(k);
+  }
+  ASSERT_GE(pelvis.size(), 3u);
+  std::vector<std::uint8_t> used(static_cast<std::size_t>(240) * m, 1);
+  for (int f = 100; f < 140; ++f)
+    for (int k : pelvis) used[static_cast<std::size_t>(f) * m + k] = 0;
+  for (int f = 160; f < 180; ++f)
+    for (std::size_t i = 2; i < pelvis.size(); ++i) used[static_cast<std::size_t>(f) * m + pelvis[i]] = 0;
+  // Pelvis markers blended onto the thighs also make the legs partly observed (the limb rule, tested
+  // above): compare with the prior without the trunk rule, which differs by the root's channels alone.
+  Motion limbs_only = s.motion, prior = s.motion;
+  const long limb_changes = partly_observed_prior(s.subject, used, 8, limbs_only, 0);
+  const long changed = partly_observed_prior(s.subject, used, 8, prior, 2);
+  EXPECT_EQ(changed - limb_changes, 40);
+  const Joint& root = sk.joint(0);
+  ASSERT_EQ(root.num_channels(), 6);  // three translations, three rotations
+  for (int c = 0; c < sk.num_channels(); ++c) {
+    for (int f = 0; f < 240; ++f) {
+      double want = limbs_only.at(f, c);
+      if (c >= root.first_channel && c < root.first_channel + root.num_channels() && f >= 100 && f < 140) {
+        const double u = (f - 99) / 41.0;
+        want = (1 - u) * s.motion.at(99, c) + u * s.motion.at(140, c);
+      }
+      ASSERT_NEAR(prior.at(f, c), want, 1e-9) << "channel " << c << " frame " << f;
+    }
+  }
+  Motion none = s.motion;
+  EXPECT_EQ(partly_observed_prior(s.subject, used, 0, none, 0), 0);
+  EXPECT_EQ(none.values, s.motion.values);
+}
+
+TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {
+  // Pelvis and both legs out of view for half a second (frames 200..259): the reference hangs the legs
+  // from a root it can only guess. The limb check validates the bridge, the donor fills and each marker's
+  // own spline beside the gap and keeps the best; here that is the spline for some of the leg markers,
+  // and the legs come out at least as close as with the bridge alone.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  std::vector<int> hidden;
+  for (const char* label : {"LFWT", "RFWT", "LBWT", "RBWT", "LTHI", "LKNE", "LSHN", "LANK", "LHEE", "LTOE", "LMT5",
+                            "RTHI", "RKNE", "RSHN", "RANK", "RHEE", "RTOE", "RMT5"})
+    hidden.push_back(broken.find_marker(label));
+  for (int c : hidden) {
+    ASSERT_GE(c, 0);
+    for (int f = 200; f < 260; ++f) broken.set_valid(f, c, false);
+  }
+  RepairOptions on;
+  on.num_threads = 2;
+  on.final_solve = false;
+  RepairOptions off = on;
+  off.fill.limb_check_factor = 0;
+  auto error = [&](const RepairResult& r) {
+    double sum = 0;
+    for (int c : hidden)
+      for (int f = 200; f < 260; ++f) sum += (r.repaired.position(f, c) - s.clean.position(f, c)).norm();
+    return sum / (60.0 * hidden.size());
+  };
+  const RepairResult with_check = repair_take(s.subject, broken, on);
+  const RepairResult bridge_only = repair_take(s.subject, broken, off);
+  int splines = 0;
+  for (const auto& iv : with_check.intervals) splines += iv.fill == "spline";
+  EXPECT_GT(splines, 0);
+  EXPECT_LE(error(with_check), error(bridge_only) + 1e-4) << error(with_check) << " " << error(bridge_only);
+  EXPECT_LT(error(with_check), 0.03);
+}
+
 TEST(RepairOutliers, JumpTestPicksTheSwappedHalfOfASymmetricSwap) {
   // Two of the synthetic take's four head markers traded for frames 100..139 (the front pair, then the
   // back pair): every head distance the swap breaks pairs one traded marker with one that is not, so
@@ -674,9 +752,10 @@ TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
 TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {
   // Every left-leg marker gone for half a second. The exact subject's reference bridges the leg between
   // its two observed poses; the limb check compares that bridge with donor fills on the spans beside the
-  // gap. On this smooth motion both are about as good (a donor fill for some markers, within a few mm of
-  // the bridge), and the leg stays within 3 cm. With a factor that accepts any donor fill, exactly the
-  // leg's intervals get one (not the lone wrist gap, whose limb the reference saw).
+  // gap. On this smooth motion both are about as good (a donor fill or the marker's own spline for some
+  // markers, within a few mm of the bridge), and the leg stays within 3 cm. With a factor that accepts
+  // any other fill, exactly the leg's intervals get one (not the lone wrist gap, whose limb the
+  // reference saw).
   SyntheticTake s = synthetic_take(480);
   MarkerTake broken = s.clean;
   std::vector<int> leg;
@@ -716,7 +795,7 @@ TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {
   for (const auto& iv : any.intervals) {
     if (iv.fill == "kinematic-cubic") continue;
     EXPECT_NE(std::find(leg.begin(), leg.end(), iv.marker), leg.end()) << broken.labels[iv.marker];
-    EXPECT_TRUE(iv.fill == "pattern" || iv.fill == "rigid") << iv.fill;
+    EXPECT_TRUE(iv.fill == "pattern" || iv.fill == "rigid" || iv.fill == "spline") << iv.fill;
     ++replaced;
   }
   EXPECT_EQ(replaced, static_cast<int>(leg.size()));

@@ -10,8 +10,10 @@
 //             over every (frame, joint) pair of the frames that hold at least one corrupted sample and
 //             the joints that have rotation channels (the root included). Both solves are solve_take
 //             with default SolveOptions (plain least squares), layout markers absent from the take
-//             allowed; the clean take is solved once. Per bucket / kind: the frames that hold a
-//             corrupted sample of that bucket / kind.
+//             allowed, every frame started from the clean take's cold solve (degrees of freedom that
+//             the markers leave open stay put instead of wandering along the warm-start chain; the
+//             clean markers score exactly 0); the clean take is solved once. Per bucket / kind: the
+//             frames that hold a corrupted sample of that bucket / kind.
 //   unrepaired  share of the corrupted samples that the method left invalid. Those are scored (for
 //             dpos and as input to the solve) as the marker's nearest valid sample in time in the
 //             repaired take (the earlier one on ties); a marker valid nowhere takes, per frame, the
@@ -32,6 +34,7 @@
 #include "kinrepair/core/marker_take.h"
 #include "kinrepair/eval/corrupt.h"
 #include "kinrepair/eval/method.h"
+#include "kinrepair/skeleton/skeleton.h"
 #include "kinrepair/skeleton/transform.h"
 #include "kinrepair/solve/solver.h"
 #include "kinrepair/subject/subject.h"
@@ -75,6 +78,7 @@ struct CleanReference {
   const MarkerTake* clean = nullptr;
   const Subject* subject = nullptr;        // null: no rotation scores
   std::vector<RigidTransform> globals;     // frame-major, frames x joints, of the clean solve
+  Motion motion;                           // its channels: every scoring solve starts from them
   std::vector<int> rotation_joints;        // joints with rotation channels
   double seconds = 0.0;                    // time of the clean solve
 };

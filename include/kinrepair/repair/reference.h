@@ -129,6 +129,12 @@ struct RobustSolveOptions {
   // leave open follows the interpolation (partly_observed_prior). Measured in docs/repair.md.
   double prior_weight = 3e-4;
   int prior_max_markers = 8;
+  // The same prior for trunk joints (the root and the others with more markers below them): in frames
+  // where fewer than this many of the joint's own markers (attachment of largest weight) are used, its
+  // rotation channels (the root's translation too) are interpolated in the prior pose. With the pelvis
+  // markers gone the root and the spine above it trade places freely under the upper body's markers,
+  // and the legs hanging from a turned root swing far. 0: off. Measured in docs/repair.md.
+  int prior_trunk_min_markers = 2;
 };
 
 // The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved
@@ -157,10 +163,12 @@ class RobustSolveReference : public KinematicReference {
 // The prior pose of RobustSolveOptions::prior_weight: `motion` (the solve) with, for every joint with
 // at most max_markers layout markers on it and below it and every run of frames in which some of them
 // were not used (`used`: frame-major, per layout marker), that joint's rotation channels interpolated
-// linearly (angles unwrapped) between the run's borders, held at a clip end. Returns the number of
-// (frame, joint) values changed.
+// linearly (angles unwrapped) between the run's borders, held at a clip end; with trunk_min_markers > 0
+// also every other joint (the root included, with its translation channels) in the runs of frames where
+// fewer than trunk_min_markers of its own markers were used (see RobustSolveOptions). Returns the number
+// of (frame, joint) values changed.
 long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_t>& used, int max_markers,
-                           Motion& motion);
+                           Motion& motion, int trunk_min_markers = 0);
 
 long interpolate_unobserved_joints(const Subject& subject, const std::vector<std::uint8_t>& used,
                                    JointTrajectory& trajectory);

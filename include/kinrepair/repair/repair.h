@@ -84,10 +84,11 @@ struct IntervalFillOptions {
   int donor_window_frames = 60;
   double donor_check_max_s = 1.0;
   // Limb check: an interval (missing, up to donor_check_max_s) of a marker whose whole limb was out of view
-  // is one where the reference only bridged the limb between two observed poses. That bridge and the
-  // pattern and rigid fills from the markers in view are validated on equally long spans just before and
-  // after (the same markers hidden); a donor fill whose error there is below limb_check_factor times the
-  // bridge's replaces the kinematic fill. 0 = off. docs/repair.md.
+  // is one where the reference only bridged the limb between two observed poses. That bridge, the
+  // pattern and rigid fills from the markers in view and the marker's own spline are validated on equally
+  // long spans just before and after (the same markers hidden); a fill whose error there is below
+  // limb_check_factor times the bridge's replaces the kinematic fill (RepairInterval::fill "pattern",
+  // "rigid" or "spline"). 0 = off. docs/repair.md.
   double limb_check_factor = 1.0;
 };
 
