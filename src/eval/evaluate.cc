@@ -25,13 +25,11 @@ SolveOptions scoring_solve_options(const EvalOptions& options) {
 }
 
 // The scoring solves started from the clean poses: a frame may start far from its optimum (a repair
-// that turned the whole body), so it gets a cold start's iterations and tight tolerances (the root and
-// the spine trade a turn along a shallow valley, where the default tolerances stop early).
+// that turned the whole body), so it may take a cold start's iterations; near ones stop at the
+// tolerances after a few.
 SolveOptions started_scoring_solve_options(const EvalOptions& options) {
   SolveOptions s = scoring_solve_options(options);
   s.max_iterations = std::max(s.max_iterations, s.cold_max_iterations);
-  s.step_tolerance = std::min(s.step_tolerance, 1e-8);
-  s.cost_tolerance = std::min(s.cost_tolerance, 1e-10);
   return s;
 }
 
