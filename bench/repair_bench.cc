@@ -60,7 +60,8 @@ const Fixture& fixture() {
 }
 
 // range(0): threads; range(1): 1 = the neural reference (the shipped cmu41 model), 0 = the robust solve;
-// range(2): 0 = the robust solve without its prior for partly observed limbs (what that costs).
+// range(2): 0 = the robust solve without its prior for partly observed limbs (what that costs), 1 = the
+// defaults, 2 = the prior for limbs only (without its trunk rule, prior_trunk_min_markers).
 void BM_RepairTake(benchmark::State& state) {
   const Fixture& fx = fixture();
   if (!fx.ok) {
@@ -70,6 +71,7 @@ void BM_RepairTake(benchmark::State& state) {
   RepairOptions options;
   options.num_threads = static_cast<int>(state.range(0));
   if (state.range(2) == 0) options.robust.prior_weight = 0.0;
+  if (state.range(2) == 2) options.robust.prior_trunk_min_markers = 0;
   std::unique_ptr<NeuralReference> neural;
   if (state.range(1) == 1) {
     if (!std::filesystem::exists(default_model_path("cmu41"))) {
@@ -108,6 +110,7 @@ BENCHMARK(BM_RepairTake)
     ->Args({2, 1, 1})
     ->Args({1, 0, 0})
     ->Args({2, 0, 0})
+    ->Args({2, 0, 2})
     ->ArgNames({"threads", "neural", "prior"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
