@@ -103,8 +103,8 @@ int run(int argc, char** argv) {
     o.robust.interpolate_unobserved = false;
   });
   add("no partly-observed prior", [](RepairOptions& o) { o.robust.prior_weight = 0; });
-  add("prior 1e-4", [](RepairOptions& o) { o.robust.prior_weight = 1e-4; });
-  add("prior 1e-3", [](RepairOptions& o) { o.robust.prior_weight = 1e-3; });
+  add("prior 3e-4", [](RepairOptions& o) { o.robust.prior_weight = 3e-4; });
+  add("prior 3e-3", [](RepairOptions& o) { o.robust.prior_weight = 3e-3; });
   add("no relabelling", [](RepairOptions& o) { o.detect.relabel_swaps = false; });
   add("interpolate < 15", [](RepairOptions& o) { o.fill.interpolate_frames = 15; });
   add("interpolate < 30", [](RepairOptions& o) { o.fill.interpolate_frames = 30; });

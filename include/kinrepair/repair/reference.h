@@ -127,7 +127,7 @@ struct RobustSolveOptions {
   // rotation channels of such joints are interpolated between the run's fully observed borders and with
   // a pull of prior_weight toward it (SolveOptions::smoothness_weight), so that what the markers in view
   // leave open follows the interpolation (partly_observed_prior). Measured in docs/repair.md.
-  double prior_weight = 3e-4;
+  double prior_weight = 1e-3;
   int prior_max_markers = 8;
   // The same prior for trunk joints (the root and the others with more markers below them): in frames
   // where fewer than this many of the joint's own markers (attachment of largest weight) are used, its
