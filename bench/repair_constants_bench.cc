@@ -16,27 +16,10 @@
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/solve/solver.h"
+#include "oracle_reference.h"
 
 namespace kinrepair {
 namespace {
-
-// The best reference the body model allows: the ordinary solve of the clean take, whatever is corrupted.
-// It rejects outliers as the robust reference does (detection marks them), so only the poses differ.
-class OracleReference : public KinematicReference {
- public:
-  explicit OracleReference(JointTrajectory clean) : clean_(std::move(clean)) {}
-  std::string name() const override { return "oracle"; }
-  JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                        const JointTrajectory* ordinary, int num_threads, std::vector<std::uint8_t>* rejected,
-                        Motion*) const override {
-    remove_take_outliers(subject, take, match, ordinary, RobustSolveOptions{}.outliers, num_threads, rejected,
-                         "oracle reference");
-    return clean_;
-  }
-
- private:
-  JointTrajectory clean_;
-};
 
 class Variant : public RepairMethod {
  public:
