@@ -803,6 +803,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                                {"smoothness_weight", r.solve.smoothness_weight},
                                {"prior_weight", r.prior_weight},
                                {"prior_max_markers", r.prior_max_markers},
+                               {"prior_trunk_min_markers", r.prior_trunk_min_markers},
                                {"interpolate_unobserved", r.interpolate_unobserved},
                                {"smoothing_window", r.smoothing_window}};
   }

@@ -108,6 +108,7 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     if (settings.contains("robust")) {
       const RobustSolveOptions defaults;
       EXPECT_EQ(settings["robust"]["prior_weight"].get<double>(), defaults.prior_weight);
+      EXPECT_EQ(settings["robust"]["prior_trunk_min_markers"].get<int>(), defaults.prior_trunk_min_markers);
       EXPECT_EQ(settings["robust"]["jump_m"].get<double>(), defaults.outliers.jump_m);
       EXPECT_EQ(settings["robust"]["loss_scale_m"].get<double>(), defaults.solve.loss_scale);
     }
