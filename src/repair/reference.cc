@@ -22,6 +22,17 @@
 namespace kinrepair {
 namespace {
 
+// Each layout marker's joint: its attachment of largest weight (the first on ties).
+std::vector<int> main_joints(const MarkerLayout& layout) {
+  std::vector<int> joint(static_cast<std::size_t>(layout.num_markers()), -1);
+  for (int k = 0; k < layout.num_markers(); ++k) {
+    double best = -1;
+    for (const auto& a : layout.markers[static_cast<std::size_t>(k)].attachments)
+      if (a.weight > best) best = a.weight, joint[k] = a.joint;
+  }
+  return joint;
+}
+
 int resolve_threads(int n) {
   return n > 0 ? n : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
 }
@@ -100,12 +111,7 @@ std::vector<std::uint8_t> jump_suspects(const Subject& subject, const std::vecto
   // Each marker's joint: its attachment of largest weight; the other markers on that joint are its group
   // (measured on the suite against single-joint markers only: better on HDM05, whose subject blends
   // many markers over two joints, about the same on 135_02; docs/repair.md).
-  std::vector<int> joint(static_cast<std::size_t>(m), -1);
-  for (int k = 0; k < m; ++k) {
-    double best = -1;
-    for (const auto& a : subject.layout.markers[static_cast<std::size_t>(k)].attachments)
-      if (a.weight > best) best = a.weight, joint[k] = a.joint;
-  }
+  const std::vector<int> joint = main_joints(subject.layout);
   const int max_frames = std::max(1, static_cast<int>(std::lround(options.jump_max_s * (rate > 0 ? rate : 120.0))));
   auto at = [m](int f, int k) { return static_cast<std::size_t>(f) * m + k; };
   std::vector<double> dx[3];
@@ -340,15 +346,11 @@ long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_
     for (int i = 0; i < j; ++i)
       if (on[i]) below[i].push_back(k);
   }
-  // Markers riding mostly on each joint (attachment of largest weight).
+  // Markers riding mostly on each joint.
   std::vector<std::vector<int>> own(static_cast<std::size_t>(j));
-  for (int k = 0; k < m; ++k) {
-    const auto& att = subject.layout.markers[static_cast<std::size_t>(k)].attachments;
-    own[static_cast<std::size_t>(std::max_element(att.begin(), att.end(), [](const auto& a, const auto& b) {
-                                   return a.weight < b.weight;
-                                 })->joint)]
-        .push_back(k);
-  }
+  const std::vector<int> main_joint = main_joints(subject.layout);
+  for (int k = 0; k < m; ++k)
+    if (main_joint[k] >= 0) own[static_cast<std::size_t>(main_joint[k])].push_back(k);
   // Markers never used at all in the take do not count against a frame.
   auto present_of = [&](const std::vector<int>& ks) {
     std::vector<int> present;
