@@ -4,8 +4,9 @@
 // frame, and by the gap's source (P parametric, T transplanted real pattern). Each group's mean error
 // for the default repair, the repair with the oracle reference (the clean take's solve) and the
 // marker's own spline fill, and its share of the default repair's error; with --joints the groups where
-// the joint and its parent were both hidden, split by joint and by how many markers the frame lacked.
-//   build/bench/gap_diagnosis CLEAN.c3d SUBJECT.json SEEDS [PROFILE [BUCKET [PATTERN_DATA_DIR]]] [--joints]
+// the joint and its parent were both hidden, split by joint and by how many markers the frame lacked;
+// with --fills each group split by the fill the repair used there (RepairInterval::fill).
+//   build/bench/gap_diagnosis CLEAN.c3d SUBJECT.json SEEDS [PROFILE [BUCKET [PATTERN_DATA_DIR]]] [--joints] [--fills]
 //   e.g. gap_diagnosis 135_02.c3d 135.json 2 default medium ../shared/data
 // Not a benchmark: a measuring tool, with figures in docs/repair.md.
 #include <algorithm>
@@ -34,9 +35,10 @@ struct Sums {
 
 int run(int argc, char** argv) {
   std::vector<std::string> args;
-  bool by_joint = false;
+  bool by_joint = false, by_fill = false;
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "--joints") by_joint = true;
+    else if (std::string(argv[i]) == "--fills") by_fill = true;
     else args.emplace_back(argv[i]);
   }
   if (args.size() < 3) {
@@ -74,7 +76,13 @@ int run(int argc, char** argv) {
     RepairOptions o;
     o.final_solve = false;
     o.num_threads = 2;
-    const MarkerTake repaired = repair_take(subject, c.take, o).repaired;
+    const RepairResult result = repair_take(subject, c.take, o);
+    const MarkerTake& repaired = result.repaired;
+    auto fill_at = [&](int column, int f) -> std::string {
+      for (const RepairInterval& r : result.intervals)
+        if (r.marker == column && r.first <= f && f <= r.last) return r.fill;
+      return "none";
+    };
     const MarkerTake with_oracle = repair_take(subject, c.take, o, &oracle).repaired;
     MarkerTake spline = c.take;
     fill_gaps(spline, FillMethod::kSpline);
@@ -104,6 +112,7 @@ int run(int argc, char** argv) {
         };
         add(all);
         add(groups[source + view]);
+        if (by_fill) add(groups["  " + source + view + ", fill " + fill_at(iv.marker, f)]);
         if (by_joint && seen == 0 && parent_seen == 0)
           add(groups["  " + source + subject.skeleton.joint(joint).name + ", " + std::to_string(missing / 5 * 5) + "+ markers missing"]);
       }

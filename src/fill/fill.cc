@@ -1,6 +1,7 @@
 // fill_gaps: which gaps a method is asked to fill, the dispatch to the method, the report.
 #include "kinrepair/fill/fill.h"
 
+#include <algorithm>
 #include <array>
 
 #include "fill/fill_internal.h"
@@ -157,6 +158,36 @@ SpanFill fill_span(const MarkerTake& take, int marker, int first, int last, Fill
   out.why_not = std::move(r.why_not);
   out.positions = std::move(r.positions);
   return out;
+}
+
+int validation_span_start(const MarkerTake& take, int marker, int first, int last, int side, int search_lengths) {
+  const int n = take.num_frames();
+  const int length = last - first + 1;
+  if (length <= 0 || marker < 0 || marker >= take.num_markers()) return -1;
+  for (int shift = 0; shift <= std::max(0, search_lengths) * length; ++shift) {
+    const int a = side == 0 ? first - 1 - length - shift : last + 2 + shift;
+    if (a < 1 || a + length - 1 > n - 2) return -1;
+    bool seen = true;
+    for (int f = a - 1; f <= a + length && seen; ++f) seen = take.valid(f, marker);
+    if (seen) return a;
+  }
+  return -1;
+}
+
+double fill_validation_error(const MarkerTake& take, int marker, int first, int last, FillMethod method,
+                             const FillOptions& options, int search_lengths) {
+  const int length = last - first + 1;
+  double sum = 0;
+  long count = 0;
+  for (int side = 0; side < 2; ++side) {
+    const int a = validation_span_start(take, marker, first, last, side, search_lengths);
+    if (a < 0) continue;
+    const SpanFill trial = fill_span(take, marker, a, a + length - 1, method, options);
+    if (!trial.filled) continue;
+    for (int f = a; f < a + length; ++f) sum += (trial.positions[f - a] - take.position(f, marker)).norm();
+    count += length;
+  }
+  return count > 0 ? sum / count : -1.0;
 }
 
 RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options) {

@@ -266,26 +266,9 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
     return true;
   };
   // Cross-validation of a donor fill: the same fill on spans as long as the interval just before and just
-  // after it, where the marker was seen, against what was seen (mean error; -1 when neither span is
-  // usable). The donors are seen there too, so this is the error the fill makes here.
-  auto validation_error = [&](FillMethod method) {
-    const int length = iv.last - iv.first + 1;
-    double sum = 0;
-    int count = 0;
-    for (int side = 0; side < 2; ++side) {
-      const int a = side == 0 ? iv.first - 1 - length : iv.last + 2;
-      const int b = a + length - 1;
-      if (a < 1 || b > n - 2) continue;
-      bool seen = true;
-      for (int f = a - 1; f <= b + 1 && seen; ++f) seen = unmarked.valid(f, c);
-      if (!seen) continue;
-      const SpanFill trial = fill_span(unmarked, c, a, b, method, fo);
-      if (!trial.filled) continue;
-      for (int f = a; f <= b; ++f) sum += (trial.positions[f - a] - unmarked.position(f, c)).norm();
-      count += length;
-    }
-    return count > 0 ? sum / count : -1.0;
-  };
+  // after it, where the marker was seen (the donors are seen there too, so this is the error the fill
+  // makes here).
+  auto validation_error = [&](FillMethod method) { return fill_validation_error(unmarked, c, iv.first, iv.last, method, fo); };
   // Three or more: the rigid body they form places the marker. A fill that strays from it by more than the
   // bar and by more than three times the rigid fill's own validated error followed the reference's error.
   if (donors.size() >= 3) {
@@ -313,8 +296,8 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 // Limb check (IntervalFillOptions::limb_check): an interval of a marker whose whole limb was out of view
 // (no marker of its joints or below them seen throughout) has a reference that only bridged the limb's
 // two observed poses (interpolate_unobserved_joints). That bridge and the pattern / rigid fills from the
-// markers still in view are tried on equally long spans just before and after, where the marker was
-// seen, with the same markers hidden; the donor fill replaces the kinematic one when it validates
+// markers still in view are tried on equally long spans before and after (the nearest where the marker
+// was seen, up to limb_check_search lengths out), with the same markers hidden; the donor fill replaces the kinematic one when it validates
 // clearly better there. Returns true when it did.
 bool check_unobserved_limb(const Subject& subject, const JointTrajectory& reference, const MarkerTake& unmarked,
                            const std::vector<int>& take_column, int k, RepairInterval& iv,
@@ -364,12 +347,9 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
   int count = 0, fill_count[kCandidates] = {0, 0, 0};
   std::vector<Eigen::Vector3d> skinned(static_cast<std::size_t>(m));
   for (int side = 0; side < 2; ++side) {
-    const int a = side == 0 ? iv.first - 1 - length : iv.last + 2;
+    const int a = validation_span_start(unmarked, c, iv.first, iv.last, side, options.limb_check_search);
+    if (a < 0) continue;
     const int b = a + length - 1;
-    if (a < 1 || b > n - 2) continue;
-    bool seen_k = true;
-    for (int f = a - 1; f <= b + 1 && seen_k; ++f) seen_k = unmarked.valid(f, c);
-    if (!seen_k) continue;
     // The bridge on [a, b]: the reference's poses from a - 1 to b + 1 with the hidden markers unused inside.
     JointTrajectory window;
     window.num_frames = length + 2;
@@ -426,8 +406,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   subject.validate();
   options.ordinary_solve.validate();
   if (options.fill.padding_frames < 0 || options.fill.merge_gap_frames < 0 || options.fill.search_window < 0 ||
-      !(options.fill.max_velocity_offset_m_per_s >= 0)) {
-    throw Error("repair: padding, merge gap, search window and velocity clamp must be >= 0");
+      options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0)) {
+    throw Error("repair: padding, merge gap, search window, limb check search and velocity clamp must be >= 0");
   }
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
@@ -790,6 +770,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"donor_window_frames", f.donor_window_frames},
                    {"donor_check_max_s", f.donor_check_max_s},
                    {"limb_check_factor", f.limb_check_factor},
+                   {"limb_check_search", f.limb_check_search},
                    {"refine_passes", options.refine_passes},
                    {"reference", result.reference_name}};
   // The robust solve's settings, when it was the reference.

@@ -498,6 +498,29 @@ TEST(Fill, ValidSamplesStayAsTheyAreAndTheResultIsDeterministic) {
   }
 }
 
+TEST(Fill, ValidationSpansAreTheNearestSeenSpansBesideTheInterval) {
+  // One marker on x = c f^2; the interval [100, 109] (10 frames).
+  const double c = 1e-3;
+  MarkerTake t = make_take(200, 1, [c](int f, int) { return Eigen::Vector3d(c * f * f, 0, 0); });
+  EXPECT_EQ(validation_span_start(t, 0, 100, 109, 0), 89);   // [89, 98], seen on 88..99
+  EXPECT_EQ(validation_span_start(t, 0, 100, 109, 1), 111);  // [111, 120], seen on 110..121
+  // Another gap at frame 95 cuts the span before: none next to it, the nearest one 5 frames out.
+  remove(t, 0, 95, 95);
+  EXPECT_EQ(validation_span_start(t, 0, 100, 109, 0), -1);
+  EXPECT_EQ(validation_span_start(t, 0, 100, 109, 0, 1), 84);  // [84, 93], seen on 83..94
+  EXPECT_EQ(validation_span_start(t, 0, 100, 109, 1, 1), 111);
+  // No room beside the clip's ends.
+  EXPECT_EQ(validation_span_start(t, 0, 185, 194, 1, 3), -1);
+  EXPECT_EQ(validation_span_start(t, 0, 5, 14, 0, 3), -1);
+  // Linear interpolation over a span of 10 frames of c f^2 misses by c i (11 - i) at its i-th frame,
+  // 22 c on average, whichever span it is tried on.
+  EXPECT_NEAR(fill_validation_error(t, 0, 100, 109, FillMethod::kLinear, {}, 1), 22 * c, 1e-12);
+  EXPECT_NEAR(fill_validation_error(t, 0, 100, 109, FillMethod::kSpline, {}, 1), 0, 1e-9);  // a cubic has it exactly
+  EXPECT_NEAR(fill_validation_error(t, 0, 100, 109, FillMethod::kLinear), 22 * c, 1e-12);  // the span after alone
+  remove(t, 0, 115, 115);
+  EXPECT_EQ(fill_validation_error(t, 0, 100, 109, FillMethod::kLinear), -1.0);
+}
+
 TEST(Fill, BadOptionsAreRejected) {
   MarkerTake t = make_take(50, 3, rigid_cluster());
   FillOptions o;

@@ -101,6 +101,20 @@ struct SpanFill {
 SpanFill fill_span(const MarkerTake& take, int marker, int first, int last, FillMethod method,
                    const FillOptions& options = {});
 
+// Cross-validation of a fill on the marker's own seen samples. A span as long as [first, last] just
+// before it (side 0) or just after it (side 1), where `marker` is valid on every frame of the span and on
+// the frame either side of it: the start frame of the nearest such span whose start lies at most
+// search_lengths x (last - first + 1) frames further out than the adjacent one, or -1 when there is none.
+// The repair looks further out because real occlusions come in bursts, so the adjacent span is often cut
+// by another gap of the same marker.
+int validation_span_start(const MarkerTake& take, int marker, int first, int last, int side, int search_lengths = 0);
+
+// Mean error (metres) of fill_span(method) on those spans of both sides against the marker's seen
+// positions there: the error the fill would make on [first, last]. -1 when no span qualifies or the
+// method fills none.
+double fill_validation_error(const MarkerTake& take, int marker, int first, int last, FillMethod method,
+                             const FillOptions& options = {}, int search_lengths = 0);
+
 // RepairMethod adapter for the evaluation harness: name() == fill_method_name(method); repair()
 // copies the take, fills it with `options` and returns it (the context is not used).
 RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options = {});

@@ -90,6 +90,10 @@ struct IntervalFillOptions {
   // limb_check_factor times the bridge's replaces the kinematic fill (RepairInterval::fill "pattern",
   // "rigid" or "spline"). 0 = off. docs/repair.md.
   double limb_check_factor = 1.0;
+  // The limb check's spans may start up to this many interval lengths further out than the adjacent
+  // ones when the marker has another gap there (validation_span_start); on the suite 0 -> 2 took 135_02's
+  // medium gaps from 3.26 to 3.02 cm (docs/repair.md).
+  int limb_check_search = 2;
 };
 
 struct RepairOptions {
