@@ -16,6 +16,7 @@
 #include <fmt/format.h>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/fill/fill.h"
 #include "kinrepair/skeleton/forward_kinematics.h"
 #include "kinrepair/subject/skinning.h"
 
@@ -31,6 +32,53 @@ std::vector<int> main_joints(const MarkerLayout& layout) {
       if (a.weight > best) best = a.weight, joint[k] = a.joint;
   }
   return joint;
+}
+
+// RobustSolveOptions::root_spline_max_s: where the root has fewer than min_own of its own markers of
+// `cleaned` (layout order) in view, its own missing markers at their validated splines, written into
+// `part` (row i is frame frames[i] of `cleaned`). Returns the number of samples put back.
+long spline_hidden_root_markers(const Subject& subject, const MarkerTake& cleaned, const std::vector<int>& frames,
+                                int min_own, double max_s, double max_error_m, MarkerTake& part) {
+  const int n = cleaned.num_frames();
+  const std::vector<int> joint = main_joints(subject.layout);
+  std::vector<int> own;
+  for (int k = 0; k < subject.layout.num_markers(); ++k)
+    if (joint[k] == 0) own.push_back(k);
+  if (own.empty()) return 0;
+  const int max_frames = std::max(1, static_cast<int>(max_s * (cleaned.rate > 0 ? cleaned.rate : 120.0)));
+  // Each gap of those markers that is short enough, at its spline when the spline validates (on the
+  // nearest seen spans up to two gap lengths out, as the repair's limb check does).
+  constexpr int kSearchLengths = 2;
+  MarkerTake splined = cleaned;
+  for (int k : own) {
+    for (int f = 0; f < n;) {
+      if (cleaned.valid(f, k)) {
+        ++f;
+        continue;
+      }
+      int e = f;
+      while (e + 1 < n && !cleaned.valid(e + 1, k)) ++e;
+      if (e - f + 1 <= max_frames) {
+        const double error = fill_validation_error(cleaned, k, f, e, FillMethod::kSpline, {}, kSearchLengths);
+        const SpanFill fill = error >= 0 && error <= max_error_m ? fill_span(cleaned, k, f, e, FillMethod::kSpline) : SpanFill{};
+        for (int g = f; fill.filled && g <= e; ++g) splined.set(g, k, fill.positions[g - f]);
+      }
+      f = e + 1;
+    }
+  }
+  long count = 0;
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    const int f = frames[i];
+    int seen = 0;
+    for (int k : own) seen += cleaned.valid(f, k);
+    if (seen >= min_own) continue;
+    for (int k : own)
+      if (!cleaned.valid(f, k) && splined.valid(f, k)) {
+        part.set(static_cast<int>(i), k, splined.position(f, k));
+        ++count;
+      }
+  }
+  return count;
 }
 
 int resolve_threads(int n) {
@@ -560,6 +608,9 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
           if (cleaned.valid(f, k)) part.set(i, k, cleaned.position(f, k));
         std::copy(prior.frame(f), prior.frame(f) + nc, start.frame(i));
       }
+      if (options_.root_spline_max_s > 0 && options_.prior_trunk_min_markers > 0)
+        spline_hidden_root_markers(subject, cleaned, frames, options_.prior_trunk_min_markers, options_.root_spline_max_s,
+                                   options_.root_spline_max_error_m, part);
       SolveOptions po = so;
       po.smoothness_weight = options_.prior_weight;
       const SolveResult again = solve_take(subject, part, po, &start);

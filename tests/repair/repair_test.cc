@@ -604,6 +604,38 @@ TEST(RepairReference, TrunkJointsWithTooFewOwnMarkersGetInterpolatedPriorChannel
   EXPECT_EQ(none.values, s.motion.values);
 }
 
+TEST(RepairReference, AHiddenPelvisFollowsItsMarkersValidatedSplines) {
+  // Pelvis and legs out of view for half a second (frames 200..259), so that only the upper body's
+  // markers hold the root. With root_spline_max_s the reference solves those frames with the pelvis
+  // markers at their own splines (they validate here: the motion is smooth), and its root comes out far
+  // closer to the truth than from the interpolated prior alone. A bar no spline meets turns it off exactly.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  for (const char* label : {"LFWT", "RFWT", "LBWT", "RBWT", "LTHI", "LKNE", "LSHN", "LANK", "LHEE", "LTOE", "LMT5",
+                            "RTHI", "RKNE", "RSHN", "RANK", "RHEE", "RTOE", "RMT5"}) {
+    const int c = broken.find_marker(label);
+    ASSERT_GE(c, 0);
+    for (int f = 200; f < 260; ++f) broken.set_valid(f, c, false);
+  }
+  MatchOptions mo;
+  mo.allow_missing = true;
+  const MarkerMatch match = match_markers(s.subject.layout, broken, mo);
+  const JointTrajectory truth = joint_trajectory(s.subject.skeleton, s.motion);
+  auto root_error = [&](const RobustSolveOptions& o) {
+    const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, 2);
+    double sum = 0;
+    for (int f = 200; f < 260; ++f) sum += (t.frame(f)[0].translation - truth.frame(f)[0].translation).norm();
+    return sum / 60 * s.subject.lab.scale;  // metres
+  };
+  RobustSolveOptions on, off, unmet;
+  off.root_spline_max_s = 0;
+  unmet.root_spline_max_error_m = 1e-12;
+  const double with_spline = root_error(on), without = root_error(off);
+  EXPECT_LT(with_spline, 0.2 * without) << with_spline << " " << without;
+  EXPECT_LT(with_spline, 0.002);  // metres; 11 mm without
+  EXPECT_EQ(root_error(unmet), without);
+}
+
 TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {
   // Pelvis and both legs out of view for half a second (frames 200..259): the reference hangs the legs
   // from a root it can only guess. The limb check validates the bridge, the donor fills and each marker's

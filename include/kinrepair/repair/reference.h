@@ -135,6 +135,15 @@ struct RobustSolveOptions {
   // markers gone the root and the spine above it trade places freely under the upper body's markers,
   // and the legs hanging from a turned root swing far. 0: off. Measured in docs/repair.md.
   int prior_trunk_min_markers = 2;
+  // Hidden pelvis: in the frames solved again from the prior where the root has fewer than
+  // prior_trunk_min_markers of its own markers in view, each of its own markers that is missing there
+  // in a gap of at most root_spline_max_s is put back at the marker's own cubic spline through the gap
+  // (fill_gaps kSpline), when that spline, tried on spans as long as the gap beside it where the marker
+  // was seen (fill_validation_error), missed the seen path by at most root_spline_max_error_m on average.
+  // A pelvis out of view for under a second moves smoothly; the interpolated prior alone let the upper
+  // body's markers turn it, and the legs hanging from it swing far (docs/repair.md). 0 = off.
+  double root_spline_max_s = 1.0;
+  double root_spline_max_error_m = 0.02;
 };
 
 // The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved
