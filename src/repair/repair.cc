@@ -785,6 +785,8 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                                {"prior_weight", r.prior_weight},
                                {"prior_max_markers", r.prior_max_markers},
                                {"prior_trunk_min_markers", r.prior_trunk_min_markers},
+                               {"root_spline_max_s", r.root_spline_max_s},
+                               {"root_spline_max_error_m", r.root_spline_max_error_m},
                                {"interpolate_unobserved", r.interpolate_unobserved},
                                {"smoothing_window", r.smoothing_window}};
   }

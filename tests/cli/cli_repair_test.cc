@@ -109,10 +109,13 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
       const RobustSolveOptions defaults;
       EXPECT_EQ(settings["robust"]["prior_weight"].get<double>(), defaults.prior_weight);
       EXPECT_EQ(settings["robust"]["prior_trunk_min_markers"].get<int>(), defaults.prior_trunk_min_markers);
+      EXPECT_EQ(settings["robust"]["root_spline_max_s"].get<double>(), defaults.root_spline_max_s);
+      EXPECT_EQ(settings["robust"]["root_spline_max_error_m"].get<double>(), defaults.root_spline_max_error_m);
       EXPECT_EQ(settings["robust"]["jump_m"].get<double>(), defaults.outliers.jump_m);
       EXPECT_EQ(settings["robust"]["loss_scale_m"].get<double>(), defaults.solve.loss_scale);
     }
     EXPECT_EQ(settings["donor_check_m"].get<double>(), IntervalFillOptions{}.donor_check_m);
+    EXPECT_EQ(settings["limb_check_search"].get<int>(), IntervalFillOptions{}.limb_check_search);
     return name;
   };
   EXPECT_EQ(reference_of(""), "robust-solve");
