@@ -60,11 +60,7 @@ int run(int argc, char** argv) {
   mo.allow_missing = true;
   const MarkerMatch match = match_markers(subject.layout, clean, mo);
   const int layout_markers = subject.layout.num_markers();
-  std::vector<int> joint_of(static_cast<std::size_t>(layout_markers));
-  for (int k = 0; k < layout_markers; ++k) {
-    const auto& att = subject.layout.markers[static_cast<std::size_t>(k)].attachments;
-    joint_of[k] = std::max_element(att.begin(), att.end(), [](const auto& a, const auto& b) { return a.weight < b.weight; })->joint;
-  }
+  const std::vector<int> joint_of = subject.layout.main_joints();
   std::vector<int> layout_of(static_cast<std::size_t>(clean.num_markers()), -1);
   for (int k = 0; k < layout_markers; ++k)
     if (match.take_column[k] >= 0) layout_of[match.take_column[k]] = k;

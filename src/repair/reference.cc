@@ -23,24 +23,13 @@
 namespace kinrepair {
 namespace {
 
-// Each layout marker's joint: its attachment of largest weight (the first on ties).
-std::vector<int> main_joints(const MarkerLayout& layout) {
-  std::vector<int> joint(static_cast<std::size_t>(layout.num_markers()), -1);
-  for (int k = 0; k < layout.num_markers(); ++k) {
-    double best = -1;
-    for (const auto& a : layout.markers[static_cast<std::size_t>(k)].attachments)
-      if (a.weight > best) best = a.weight, joint[k] = a.joint;
-  }
-  return joint;
-}
-
 // RobustSolveOptions::root_spline_max_s: where the root has fewer than min_own of its own markers of
 // `cleaned` (layout order) in view, its own missing markers at their validated splines, written into
 // `part` (row i is frame frames[i] of `cleaned`). Returns the number of samples put back.
 long spline_hidden_root_markers(const Subject& subject, const MarkerTake& cleaned, const std::vector<int>& frames,
                                 int min_own, double max_s, double max_error_m, MarkerTake& part) {
   const int n = cleaned.num_frames();
-  const std::vector<int> joint = main_joints(subject.layout);
+  const std::vector<int> joint = subject.layout.main_joints();
   std::vector<int> own;
   for (int k = 0; k < subject.layout.num_markers(); ++k)
     if (joint[k] == 0) own.push_back(k);
@@ -159,7 +148,7 @@ std::vector<std::uint8_t> jump_suspects(const Subject& subject, const std::vecto
   // Each marker's joint: its attachment of largest weight; the other markers on that joint are its group
   // (measured on the suite against single-joint markers only: better on HDM05, whose subject blends
   // many markers over two joints, about the same on 135_02; docs/repair.md).
-  const std::vector<int> joint = main_joints(subject.layout);
+  const std::vector<int> joint = subject.layout.main_joints();
   const int max_frames = std::max(1, static_cast<int>(std::lround(options.jump_max_s * (rate > 0 ? rate : 120.0))));
   auto at = [m](int f, int k) { return static_cast<std::size_t>(f) * m + k; };
   std::vector<double> dx[3];
@@ -396,7 +385,7 @@ long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_
   }
   // Markers riding mostly on each joint.
   std::vector<std::vector<int>> own(static_cast<std::size_t>(j));
-  const std::vector<int> main_joint = main_joints(subject.layout);
+  const std::vector<int> main_joint = subject.layout.main_joints();
   for (int k = 0; k < m; ++k)
     if (main_joint[k] >= 0) own[static_cast<std::size_t>(main_joint[k])].push_back(k);
   // Markers never used at all in the take do not count against a frame.

@@ -301,7 +301,7 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 // clearly better there. Returns true when it did.
 bool check_unobserved_limb(const Subject& subject, const JointTrajectory& reference, const MarkerTake& unmarked,
                            const std::vector<int>& take_column, int k, RepairInterval& iv,
-                           const IntervalFillOptions& options, MarkerTake& out) {
+                           const IntervalFillOptions& options, int root_min_markers, MarkerTake& out) {
   const int n = unmarked.num_frames();
   const int m = subject.layout.num_markers();
   const int nj = subject.skeleton.num_joints();
@@ -312,7 +312,9 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
   // Which markers were out of view at each frame of the interval (that pattern is replayed on the spans
   // beside it), and in how many frames no marker on marker k's joints or below them was in view.
   std::vector<std::uint8_t> hidden(static_cast<std::size_t>(length) * m, 1), never_hidden(static_cast<std::size_t>(m), 1);
-  int unseen_frames = 0;
+  // And in how many frames the root had fewer than root_min_markers of its own markers in view.
+  int unseen_frames = 0, root_hidden_frames = 0;
+  const std::vector<int> main_joint = subject.layout.main_joints();
   std::vector<std::uint8_t> seen(static_cast<std::size_t>(nj));
   for (int i = 0; i < length; ++i) {
     std::fill(seen.begin(), seen.end(), 0);
@@ -329,6 +331,9 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
     bool any = false;
     for (const auto& a : subject.layout.markers[k].attachments) any = any || seen[a.joint];
     unseen_frames += !any;
+    int root_seen = 0;
+    for (int q = 0; q < m; ++q) root_seen += main_joint[q] == 0 && !hidden[static_cast<std::size_t>(i) * m + q];
+    root_hidden_frames += root_seen < root_min_markers;
   }
   // The reference saw the limb most of the time: the bridge does not model it (the donor check's business).
   if (2 * unseen_frames < length) return false;
@@ -385,6 +390,9 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
   }
   if (count == 0) return false;
   err_bridge /= count;
+  // With the pelvis out of view too the reference guessed the root inside the interval, but it saw it
+  // on the spans beside it: there the bridge validates better than it was made.
+  if (2 * root_hidden_frames >= length) err_bridge *= options.limb_check_hidden_root_factor;
   int best = -1;
   double best_error = options.limb_check_factor * err_bridge;
   for (int t = 0; t < kCandidates; ++t) {
@@ -406,8 +414,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   subject.validate();
   options.ordinary_solve.validate();
   if (options.fill.padding_frames < 0 || options.fill.merge_gap_frames < 0 || options.fill.search_window < 0 ||
-      options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0)) {
-    throw Error("repair: padding, merge gap, search window, limb check search and velocity clamp must be >= 0");
+      options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0) ||
+      !(options.fill.limb_check_hidden_root_factor >= 0)) {
+    throw Error("repair: padding, merge gap, search window, limb check search and factor, and velocity clamp must be >= 0");
   }
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
@@ -658,7 +667,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired);
     if (options.fill.limb_check_factor > 0 && options.fill.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
         iv.fill == blend_name(options.fill.blend))
-      check_unobserved_limb(subject, robust, unmarked, match.take_column, k, iv, options.fill, result.repaired);
+      check_unobserved_limb(subject, robust, unmarked, match.take_column, k, iv, options.fill,
+                            std::max(1, options.robust.prior_trunk_min_markers), result.repaired);
   }
   // Relabelled samples that no fill overwrote: intervals of their own (runs per marker).
   if (!relabelled.empty()) {
@@ -771,6 +781,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"donor_check_max_s", f.donor_check_max_s},
                    {"limb_check_factor", f.limb_check_factor},
                    {"limb_check_search", f.limb_check_search},
+                   {"limb_check_hidden_root_factor", f.limb_check_hidden_root_factor},
                    {"refine_passes", options.refine_passes},
                    {"reference", result.reference_name}};
   // The robust solve's settings, when it was the reference.

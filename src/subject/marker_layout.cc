@@ -32,6 +32,16 @@ int MarkerLayout::find(std::string_view label) const {
   return -1;
 }
 
+std::vector<int> MarkerLayout::main_joints() const {
+  std::vector<int> joint(markers.size(), -1);
+  for (std::size_t k = 0; k < markers.size(); ++k) {
+    double best = -1;
+    for (const MarkerAttachment& a : markers[k].attachments)
+      if (a.weight > best) best = a.weight, joint[k] = a.joint;
+  }
+  return joint;
+}
+
 void MarkerLayout::validate(const Skeleton& skeleton) const {
   std::unordered_set<std::string> seen;
   for (int m = 0; m < num_markers(); ++m) {

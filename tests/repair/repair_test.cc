@@ -669,6 +669,28 @@ TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {
   EXPECT_GT(splines, 0);
   EXPECT_LE(error(with_check), error(bridge_only) + 1e-4) << error(with_check) << " " << error(bridge_only);
   EXPECT_LT(error(with_check), 0.03);
+  // The pelvis was hidden too, so the bridge's validation counts limb_check_hidden_root_factor times:
+  // at 0 the bridge always wins, at 1e9 the best other fill does on every leg marker the check looks at
+  // (all but RTHI, which the template blends onto the pelvis, so its limb never counts as out of view;
+  // the pelvis markers are the root's and never checked either).
+  RepairOptions bridge_wins = on, bridge_loses = on;
+  bridge_wins.fill.limb_check_hidden_root_factor = 0;
+  bridge_loses.fill.limb_check_hidden_root_factor = 1e9;
+  auto kinematic_fills = [&](const RepairResult& r) {
+    std::string labels;
+    int legs = 0;
+    for (const auto& iv : r.intervals) {
+      const std::string& label = broken.labels[iv.marker];
+      if (iv.first > 259 || iv.last < 200 || label.find("WT") != std::string::npos) continue;
+      ++legs;
+      if (iv.fill == blend_name(BlendKind::kCubic)) labels += label + " ";
+    }
+    EXPECT_EQ(legs, 14);
+    return labels;
+  };
+  EXPECT_EQ(kinematic_fills(repair_take(s.subject, broken, bridge_wins)),
+            "LTHI LKNE LSHN LANK LHEE LTOE LMT5 RTHI RKNE RSHN RANK RHEE RTOE RMT5 ");
+  EXPECT_EQ(kinematic_fills(repair_take(s.subject, broken, bridge_loses)), "RTHI ");
 }
 
 TEST(RepairOutliers, JumpTestPicksTheSwappedHalfOfASymmetricSwap) {

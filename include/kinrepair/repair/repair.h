@@ -94,6 +94,12 @@ struct IntervalFillOptions {
   // ones when the marker has another gap there (validation_span_start); on the suite 0 -> 2 took 135_02's
   // medium gaps from 3.26 to 3.02 cm (docs/repair.md).
   int limb_check_search = 2;
+  // When the root also had fewer of its own markers in view than the trunk prior needs
+  // (RobustSolveOptions::prior_trunk_min_markers) for at least half of the interval, the bridge's
+  // validation error counts this many times: the reference guessed the pelvis inside the interval but saw
+  // it beside it, so the bridge validates better than it was made. On the suite 1 -> 2 took 135_02's
+  // medium gaps from 2.60 to 2.42 cm (docs/repair.md).
+  double limb_check_hidden_root_factor = 2.0;
 };
 
 struct RepairOptions {

@@ -36,6 +36,9 @@ struct MarkerLayout {
   int num_markers() const { return static_cast<int>(markers.size()); }
   // Index of the marker with exactly this label, or -1 (a subject prefix is stripped first).
   int find(std::string_view label) const;
+  // Each marker's main joint: the joint of its attachment of largest weight (the first on ties), -1 for
+  // a marker without attachments. The repair counts a marker as that joint's own.
+  std::vector<int> main_joints() const;
   // Throws kinrepair::Error naming the marker when: a label is empty or duplicated, a marker has
   // no attachment, an attachment's joint is outside the skeleton, a weight is not finite and > 0,
   // the weights of a marker do not sum to 1 (within 1e-9), or an offset is not finite.
