@@ -44,17 +44,12 @@ Eigen::Vector3d hermite(BlendKind kind, double t, double span, const Eigen::Vect
   return h00 * p0 + h10 * span * v0 + h01 * p1 + h11 * span * v1;
 }
 
-// Donor check (IntervalFillOptions::donor_check_m, repair.h): neighbours whose distance to the marker
-// stays nearly constant around an interval, and how far a fill moves those distances.
-struct NearRigidDonor {
-  int column;
-  double d0, d1;  // distances at the border frames first - 1 and last + 1
-};
-
-std::vector<NearRigidDonor> near_rigid_donors(const MarkerTake& unmarked, int column, int first, int last,
+// Donor check (IntervalFillOptions::donor_check_m, repair.h): the (at most three) neighbours whose
+// distance to the marker stays most nearly constant around an interval, steadiest first.
+std::vector<int> near_rigid_donors(const MarkerTake& unmarked, int column, int first, int last,
                                               const std::vector<int>& candidates, const IntervalFillOptions& o) {
   const int n = unmarked.num_frames();
-  std::vector<std::pair<double, NearRigidDonor>> found;
+  std::vector<std::pair<double, int>> found;  // (spread, column)
   for (int c : candidates) {
     if (c == column) continue;
     bool throughout = true;
@@ -73,31 +68,12 @@ std::vector<NearRigidDonor> near_rigid_donors(const MarkerTake& unmarked, int co
     const double mean = sum / count;
     const double spread = std::sqrt(std::max(0.0, sum2 / count - mean * mean));
     if (spread >= o.donor_rigidity_m) continue;
-    found.push_back({spread,
-                     {c, (unmarked.position(first - 1, c) - unmarked.position(first - 1, column)).norm(),
-                      (unmarked.position(last + 1, c) - unmarked.position(last + 1, column)).norm()}});
+    found.push_back({spread, c});
   }
-  std::sort(found.begin(), found.end(), [](const auto& a, const auto& b) {
-    return a.first != b.first ? a.first < b.first : a.second.column < b.second.column;
-  });
-  std::vector<NearRigidDonor> out;
+  std::sort(found.begin(), found.end());  // spread, then column on ties
+  std::vector<int> out;
   for (std::size_t i = 0; i < found.size() && i < 3; ++i) out.push_back(found[i].second);
   return out;
-}
-
-// Mean |distance to each donor - its value interpolated linearly between the borders| over the span.
-template <typename PositionAt>
-double distance_drift(const MarkerTake& unmarked, const std::vector<NearRigidDonor>& donors, int first, int last,
-                      PositionAt position_at) {
-  double sum = 0;
-  const double span = last - first + 2;
-  for (int f = first; f <= last; ++f) {
-    const double u = (f - first + 1) / span;
-    const Eigen::Vector3d p = position_at(f);
-    for (const auto& d : donors)
-      sum += std::abs((p - unmarked.position(f, d.column)).norm() - ((1 - u) * d.d0 + u * d.d1));
-  }
-  return sum / (static_cast<double>(last - first + 1) * static_cast<double>(donors.size()));
 }
 
 }  // namespace
@@ -255,42 +231,27 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
   const int c = iv.marker;
   if (iv.first < 1 || iv.last > n - 2 || !unmarked.valid(iv.first - 1, c) || !unmarked.valid(iv.last + 1, c)) return false;
   if (unmarked.rate > 0 && iv.last - iv.first + 1 > options.donor_check_max_s * unmarked.rate) return false;
-  const std::vector<NearRigidDonor> donors = near_rigid_donors(unmarked, c, iv.first, iv.last, candidates, options);
-  if (donors.empty()) return false;
+  // Three or more near-rigid neighbours: the rigid body they form places the marker. A fill that strays
+  // from it by more than the bar and by more than three times the rigid fill's own error on the spans
+  // beside the interval (cross-validation where the marker and they were seen) followed the
+  // reference's error. With one or two neighbours nothing is checked: the pattern fill from the
+  // steadiest one, which this check used to try there, measured worse on the suite (docs/repair.md).
+  const std::vector<int> donors = near_rigid_donors(unmarked, c, iv.first, iv.last, candidates, options);
+  if (donors.size() < 3) return false;
   FillOptions fo;
   fo.donor_window_frames = options.donor_window_frames;
-  for (const auto& d : donors) fo.donors.push_back(d.column);
-  auto use = [&](const SpanFill& fill, FillMethod method) {
-    for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
-    iv.fill = fill_method_name(method);
-    return true;
-  };
-  // Cross-validation of a donor fill: the same fill on spans as long as the interval just before and just
-  // after it, where the marker was seen (the donors are seen there too, so this is the error the fill
-  // makes here).
-  auto validation_error = [&](FillMethod method) { return fill_validation_error(unmarked, c, iv.first, iv.last, method, fo); };
-  // Three or more: the rigid body they form places the marker. A fill that strays from it by more than the
-  // bar and by more than three times the rigid fill's own validated error followed the reference's error.
-  if (donors.size() >= 3) {
-    const SpanFill rigid = fill_span(unmarked, c, iv.first, iv.last, FillMethod::kRigid, fo);
-    if (rigid.filled) {
-      double deviation = 0;
-      for (int f = iv.first; f <= iv.last; ++f) deviation += (out.position(f, c) - rigid.positions[f - iv.first]).norm();
-      deviation /= iv.last - iv.first + 1;
-      if (deviation <= options.donor_check_m) return false;
-      const double error = validation_error(FillMethod::kRigid);
-      return error >= 0 && 3 * error < deviation && use(rigid, FillMethod::kRigid);
-    }
-  }
-  // Fewer: the distances to them must stay as they were at the borders; else the pattern fill of the
-  // steadiest one, when it keeps them at least twice as well.
-  const double kinematic = distance_drift(unmarked, donors, iv.first, iv.last, [&](int f) { return out.position(f, c); });
-  if (kinematic <= options.donor_check_m) return false;
-  const SpanFill pattern = fill_span(unmarked, c, iv.first, iv.last, FillMethod::kPattern, fo);
-  if (!pattern.filled) return false;
-  const double drift =
-      distance_drift(unmarked, donors, iv.first, iv.last, [&](int f) { return pattern.positions[f - iv.first]; });
-  return drift < 0.5 * kinematic && use(pattern, FillMethod::kPattern);
+  fo.donors = donors;
+  const SpanFill rigid = fill_span(unmarked, c, iv.first, iv.last, FillMethod::kRigid, fo);
+  if (!rigid.filled) return false;
+  double deviation = 0;
+  for (int f = iv.first; f <= iv.last; ++f) deviation += (out.position(f, c) - rigid.positions[f - iv.first]).norm();
+  deviation /= iv.last - iv.first + 1;
+  if (deviation <= options.donor_check_m) return false;
+  const double error = fill_validation_error(unmarked, c, iv.first, iv.last, FillMethod::kRigid, fo);
+  if (error < 0 || 3 * error >= deviation) return false;
+  for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, rigid.positions[f - iv.first]);
+  iv.fill = fill_method_name(FillMethod::kRigid);
+  return true;
 }
 
 // Limb check (IntervalFillOptions::limb_check): an interval of a marker whose whole limb was out of view

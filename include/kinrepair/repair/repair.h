@@ -71,12 +71,13 @@ struct IntervalFillOptions {
   // Intervals shorter than this many frames are blended towards the cubic Hermite interpolation of the
   // observed trajectory between their borders (weight 1 at 1 frame, falling linearly to 0 here); 0 = off.
   int interpolate_frames = 60;
-  // Donor check: a filled interval whose marker has near-rigid neighbours (spread of the distance under
-  // donor_rigidity_m over donor_window_frames frames on each side) valid and unmarked throughout is
-  // compared with them. When the fill changes those distances by more than donor_check_m on average (the
-  // reference turned a weakly observed degree of freedom, e.g. a forearm twist once a wrist marker is
-  // gone) and a rigid-body or pattern fill from the unmarked markers keeps them at least twice as well,
-  // that fill is used instead (RepairInterval::fill "rigid" / "pattern"). 0 = off. docs/repair.md.
+  // Donor check: a filled interval whose marker has three or more near-rigid neighbours (spread of the
+  // distance under donor_rigidity_m over donor_window_frames frames on each side) valid and unmarked
+  // throughout is compared with the rigid-body fill from them. When the fill strays from it by more than
+  // donor_check_m on average (the reference turned a weakly observed degree of freedom, e.g. a forearm
+  // twist once a wrist marker is gone) and by more than three times the rigid fill's own error on the
+  // spans beside the interval, the rigid fill is used instead (RepairInterval::fill "rigid"). 0 = off.
+  // docs/repair.md.
   // Only intervals up to donor_check_max_s long are checked: over longer ones a neighbour that stayed
   // rigid around the interval need not stay so through it (a 1.9 s ankle gap measured 1 -> 24 cm).
   double donor_check_m = 0.02;
@@ -160,8 +161,8 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
 
 // The donor check of one filled interval (IntervalFillOptions::donor_check_m): `unmarked` is the input
 // without its marked samples, `candidates` the take columns that may serve as donors (the layout's),
-// `out` holds the interval's fill. When a rigid-body or pattern fill from near-rigid neighbours replaces
-// it, `out` and interval.fill ("rigid" / "pattern") change and it returns true.
+// `out` holds the interval's fill. When the rigid-body fill from near-rigid neighbours replaces it,
+// `out` and interval.fill ("rigid") change and it returns true.
 bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates,
                                RepairInterval& interval, const IntervalFillOptions& options, MarkerTake& out);
 
