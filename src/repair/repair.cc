@@ -296,8 +296,11 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
     for (int q = 0; q < m; ++q) root_seen += main_joint[q] == 0 && !hidden[static_cast<std::size_t>(i) * m + q];
     root_hidden_frames += root_seen < root_min_markers;
   }
-  // The reference saw the limb most of the time: the bridge does not model it (the donor check's business).
-  if (2 * unseen_frames < length) return false;
+  // The reference saw the limb most of the time: the bridge does not model it (the donor check's
+  // business), unless the interval is short, where the marker's own spline or a donor fill often beats a
+  // reference that sits a few cm off the path (limb_check_any_view_max_s).
+  const bool short_interval = unmarked.rate > 0 && length <= options.limb_check_any_view_max_s * unmarked.rate;
+  if (2 * unseen_frames < length && !short_interval) return false;
   FillOptions fo;
   fo.donor_window_frames = options.donor_window_frames;
   for (int q = 0; q < m; ++q)
@@ -376,7 +379,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   options.ordinary_solve.validate();
   if (options.fill.padding_frames < 0 || options.fill.merge_gap_frames < 0 || options.fill.search_window < 0 ||
       options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0) ||
-      !(options.fill.limb_check_hidden_root_factor >= 0)) {
+      !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0)) {
     throw Error("repair: padding, merge gap, search window, limb check search and factor, and velocity clamp must be >= 0");
   }
   const int n = take.num_frames();
@@ -743,6 +746,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"limb_check_factor", f.limb_check_factor},
                    {"limb_check_search", f.limb_check_search},
                    {"limb_check_hidden_root_factor", f.limb_check_hidden_root_factor},
+                   {"limb_check_any_view_max_s", f.limb_check_any_view_max_s},
                    {"refine_passes", options.refine_passes},
                    {"reference", result.reference_name}};
   // The robust solve's settings, when it was the reference.

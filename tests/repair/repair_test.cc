@@ -693,6 +693,39 @@ TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {
   EXPECT_EQ(kinematic_fills(repair_take(s.subject, broken, bridge_loses)), "RTHI ");
 }
 
+TEST(RepairTake, AShortGapOfASeenLimbIsCheckedToo) {
+  // A 20-frame gap of LKNE while the rest of the leg is in view, with a subject whose LKNE offset is
+  // 40 % too long (a calibration error: the rebuilt knee marker swings off the true path as the knee
+  // turns). The limb check now also runs on such short intervals (limb_check_any_view_max_s): a fill
+  // validated beside the gap replaces the kinematic one and comes out closer to the truth.
+  SyntheticTake s = synthetic_take(480);
+  Subject off_subject = s.subject;
+  const int knee_marker = off_subject.layout.find("LKNE");
+  ASSERT_GE(knee_marker, 0);
+  for (auto& a : off_subject.layout.markers[knee_marker].attachments) a.offset *= 1.4;
+  MarkerTake broken = s.clean;
+  const int c = broken.find_marker("LKNE");
+  for (int f = 200; f < 220; ++f) broken.set_valid(f, c, false);
+  RepairOptions on;
+  on.num_threads = 2;
+  on.final_solve = false;
+  RepairOptions seen_limbs_unchecked = on;
+  seen_limbs_unchecked.fill.limb_check_any_view_max_s = 0;
+  auto result = [&](const RepairOptions& o, double& error) {
+    const RepairResult r = repair_take(off_subject, broken, o);
+    error = 0;
+    for (int f = 200; f < 220; ++f) error += (r.repaired.position(f, c) - s.clean.position(f, c)).norm() / 20;
+    for (const auto& iv : r.intervals)
+      if (iv.marker == c && iv.first <= 200 && iv.last >= 219) return iv.fill;
+    return std::string("none");
+  };
+  double checked = 0, unchecked = 0;
+  EXPECT_EQ(result(seen_limbs_unchecked, unchecked), blend_name(BlendKind::kCubic));
+  EXPECT_NE(result(on, checked), blend_name(BlendKind::kCubic));
+  EXPECT_GT(unchecked, 0.001);  // metres: the kinematic fill follows the wrong offset
+  EXPECT_LT(checked, 0.5 * unchecked) << checked << " " << unchecked;
+}
+
 TEST(RepairOutliers, JumpTestPicksTheSwappedHalfOfASymmetricSwap) {
   // Two of the synthetic take's four head markers traded for frames 100..139 (the front pair, then the
   // back pair): every head distance the swap breaks pairs one traded marker with one that is not, so

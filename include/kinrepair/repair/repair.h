@@ -101,6 +101,11 @@ struct IntervalFillOptions {
   // it beside it, so the bridge validates better than it was made. On the suite 1 -> 2 took 135_02's
   // medium gaps from 2.60 to 2.42 cm (docs/repair.md).
   double limb_check_hidden_root_factor = 2.0;
+  // Missing intervals up to this long (seconds) get the limb check whatever was in view: over a short gap
+  // the marker's own spline or a donor fill, validated the same way, often beats a reference that sits a
+  // few cm off the path. 0.25 s (the evaluation's short bucket) took the suite's short gaps from 1.05 /
+  // 1.91 / 0.44 to 0.97 / 1.75 / 0.35 cm (135_02 / HDM05 / 01_01; docs/repair.md). 0 = unobserved limbs only.
+  double limb_check_any_view_max_s = 0.25;
 };
 
 struct RepairOptions {
