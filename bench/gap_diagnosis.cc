@@ -42,7 +42,7 @@ int run(int argc, char** argv) {
     else args.emplace_back(argv[i]);
   }
   if (args.size() < 3) {
-    std::fprintf(stderr, "usage: %s CLEAN.c3d SUBJECT.json SEEDS [PROFILE [BUCKET [PATTERN_DATA_DIR]]] [--joints]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s CLEAN.c3d SUBJECT.json SEEDS [PROFILE [BUCKET [PATTERN_DATA_DIR]]] [--joints] [--fills]\n", argv[0]);
     return 2;
   }
   const MarkerTake clean = read_marker_take(args[0]);

@@ -34,11 +34,18 @@ long spline_hidden_root_markers(const Subject& subject, const MarkerTake& cleane
   for (int k = 0; k < subject.layout.num_markers(); ++k)
     if (joint[k] == 0) own.push_back(k);
   if (own.empty()) return 0;
+  // The row of `part` of each frame where the root is short of its markers, -1 elsewhere.
+  std::vector<int> row(static_cast<std::size_t>(n), -1);
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    int seen = 0;
+    for (int k : own) seen += cleaned.valid(frames[i], k);
+    if (seen < min_own) row[frames[i]] = static_cast<int>(i);
+  }
   const int max_frames = std::max(1, static_cast<int>(max_s * (cleaned.rate > 0 ? cleaned.rate : 120.0)));
-  // Each gap of those markers that is short enough, at its spline when the spline validates (on the
-  // nearest seen spans up to two gap lengths out, as the repair's limb check does).
+  // Each gap of those markers that is short enough and reaches such a frame, at its spline when the
+  // spline validates (on the nearest seen spans up to two gap lengths out, as the repair's limb check does).
   constexpr int kSearchLengths = 2;
-  MarkerTake splined = cleaned;
+  long count = 0;
   for (int k : own) {
     for (int f = 0; f < n;) {
       if (cleaned.valid(f, k)) {
@@ -47,25 +54,18 @@ long spline_hidden_root_markers(const Subject& subject, const MarkerTake& cleane
       }
       int e = f;
       while (e + 1 < n && !cleaned.valid(e + 1, k)) ++e;
-      if (e - f + 1 <= max_frames) {
+      const bool needed = std::any_of(row.begin() + f, row.begin() + e + 1, [](int r) { return r >= 0; });
+      if (needed && e - f + 1 <= max_frames) {
         const double error = fill_validation_error(cleaned, k, f, e, FillMethod::kSpline, {}, kSearchLengths);
         const SpanFill fill = error >= 0 && error <= max_error_m ? fill_span(cleaned, k, f, e, FillMethod::kSpline) : SpanFill{};
-        for (int g = f; fill.filled && g <= e; ++g) splined.set(g, k, fill.positions[g - f]);
+        for (int g = f; fill.filled && g <= e; ++g)
+          if (row[g] >= 0) {
+            part.set(row[g], k, fill.positions[g - f]);
+            ++count;
+          }
       }
       f = e + 1;
     }
-  }
-  long count = 0;
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    const int f = frames[i];
-    int seen = 0;
-    for (int k : own) seen += cleaned.valid(f, k);
-    if (seen >= min_own) continue;
-    for (int k : own)
-      if (!cleaned.valid(f, k) && splined.valid(f, k)) {
-        part.set(static_cast<int>(i), k, splined.position(f, k));
-        ++count;
-      }
   }
   return count;
 }

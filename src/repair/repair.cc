@@ -258,11 +258,12 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 // (no marker of its joints or below them seen throughout) has a reference that only bridged the limb's
 // two observed poses (interpolate_unobserved_joints). That bridge and the pattern / rigid fills from the
 // markers still in view are tried on equally long spans before and after (the nearest where the marker
-// was seen, up to limb_check_search lengths out), with the same markers hidden; the donor fill replaces the kinematic one when it validates
-// clearly better there. Returns true when it did.
+// was seen, up to limb_check_search lengths out), with the same markers hidden; the donor fill replaces
+// the kinematic one when it validates clearly better there. Returns true when it did.
 bool check_unobserved_limb(const Subject& subject, const JointTrajectory& reference, const MarkerTake& unmarked,
                            const std::vector<int>& take_column, int k, RepairInterval& iv,
-                           const IntervalFillOptions& options, int root_min_markers, MarkerTake& out) {
+                           const IntervalFillOptions& options, const std::vector<int>& root_markers,
+                           int root_min_markers, MarkerTake& out) {
   const int n = unmarked.num_frames();
   const int m = subject.layout.num_markers();
   const int nj = subject.skeleton.num_joints();
@@ -273,9 +274,9 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
   // Which markers were out of view at each frame of the interval (that pattern is replayed on the spans
   // beside it), and in how many frames no marker on marker k's joints or below them was in view.
   std::vector<std::uint8_t> hidden(static_cast<std::size_t>(length) * m, 1), never_hidden(static_cast<std::size_t>(m), 1);
-  // And in how many frames the root had fewer than root_min_markers of its own markers in view.
+  // And in how many frames fewer than root_min_markers of the root's own markers (root_markers, layout
+  // indices) were in view.
   int unseen_frames = 0, root_hidden_frames = 0;
-  const std::vector<int> main_joint = subject.layout.main_joints();
   std::vector<std::uint8_t> seen(static_cast<std::size_t>(nj));
   for (int i = 0; i < length; ++i) {
     std::fill(seen.begin(), seen.end(), 0);
@@ -293,7 +294,7 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
     for (const auto& a : subject.layout.markers[k].attachments) any = any || seen[a.joint];
     unseen_frames += !any;
     int root_seen = 0;
-    for (int q = 0; q < m; ++q) root_seen += main_joint[q] == 0 && !hidden[static_cast<std::size_t>(i) * m + q];
+    for (int q : root_markers) root_seen += !hidden[static_cast<std::size_t>(i) * m + q];
     root_hidden_frames += root_seen < root_min_markers;
   }
   // The reference saw the limb most of the time: the bridge does not model it (the donor check's
@@ -380,7 +381,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   if (options.fill.padding_frames < 0 || options.fill.merge_gap_frames < 0 || options.fill.search_window < 0 ||
       options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0) ||
       !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0)) {
-    throw Error("repair: padding, merge gap, search window, limb check search and factor, and velocity clamp must be >= 0");
+    throw Error("repair: padding, merge gap, search window, velocity clamp and the limb check's search, factor and "
+                "interval length must be >= 0");
   }
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
@@ -607,13 +609,17 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   // The donor check works on the input without its marked samples (no donor carries a swap or a spike).
   MarkerTake unmarked;
   std::vector<int> layout_columns;
+  std::vector<int> root_markers;  // the root's own layout markers (the limb check's hidden-pelvis rule)
   if (options.fill.donor_check_m > 0 || options.fill.limb_check_factor > 0) {
     unmarked = *x;
     for (int f = 0; f < n; ++f)
       for (int k = 0; k < m; ++k)
         if (match.take_column[k] >= 0 && bad[static_cast<std::size_t>(f) * m + k]) unmarked.set_valid(f, match.take_column[k], false);
-    for (int k = 0; k < m; ++k)
+    const std::vector<int> main_joint = subject.layout.main_joints();
+    for (int k = 0; k < m; ++k) {
       if (match.take_column[k] >= 0) layout_columns.push_back(match.take_column[k]);
+      if (main_joint[k] == 0) root_markers.push_back(k);
+    }
   }
   int current = -1;
   for (auto& iv : result.intervals) {
@@ -631,7 +637,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired);
     if (options.fill.limb_check_factor > 0 && options.fill.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
         iv.fill == blend_name(options.fill.blend))
-      check_unobserved_limb(subject, robust, unmarked, match.take_column, k, iv, options.fill,
+      check_unobserved_limb(subject, robust, unmarked, match.take_column, k, iv, options.fill, root_markers,
                             std::max(1, options.robust.prior_trunk_min_markers), result.repaired);
   }
   // Relabelled samples that no fill overwrote: intervals of their own (runs per marker).

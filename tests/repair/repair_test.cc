@@ -570,11 +570,9 @@ TEST(RepairReference, TrunkJointsWithTooFewOwnMarkersGetInterpolatedPriorChannel
   const Skeleton& sk = s.subject.skeleton;
   const int m = s.subject.layout.num_markers();
   std::vector<int> pelvis;
-  for (int k = 0; k < m; ++k) {
-    const auto& att = s.subject.layout.markers[k].attachments;
-    const auto heaviest = std::max_element(att.begin(), att.end(), [](const auto& a, const auto& b) { return a.weight < b.weight; });
-    if (heaviest->joint == 0) pelvis.push_back(k);
-  }
+  const std::vector<int> main_joint = s.subject.layout.main_joints();
+  for (int k = 0; k < m; ++k)
+    if (main_joint[k] == 0) pelvis.push_back(k);
   ASSERT_GE(pelvis.size(), 3u);
   std::vector<std::uint8_t> used(static_cast<std::size_t>(240) * m, 1);
   for (int f = 100; f < 140; ++f)

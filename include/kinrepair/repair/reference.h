@@ -138,7 +138,7 @@ struct RobustSolveOptions {
   // Hidden pelvis: in the frames solved again from the prior where the root has fewer than
   // prior_trunk_min_markers of its own markers in view, each of its own markers that is missing there
   // in a gap of at most root_spline_max_s is put back at the marker's own cubic spline through the gap
-  // (fill_gaps kSpline), when that spline, tried on spans as long as the gap beside it where the marker
+  // (fill_span kSpline), when that spline, tried on spans as long as the gap beside it where the marker
   // was seen (fill_validation_error), missed the seen path by at most root_spline_max_error_m on average.
   // A pelvis out of view for under a second moves smoothly; the interpolated prior alone let the upper
   // body's markers turn it, and the legs hanging from it swing far (docs/repair.md). 0 = off.
