@@ -74,8 +74,12 @@ std::string Progress::bar_text(std::int64_t done, double elapsed) const {
   if (total_ > 0) {
     const double fraction = std::clamp(static_cast<double>(done) / static_cast<double>(total_), 0.0, 1.0);
     const int filled = static_cast<int>(fraction * options_.width);
-    text += "[" + std::string(static_cast<std::size_t>(filled), '#') +
-            std::string(static_cast<std::size_t>(options_.width - filled), '.') + "] ";
+    // Appended piece by piece: for the one-expression form ("[" + std::string(..) + ..), GCC 12 gave a
+    // false -Wrestrict warning from the inlined string copies.
+    text += '[';
+    text.append(static_cast<std::size_t>(filled), '#');
+    text.append(static_cast<std::size_t>(options_.width - filled), '.');
+    text += "] ";
     text += fmt::format("{:3.0f}%  {}/{} {}", 100 * fraction, done, total_, options_.unit);
   } else {
     text += fmt::format("{} {}", done, options_.unit);

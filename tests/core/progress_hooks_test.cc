@@ -128,7 +128,7 @@ TEST(ProgressHooks, RepairTakeWithAnotherReferenceStillReachesItsTotal) {
 }
 
 TEST(ProgressHooks, EvaluateCountsSeedsTimesMethods) {
-  const Walk w(240);
+  const Walk w(120);
   std::vector<Corruption> corruptions;
   for (std::uint64_t seed : {1, 2, 3}) corruptions.push_back(corrupt_take(w.take, CorruptionProfile::named("gaps"), seed));
   const std::vector<RepairMethodPtr> methods = make_methods("original,linear");

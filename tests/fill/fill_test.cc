@@ -326,8 +326,8 @@ MarkerTake reference_pca(const MarkerTake& in, const FillOptions& o) {
     for (int c = 0; c < cols; ++c)
       if (c / 3 != i) others.push_back(c);
     const double scale = 1 / std::sqrt(nn.rows() - 1.0);
-    Eigen::BDCSVD<Eigen::MatrixXd> svd(nn * scale, Eigen::ComputeThinV);
-    Eigen::BDCSVD<Eigen::MatrixXd> svd0(n0(Eigen::all, others) * scale, Eigen::ComputeThinV);
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd(nn * scale, Eigen::ComputeThinV);
+    Eigen::JacobiSVD<Eigen::MatrixXd> svd0(n0(Eigen::all, others) * scale, Eigen::ComputeThinV);
     auto count_for = [&](const Eigen::VectorXd& sv) {
       double sum = 0;
       for (int k = 0; k < sv.size(); ++k)

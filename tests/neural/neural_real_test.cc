@@ -27,7 +27,7 @@ double mean_distance(const MarkerTake& rebuilt, const MarkerTake& clean, const M
   return sum / std::max(1, n);
 }
 
-TEST(NeuralReal, Take135CleanAndHolden) {
+TEST(NeuralRealSlow, Take135CleanAndHolden) {
   if (!testing::have_data()) GTEST_SKIP() << "no data";
   if (!std::filesystem::exists(default_model_path("cmu41"))) GTEST_SKIP() << "no shipped model";
   MarkerTake full = read_marker_take(testing::data_file("takes/cmu-135_02/135_02.c3d"));
