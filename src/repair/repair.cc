@@ -226,7 +226,7 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
 }
 
 bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
-                               const IntervalFillOptions& options, MarkerTake& out) {
+                               const IntervalFillOptions& options, MarkerTake& out, const std::vector<int>* joint_of_column) {
   const int n = unmarked.num_frames();
   const int c = iv.marker;
   if (iv.first < 1 || iv.last > n - 2 || !unmarked.valid(iv.first - 1, c) || !unmarked.valid(iv.last + 1, c)) return false;
@@ -247,6 +247,13 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
   for (int f = iv.first; f <= iv.last; ++f) deviation += (out.position(f, c) - rigid.positions[f - iv.first]).norm();
   deviation /= iv.last - iv.first + 1;
   if (deviation <= options.donor_check_m) return false;
+  // Neighbours on the marker's own bone are rigid with it whatever the limb does; others may only have
+  // kept still with it around the interval (donor_check_max_deviation_m).
+  bool same_bone = joint_of_column != nullptr;
+  for (int d : donors) same_bone = same_bone && (*joint_of_column)[d] == (*joint_of_column)[c];
+  if (iv.reason == IntervalReason::kMissing && options.donor_check_max_deviation_m > 0 && !same_bone &&
+      deviation > options.donor_check_max_deviation_m)
+    return false;
   const double error = fill_validation_error(unmarked, c, iv.first, iv.last, FillMethod::kRigid, fo);
   if (error < 0 || 3 * error >= deviation) return false;
   for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, rigid.positions[f - iv.first]);
@@ -380,9 +387,10 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   options.ordinary_solve.validate();
   if (options.fill.padding_frames < 0 || options.fill.merge_gap_frames < 0 || options.fill.search_window < 0 ||
       options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0) ||
-      !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0)) {
-    throw Error("repair: padding, merge gap, search window, velocity clamp and the limb check's search, factor and "
-                "interval length must be >= 0");
+      !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0) ||
+      !(options.fill.donor_check_max_deviation_m >= 0)) {
+    throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factor and "
+                "interval length and the donor check's deviation cap must be >= 0");
   }
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
@@ -609,6 +617,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   // The donor check works on the input without its marked samples (no donor carries a swap or a spike).
   MarkerTake unmarked;
   std::vector<int> layout_columns;
+  std::vector<int> joint_of_column;  // main joint of each take column (-1: not in the layout)
   std::vector<int> root_markers;  // the root's own layout markers (the limb check's hidden-pelvis rule)
   if (options.fill.donor_check_m > 0 || options.fill.limb_check_factor > 0) {
     unmarked = *x;
@@ -616,6 +625,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       for (int k = 0; k < m; ++k)
         if (match.take_column[k] >= 0 && bad[static_cast<std::size_t>(f) * m + k]) unmarked.set_valid(f, match.take_column[k], false);
     const std::vector<int> main_joint = subject.layout.main_joints();
+    joint_of_column.assign(static_cast<std::size_t>(x->num_markers()), -1);
+    for (int k = 0; k < m; ++k)
+      if (match.take_column[k] >= 0) joint_of_column[match.take_column[k]] = main_joint[k];
     for (int k = 0; k < m; ++k) {
       if (match.take_column[k] >= 0) layout_columns.push_back(match.take_column[k]);
       if (main_joint[k] == 0) root_markers.push_back(k);
@@ -634,7 +646,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired);
     iv.fill = blend_name(options.fill.blend);
     if (options.fill.donor_check_m > 0 && options.fill.blend != BlendKind::kNone)
-      check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired);
+      check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired, &joint_of_column);
     if (options.fill.limb_check_factor > 0 && options.fill.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
         iv.fill == blend_name(options.fill.blend))
       check_unobserved_limb(subject, robust, unmarked, match.take_column, k, iv, options.fill, root_markers,
@@ -749,6 +761,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"donor_rigidity_m", f.donor_rigidity_m},
                    {"donor_window_frames", f.donor_window_frames},
                    {"donor_check_max_s", f.donor_check_max_s},
+                   {"donor_check_max_deviation_m", f.donor_check_max_deviation_m},
                    {"limb_check_factor", f.limb_check_factor},
                    {"limb_check_search", f.limb_check_search},
                    {"limb_check_hidden_root_factor", f.limb_check_hidden_root_factor},

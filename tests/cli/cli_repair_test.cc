@@ -117,6 +117,7 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     EXPECT_EQ(settings["donor_check_m"].get<double>(), IntervalFillOptions{}.donor_check_m);
     EXPECT_EQ(settings["limb_check_search"].get<int>(), IntervalFillOptions{}.limb_check_search);
     EXPECT_EQ(settings["limb_check_any_view_max_s"].get<double>(), IntervalFillOptions{}.limb_check_any_view_max_s);
+    EXPECT_EQ(settings["donor_check_max_deviation_m"].get<double>(), IntervalFillOptions{}.donor_check_max_deviation_m);
     return name;
   };
   EXPECT_EQ(reference_of(""), "robust-solve");

@@ -416,6 +416,9 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   RepairOptions bad;
   bad.fill.padding_frames = -1;
   EXPECT_THROW(repair_take(s.subject, s.clean, bad), Error);
+  RepairOptions bad_cap;
+  bad_cap.fill.donor_check_max_deviation_m = std::nan("");
+  EXPECT_THROW(repair_take(s.subject, s.clean, bad_cap), Error);
   Motion wrong(5, s.subject.skeleton.num_channels(), 1.0 / 120);
   EXPECT_THROW(repair_take(s.subject, s.clean, {}, nullptr, &wrong), Error);
 }
@@ -832,6 +835,40 @@ TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
   EXPECT_FALSE(check_fill_against_donors(unmarked, all, again, shorter, off));
   // Only unrelated markers as candidates: nothing rigid to check against.
   EXPECT_FALSE(check_fill_against_donors(unmarked, {4}, again, o, off));
+  // A missing interval's fill 15 cm from the cluster on average (beyond donor_check_max_deviation_m,
+  // 7.5 cm): the reference saw the marker move away from it, and the fill stays. The same fill of
+  // observed samples (a swap) is replaced, and so is the missing one without the cap.
+  MarkerTake far = take;
+  for (int f = iv.first; f <= iv.last; ++f) far.position(f, 2) += Eigen::Vector3d(0, 0.15, 0);
+  RepairInterval missing = iv;
+  EXPECT_FALSE(check_fill_against_donors(unmarked, all, missing, o, far));
+  EXPECT_EQ(missing.fill, "kinematic-cubic");
+  EXPECT_NEAR((far.position(170, 2) - truth(170, 2)).norm(), 0.15, 1e-12);
+  RepairInterval swapped = iv;
+  swapped.reason = IntervalReason::kFarFromReference;
+  MarkerTake far_swap = far;
+  EXPECT_TRUE(check_fill_against_donors(unmarked, all, swapped, o, far_swap));
+  EXPECT_EQ(swapped.fill, "rigid");
+  EXPECT_LT((far_swap.position(170, 2) - truth(170, 2)).norm(), 1e-9);
+  // Neighbours all on the marker's own bone are rigid with it whatever the limb does: no cap.
+  const std::vector<int> one_bone = {3, 3, 3, 3, 7};
+  RepairInterval on_bone = iv;
+  MarkerTake far_bone = far;
+  EXPECT_TRUE(check_fill_against_donors(unmarked, all, on_bone, o, far_bone, &one_bone));
+  EXPECT_LT((far_bone.position(170, 2) - truth(170, 2)).norm(), 1e-9);
+  const std::vector<int> two_bones = {3, 3, 3, 4, 7};
+  RepairInterval off_bone = iv;
+  MarkerTake far_two = far;
+  EXPECT_FALSE(check_fill_against_donors(unmarked, all, off_bone, o, far_two, &two_bones));
+  IntervalFillOptions uncapped = o;
+  uncapped.donor_check_max_deviation_m = 0;
+  EXPECT_TRUE(check_fill_against_donors(unmarked, all, missing, uncapped, far));
+  EXPECT_LT((far.position(170, 2) - truth(170, 2)).norm(), 1e-9);
+  // Just under the cap (7 cm off on average) the rigid fill still replaces it.
+  MarkerTake near = take;
+  for (int f = iv.first; f <= iv.last; ++f) near.position(f, 2) += Eigen::Vector3d(0, 0.07, 0);
+  RepairInterval under = iv;
+  EXPECT_TRUE(check_fill_against_donors(unmarked, all, under, o, near));
 }
 
 TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {

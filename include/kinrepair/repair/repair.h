@@ -84,6 +84,14 @@ struct IntervalFillOptions {
   double donor_rigidity_m = 0.01;
   int donor_window_frames = 60;
   double donor_check_max_s = 1.0;
+  // A missing interval's fill that strays from the rigid fill by more than donor_check_max_deviation_m
+  // on average is kept: neighbours that stayed rigid with the marker around the interval only (an arm
+  // resting before and after, an actor standing still) say nothing about it in between, and a
+  // reference that moved the marker that far from them saw the limb move (01_01: an elbow's rigid fill
+  // from the torso 23 cm off). A turned forearm strays less. Neighbours all riding on the marker's own
+  // joint are a real rigid body and are not capped, nor are intervals of observed samples (swaps,
+  // spikes). 0 = no cap. docs/repair.md.
+  double donor_check_max_deviation_m = 0.075;
   // Limb check: an interval (missing, up to donor_check_max_s) of a marker whose whole limb was out of view
   // is one where the reference only bridged the limb between two observed poses. That bridge, the
   // pattern and rigid fills from the markers in view and the marker's own spline are validated on equally
@@ -167,9 +175,12 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
 // The donor check of one filled interval (IntervalFillOptions::donor_check_m): `unmarked` is the input
 // without its marked samples, `candidates` the take columns that may serve as donors (the layout's),
 // `out` holds the interval's fill. When the rigid-body fill from near-rigid neighbours replaces it,
-// `out` and interval.fill ("rigid") change and it returns true.
+// `out` and interval.fill ("rigid") change and it returns true. `joint_of_column` (optional, one per
+// take column, -1 off the layout): each marker's main joint (MarkerLayout::main_joints); neighbours all
+// on the marker's own joint are exempt from donor_check_max_deviation_m.
 bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates,
-                               RepairInterval& interval, const IntervalFillOptions& options, MarkerTake& out);
+                               RepairInterval& interval, const IntervalFillOptions& options, MarkerTake& out,
+                               const std::vector<int>* joint_of_column = nullptr);
 
 // The whole method (file comment). `user_solve`: the caller's own ordinary solve Y (a motion of the
 // subject's skeleton, one frame per take frame) instead of solving X. `reference`: null = the robust
