@@ -4,6 +4,10 @@ include(GoogleTest)
 # One test binary for the whole suite: one link, fast to build; ctest still sees each test.
 file(GLOB_RECURSE KINREPAIR_TEST_SOURCES CONFIGURE_DEPENDS ${CMAKE_CURRENT_SOURCE_DIR}/*_test.cc)
 add_executable(kinrepair_tests ${KINREPAIR_TEST_SOURCES} test_support.cc)
+# The tests themselves at -O1 whatever the build type (after its -O3, so it wins): they are not timed
+# (benchmarks are), they spend their time in the library, which keeps the build's flags, and their
+# compile is a third of a Release build (3m41 -> 2m46 on 2 cores; the suite's run time the same, 57 s).
+target_compile_options(kinrepair_tests PRIVATE -O1)
 target_include_directories(kinrepair_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
 target_link_libraries(kinrepair_tests PRIVATE kinrepair GTest::gtest GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)
 target_compile_definitions(kinrepair_tests PRIVATE
