@@ -80,7 +80,7 @@ struct IntervalFillOptions {
   // docs/repair.md.
   // Only intervals up to donor_check_max_s long are checked: over longer ones a neighbour that stayed
   // rigid around the interval need not stay so through it (a 1.9 s ankle gap measured 1 -> 24 cm).
-  double donor_check_m = 0.02;
+  double donor_check_m = 0.01;  // the neighbours' own rigidity bar: the fill strays more than they wobble
   double donor_rigidity_m = 0.01;
   int donor_window_frames = 60;
   double donor_check_max_s = 1.0;
