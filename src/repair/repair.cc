@@ -626,10 +626,11 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
         if (match.take_column[k] >= 0 && bad[static_cast<std::size_t>(f) * m + k]) unmarked.set_valid(f, match.take_column[k], false);
     const std::vector<int> main_joint = subject.layout.main_joints();
     joint_of_column.assign(static_cast<std::size_t>(x->num_markers()), -1);
-    for (int k = 0; k < m; ++k)
-      if (match.take_column[k] >= 0) joint_of_column[match.take_column[k]] = main_joint[k];
     for (int k = 0; k < m; ++k) {
-      if (match.take_column[k] >= 0) layout_columns.push_back(match.take_column[k]);
+      if (match.take_column[k] >= 0) {
+        layout_columns.push_back(match.take_column[k]);
+        joint_of_column[match.take_column[k]] = main_joint[k];
+      }
       if (main_joint[k] == 0) root_markers.push_back(k);
     }
   }
