@@ -146,11 +146,21 @@ std::vector<RepairInterval> make_intervals(const std::vector<std::uint8_t>& bad,
 
 void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& rebuilt, int column,
                    const std::vector<std::uint8_t>& bad_column, RepairInterval& interval,
-                   const IntervalFillOptions& options, double rate, MarkerTake& out) {
+                   const IntervalFillOptions& options, double rate, MarkerTake& out,
+                   const std::vector<Eigen::Matrix3d>* joint_rotation) {
   const int n = input.num_frames();
   // A frame that can serve as a border: observed and not marked.
   auto good = [&](int f) { return f >= 0 && f < n && input.valid(f, column) && !bad_column[f]; };
-  auto offset = [&](int f) -> Eigen::Vector3d { return rebuilt[f] - input.position(f, column); };
+  // Offsets D = X̂ - X, in the marker's joint frame when its rotations are given: what the reference gets
+  // wrong at the borders (the subject's marker placement, a joint's twist) is fixed to the bone, and a
+  // blend in lab axes would keep it pointing the same way while the limb turns through the interval.
+  auto offset = [&](int f) -> Eigen::Vector3d {
+    const Eigen::Vector3d d = rebuilt[f] - input.position(f, column);
+    return joint_rotation ? Eigen::Vector3d((*joint_rotation)[f].transpose() * d) : d;
+  };
+  auto to_lab = [&](int f, const Eigen::Vector3d& d) -> Eigen::Vector3d {
+    return joint_rotation ? Eigen::Vector3d((*joint_rotation)[f] * d) : d;
+  };
 
   // Border search: among the good frames up to search_window further out, the one where X and X̂ move
   // most alike (smallest velocity offset); the nearest on ties.
@@ -199,7 +209,7 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
   }
   if (!has_start || !has_end) {  // at a clip end: the one border's offset, held
     const Eigen::Vector3d p = offset(has_start ? b0 : b1);
-    for (int f = interval.first; f <= interval.last; ++f) out.set(f, column, rebuilt[f] - p);
+    for (int f = interval.first; f <= interval.last; ++f) out.set(f, column, rebuilt[f] - to_lab(f, p));
     return;
   }
   const Eigen::Vector3d p0 = offset(b0), p1 = offset(b1);
@@ -219,7 +229,7 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
     if (good(b1 + 1)) xv1 = input.position(b1 + 1, column) - x1;
   }
   for (int f = interval.first; f <= interval.last; ++f) {
-    Eigen::Vector3d p = rebuilt[f] - hermite(options.blend, f - b0, span, p0, v0, p1, v1);
+    Eigen::Vector3d p = rebuilt[f] - to_lab(f, hermite(options.blend, f - b0, span, p0, v0, p1, v1));
     if (w > 0.0) p = (1.0 - w) * p + w * hermite(BlendKind::kCubic, f - b0, span, x0, xv0, x1, xv1);
     out.set(f, column, p);
   }
@@ -614,6 +624,10 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;
   std::vector<Eigen::Vector3d> rebuilt_column(static_cast<std::size_t>(n));
   std::vector<std::uint8_t> bad_column(static_cast<std::size_t>(n));
+  // The reference's rotation of each marker's main joint, in lab axes (IntervalFillOptions::blend_in_joint_frame).
+  std::vector<Eigen::Matrix3d> rotation_column;
+  if (options.fill.blend_in_joint_frame) rotation_column.resize(static_cast<std::size_t>(n));
+  const std::vector<int> main_joint = subject.layout.main_joints();
   // The donor check works on the input without its marked samples (no donor carries a swap or a spike).
   MarkerTake unmarked;
   std::vector<int> layout_columns;
@@ -624,7 +638,6 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     for (int f = 0; f < n; ++f)
       for (int k = 0; k < m; ++k)
         if (match.take_column[k] >= 0 && bad[static_cast<std::size_t>(f) * m + k]) unmarked.set_valid(f, match.take_column[k], false);
-    const std::vector<int> main_joint = subject.layout.main_joints();
     joint_of_column.assign(static_cast<std::size_t>(x->num_markers()), -1);
     for (int k = 0; k < m; ++k) {
       if (match.take_column[k] >= 0) {
@@ -641,10 +654,12 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       for (int f = 0; f < n; ++f) {
         rebuilt_column[f] = rebuilt[static_cast<std::size_t>(f) * m + k];
         bad_column[f] = bad[static_cast<std::size_t>(f) * m + k];
+        if (!rotation_column.empty()) rotation_column[f] = subject.lab.rotation * robust.frame(f)[main_joint[k]].rotation;
       }
       current = k;
     }
-    fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired);
+    fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired,
+                  rotation_column.empty() ? nullptr : &rotation_column);
     iv.fill = blend_name(options.fill.blend);
     if (options.fill.donor_check_m > 0 && options.fill.blend != BlendKind::kNone)
       check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired, &joint_of_column);
@@ -763,6 +778,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"donor_window_frames", f.donor_window_frames},
                    {"donor_check_max_s", f.donor_check_max_s},
                    {"donor_check_max_deviation_m", f.donor_check_max_deviation_m},
+                   {"blend_in_joint_frame", f.blend_in_joint_frame},
                    {"limb_check_factor", f.limb_check_factor},
                    {"limb_check_search", f.limb_check_search},
                    {"limb_check_hidden_root_factor", f.limb_check_hidden_root_factor},

@@ -87,6 +87,33 @@ TEST(RepairFill, LinearlyDriftingOffsetIsRemovedExactlyByTheCubicBlend) {
   EXPECT_LT(max_error(out, o.truth, 60, 140), 1e-12);
 }
 
+TEST(RepairFill, AnOffsetFixedToTheTurningBoneIsRemovedExactlyInTheJointFrame) {
+  // The reference places the marker 3 cm off along the bone's x axis while the bone turns 120 degrees
+  // about z through the interval (a misplaced marker on a swinging forearm). In the joint's frame the
+  // offset is constant and the blend removes it exactly; blended in lab axes it keeps pointing the same
+  // way: mid-interval it holds the mean of the two border offsets, 1.5 cm from the true one.
+  std::vector<Eigen::Matrix3d> rotation;
+  for (int f = 0; f < 200; ++f)
+    rotation.push_back(Eigen::AngleAxisd(2.0 * std::numbers::pi / 3.0 * std::clamp((f - 80) / 40.0, 0.0, 1.0),
+                                         Eigen::Vector3d::UnitZ()).toRotationMatrix());
+  const Eigen::Vector3d local(0.03, 0.0, 0.0);
+  OneMarker o = one_marker(200, 80, 120, [&](int f) { return Eigen::Vector3d(rotation[f] * local); });
+  IntervalFillOptions opt;
+  opt.interpolate_frames = 0;  // the paper's blend alone
+  MarkerTake in_joint = o.x, in_lab = o.x;
+  RepairInterval a = interval(80, 120), b = interval(80, 120);
+  fill_interval(o.x, o.rebuilt, 0, o.bad, a, opt, o.x.rate, in_joint, &rotation);
+  fill_interval(o.x, o.rebuilt, 0, o.bad, b, opt, o.x.rate, in_lab);
+  EXPECT_LT(max_error(in_joint, o.truth, 80, 120), 1e-12);
+  EXPECT_GT(max_error(in_lab, o.truth, 80, 120), 0.014);
+  // At a clip end the one border's offset is held in the joint frame too.
+  OneMarker end = one_marker(200, 80, 199, [&](int f) { return Eigen::Vector3d(rotation[f] * local); });
+  MarkerTake held = end.x;
+  RepairInterval c = interval(80, 199);
+  fill_interval(end.x, end.rebuilt, 0, end.bad, c, opt, end.x.rate, held, &rotation);
+  EXPECT_LT(max_error(held, end.truth, 80, 199), 1e-12);
+}
+
 TEST(RepairFill, VelocityOffsetsAreClamped) {
   // A steep drift (0.01 m/frame = 1 m/s at 100 Hz) clamped to 0.5 m/s: the fill still meets X at both
   // borders but no longer follows the drift's slope there.

@@ -114,6 +114,11 @@ struct IntervalFillOptions {
   // few cm off the path. 0.25 s (the evaluation's short bucket) took the suite's short gaps from 1.05 /
   // 1.91 / 0.44 to 0.97 / 1.75 / 0.35 cm (135_02 / HDM05 / 01_01; docs/repair.md). 0 = unobserved limbs only.
   double limb_check_any_view_max_s = 0.25;
+  // The border offsets D = X̂ - X are blended in the frame of the marker's main joint as the reference
+  // poses it, not in lab axes: an offset that comes from the bone (the subject's marker placement, a
+  // twist) turns with the limb through the interval. On the suite it took 135_02 from 1.789 to 1.721 cm
+  // (long gaps 2.36 -> 1.91) and HDM05 from 2.413 to 2.397, 01_01 unchanged (docs/repair.md).
+  bool blend_in_joint_frame = true;
 };
 
 struct RepairOptions {
@@ -168,9 +173,13 @@ std::vector<RepairInterval> make_intervals(const std::vector<std::uint8_t>& bad,
 // Fills one interval of marker `column` of `out` (initially a copy of the input X) from `rebuilt`
 // (X̂ of that marker, one per frame) with the blend; updates interval.first/last when the border search
 // moves them. `input` is X (its validity decides which border frames exist). rate in frames/s.
+// `joint_rotation` (optional, one per frame): the rotation, in lab axes, of the joint the marker rides
+// on in the reference; the border offsets are then blended in that joint's frame
+// (IntervalFillOptions::blend_in_joint_frame), else in lab axes.
 void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& rebuilt, int column,
                    const std::vector<std::uint8_t>& bad_column, RepairInterval& interval,
-                   const IntervalFillOptions& options, double rate, MarkerTake& out);
+                   const IntervalFillOptions& options, double rate, MarkerTake& out,
+                   const std::vector<Eigen::Matrix3d>* joint_rotation = nullptr);
 
 // The donor check of one filled interval (IntervalFillOptions::donor_check_m): `unmarked` is the input
 // without its marked samples, `candidates` the take columns that may serve as donors (the layout's),
