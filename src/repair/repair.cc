@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cstdio>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include <fmt/format.h>
@@ -235,6 +236,25 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
   }
 }
 
+namespace {
+
+// The largest change of a distance between two of the donors over frames [first, last] (all valid there).
+double donor_spread(const MarkerTake& take, const std::vector<int>& donors, int first, int last) {
+  double spread = 0;
+  for (std::size_t p = 0; p < donors.size(); ++p)
+    for (std::size_t q = p + 1; q < donors.size(); ++q) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (int f = first; f <= last; ++f) {
+        const double d = (take.position(f, donors[p]) - take.position(f, donors[q])).norm();
+        lo = std::min(lo, d), hi = std::max(hi, d);
+      }
+      spread = std::max(spread, hi - lo);
+    }
+  return spread;
+}
+
+}  // namespace
+
 bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
                                const IntervalFillOptions& options, MarkerTake& out, const std::vector<int>* joint_of_column) {
   const int n = unmarked.num_frames();
@@ -248,6 +268,10 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
   // steadiest one, which this check used to try there, measured worse on the suite (docs/repair.md).
   const std::vector<int> donors = near_rigid_donors(unmarked, c, iv.first, iv.last, candidates, options);
   if (donors.size() < 3) return false;
+  // The neighbours are in view through the interval: if they do not stay a rigid body there themselves
+  // (a knee's neighbours on thigh and shin while the knee bends), the rigid fill from them is no check.
+  if (options.donor_check_max_spread_m > 0 && donor_spread(unmarked, donors, iv.first, iv.last) > options.donor_check_max_spread_m)
+    return false;
   FillOptions fo;
   fo.donor_window_frames = options.donor_window_frames;
   fo.donors = donors;
@@ -398,9 +422,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   if (options.fill.padding_frames < 0 || options.fill.merge_gap_frames < 0 || options.fill.search_window < 0 ||
       options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0) ||
       !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0) ||
-      !(options.fill.donor_check_max_deviation_m >= 0)) {
+      !(options.fill.donor_check_max_deviation_m >= 0) || !(options.fill.donor_check_max_spread_m >= 0)) {
     throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factor and "
-                "interval length and the donor check's deviation cap must be >= 0");
+                "interval length and the donor check's deviation cap and spread bar must be >= 0");
   }
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
@@ -778,6 +802,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"donor_window_frames", f.donor_window_frames},
                    {"donor_check_max_s", f.donor_check_max_s},
                    {"donor_check_max_deviation_m", f.donor_check_max_deviation_m},
+                   {"donor_check_max_spread_m", f.donor_check_max_spread_m},
                    {"blend_in_joint_frame", f.blend_in_joint_frame},
                    {"limb_check_factor", f.limb_check_factor},
                    {"limb_check_search", f.limb_check_search},

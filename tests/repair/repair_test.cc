@@ -446,6 +446,9 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   RepairOptions bad_cap;
   bad_cap.fill.donor_check_max_deviation_m = std::nan("");
   EXPECT_THROW(repair_take(s.subject, s.clean, bad_cap), Error);
+  RepairOptions bad_spread;
+  bad_spread.fill.donor_check_max_spread_m = -0.01;
+  EXPECT_THROW(repair_take(s.subject, s.clean, bad_spread), Error);
   Motion wrong(5, s.subject.skeleton.num_channels(), 1.0 / 120);
   EXPECT_THROW(repair_take(s.subject, s.clean, {}, nullptr, &wrong), Error);
 }
@@ -896,6 +899,22 @@ TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
   for (int f = iv.first; f <= iv.last; ++f) near.position(f, 2) += Eigen::Vector3d(0, 0.07, 0);
   RepairInterval under = iv;
   EXPECT_TRUE(check_fill_against_donors(unmarked, all, under, o, near));
+  // A neighbour that leaves the cluster inside the interval (its distance to A grows by up to 10 cm,
+  // beyond donor_check_max_spread_m): they were rigid with the marker beside it, not through it, and
+  // the fill stays. Without the bar the rigid fill replaces it.
+  MarkerTake bent = unmarked;
+  for (int f = iv.first; f <= iv.last; ++f)
+    bent.position(f, 3) += 0.10 * std::sin(std::numbers::pi * (f - 149) / 51.0) * (truth(f, 3) - truth(f, 0)).normalized();
+  MarkerTake kept = out;
+  for (int f = iv.first; f <= iv.last; ++f) kept.position(f, 2) = truth(f, 2) + Eigen::Vector3d(0, 0, 0.05);
+  const MarkerTake kept_before = kept;
+  RepairInterval deformed = iv;
+  EXPECT_FALSE(check_fill_against_donors(bent, all, deformed, o, kept));
+  EXPECT_EQ(deformed.fill, "kinematic-cubic");
+  for (int f = iv.first; f <= iv.last; ++f) EXPECT_EQ(kept.position(f, 2), kept_before.position(f, 2));
+  IntervalFillOptions no_spread_bar = o;
+  no_spread_bar.donor_check_max_spread_m = 0;
+  EXPECT_TRUE(check_fill_against_donors(bent, all, deformed, no_spread_bar, kept));
 }
 
 TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {

@@ -92,6 +92,12 @@ struct IntervalFillOptions {
   // joint are a real rigid body and are not capped, nor are intervals of observed samples (swaps,
   // spikes). 0 = no cap. docs/repair.md.
   double donor_check_max_deviation_m = 0.075;
+  // The neighbours are in view through the interval; when a distance between two of them changes there
+  // by more than this, they were no rigid body through it (a knee's neighbours on thigh and shin while
+  // the knee bends, a shin's with a head marker among them) and the interval is not checked. On 01_01
+  // such fills were 4.4 and 3.9 cm off where the kinematic fill was 1.1 and 1.0 cm; the neighbours'
+  // distances had changed by 13 cm. 0 = off. docs/repair.md.
+  double donor_check_max_spread_m = 0.08;
   // Limb check: an interval (missing, up to donor_check_max_s) of a marker whose whole limb was out of view
   // is one where the reference only bridged the limb between two observed poses. That bridge, the
   // pattern and rigid fills from the markers in view and the marker's own spline are validated on equally
