@@ -288,7 +288,17 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
   if (iv.reason == IntervalReason::kMissing && options.donor_check_max_deviation_m > 0 && !same_bone &&
       deviation > options.donor_check_max_deviation_m)
     return false;
-  const double error = fill_validation_error(unmarked, c, iv.first, iv.last, FillMethod::kRigid, fo);
+  // Where no span as long as the interval fits beside it (a short take, other gaps nearby), shorter
+  // ones: the rigid fill's error hardly grows with the span, unlike an interpolation's.
+  double error = fill_validation_error(unmarked, c, iv.first, iv.last, FillMethod::kRigid, fo);
+  for (int len = (iv.last - iv.first + 1) / 2; error < 0 && options.donor_check_min_validation_frames > 0 &&
+                                               len >= options.donor_check_min_validation_frames;
+       len /= 2) {
+    // Spans as long as the first / last len frames of the interval: the one before it / after it.
+    const double before = fill_validation_error(unmarked, c, iv.first, iv.first + len - 1, FillMethod::kRigid, fo);
+    const double after = fill_validation_error(unmarked, c, iv.last - len + 1, iv.last, FillMethod::kRigid, fo);
+    error = before >= 0 && after >= 0 ? 0.5 * (before + after) : std::max(before, after);
+  }
   if (error < 0 || 3 * error >= deviation) return false;
   for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, rigid.positions[f - iv.first]);
   iv.fill = fill_method_name(FillMethod::kRigid);
@@ -422,9 +432,10 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   if (options.fill.padding_frames < 0 || options.fill.merge_gap_frames < 0 || options.fill.search_window < 0 ||
       options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0) ||
       !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0) ||
-      !(options.fill.donor_check_max_deviation_m >= 0) || !(options.fill.donor_check_max_spread_m >= 0)) {
+      !(options.fill.donor_check_max_deviation_m >= 0) || !(options.fill.donor_check_max_spread_m >= 0) ||
+      options.fill.donor_check_min_validation_frames < 0) {
     throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factor and "
-                "interval length and the donor check's deviation cap and spread bar must be >= 0");
+                "interval length and the donor check's deviation cap, spread bar and validation length must be >= 0");
   }
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
@@ -803,6 +814,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"donor_check_max_s", f.donor_check_max_s},
                    {"donor_check_max_deviation_m", f.donor_check_max_deviation_m},
                    {"donor_check_max_spread_m", f.donor_check_max_spread_m},
+                   {"donor_check_min_validation_frames", f.donor_check_min_validation_frames},
                    {"blend_in_joint_frame", f.blend_in_joint_frame},
                    {"limb_check_factor", f.limb_check_factor},
                    {"limb_check_search", f.limb_check_search},

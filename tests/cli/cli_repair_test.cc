@@ -120,6 +120,7 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     EXPECT_EQ(settings["donor_check_max_deviation_m"].get<double>(), IntervalFillOptions{}.donor_check_max_deviation_m);
     EXPECT_EQ(settings["blend_in_joint_frame"].get<bool>(), IntervalFillOptions{}.blend_in_joint_frame);
     EXPECT_EQ(settings["donor_check_max_spread_m"].get<double>(), IntervalFillOptions{}.donor_check_max_spread_m);
+    EXPECT_EQ(settings["donor_check_min_validation_frames"].get<int>(), IntervalFillOptions{}.donor_check_min_validation_frames);
     return name;
   };
   EXPECT_EQ(reference_of(""), "robust-solve");

@@ -449,6 +449,9 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   RepairOptions bad_spread;
   bad_spread.fill.donor_check_max_spread_m = -0.01;
   EXPECT_THROW(repair_take(s.subject, s.clean, bad_spread), Error);
+  RepairOptions bad_validation;
+  bad_validation.fill.donor_check_min_validation_frames = -1;
+  EXPECT_THROW(repair_take(s.subject, s.clean, bad_validation), Error);
   Motion wrong(5, s.subject.skeleton.num_channels(), 1.0 / 120);
   EXPECT_THROW(repair_take(s.subject, s.clean, {}, nullptr, &wrong), Error);
 }
@@ -915,6 +918,33 @@ TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
   IntervalFillOptions no_spread_bar = o;
   no_spread_bar.donor_check_max_spread_m = 0;
   EXPECT_TRUE(check_fill_against_donors(bent, all, deformed, no_spread_bar, kept));
+  // A short take (frames 110-249): no 50-frame span fits beside the interval (now 40-89), so the rigid
+  // fill is validated on 25-frame spans and still replaces the fill; with full-length spans only, it
+  // cannot be validated and the fill stays.
+  const int first_kept = 110, short_n = 140;
+  MarkerTake short_unmarked(short_n, 5), short_out(short_n, 5);
+  short_unmarked.rate = short_out.rate = take.rate;
+  short_unmarked.labels = short_out.labels = take.labels;
+  for (int f = 0; f < short_n; ++f)
+    for (int k = 0; k < 5; ++k) {
+      if (unmarked.valid(f + first_kept, k)) short_unmarked.set(f, k, unmarked.position(f + first_kept, k));
+      short_out.set(f, k, out.position(f + first_kept, k));
+    }
+  for (int f = iv.first; f <= iv.last; ++f)  // the 8 cm bump again
+    short_out.position(f - first_kept, 2) = truth(f, 2) + Eigen::Vector3d(0, 0, 0.08 * std::sin(std::numbers::pi * (f - 149) / 51.0));
+  RepairInterval short_iv = iv;
+  short_iv.first -= first_kept;
+  short_iv.last -= first_kept;
+  IntervalFillOptions full_spans = o;
+  full_spans.donor_check_min_validation_frames = 0;
+  RepairInterval unvalidated = short_iv;
+  MarkerTake short_kept = short_out;
+  EXPECT_FALSE(check_fill_against_donors(short_unmarked, all, unvalidated, full_spans, short_kept));
+  RepairInterval validated = short_iv;
+  EXPECT_TRUE(check_fill_against_donors(short_unmarked, all, validated, o, short_out));
+  EXPECT_EQ(validated.fill, "rigid");
+  for (int f = short_iv.first; f <= short_iv.last; ++f)
+    EXPECT_LT((short_out.position(f, 2) - truth(f + first_kept, 2)).norm(), 1e-9) << f;
 }
 
 TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {

@@ -98,6 +98,13 @@ struct IntervalFillOptions {
   // such fills were 4.4 and 3.9 cm off where the kinematic fill was 1.1 and 1.0 cm; the neighbours'
   // distances had changed by 13 cm. 0 = off. docs/repair.md.
   double donor_check_max_spread_m = 0.08;
+  // The rigid fill is validated on spans as long as the interval just before and after it. Where none
+  // fits (a short take: HDM05's 202 frames leave no 77-frame span beside a 77-frame gap in the middle;
+  // other gaps of the marker nearby), spans of half, a quarter, ... of its length are tried, down to
+  // this many frames; 0 = only full-length spans. A rigid fill's error hardly depends on the span's
+  // length. On the suite 0 -> 20 took HDM05's medium gaps from 3.06 to 2.90 cm and 135_02's from 2.32
+  // to 2.23 (docs/repair.md).
+  int donor_check_min_validation_frames = 20;
   // Limb check: an interval (missing, up to donor_check_max_s) of a marker whose whole limb was out of view
   // is one where the reference only bridged the limb between two observed poses. That bridge, the
   // pattern and rigid fills from the markers in view and the marker's own spline are validated on equally
