@@ -77,6 +77,21 @@ std::vector<int> near_rigid_donors(const MarkerTake& unmarked, int column, int f
   return out;
 }
 
+// The largest change of a distance between two of the donors over frames [first, last] (all valid there).
+double donor_spread(const MarkerTake& take, const std::vector<int>& donors, int first, int last) {
+  double spread = 0;
+  for (std::size_t p = 0; p < donors.size(); ++p)
+    for (std::size_t q = p + 1; q < donors.size(); ++q) {
+      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
+      for (int f = first; f <= last; ++f) {
+        const double d = (take.position(f, donors[p]) - take.position(f, donors[q])).norm();
+        lo = std::min(lo, d), hi = std::max(hi, d);
+      }
+      spread = std::max(spread, hi - lo);
+    }
+  return spread;
+}
+
 }  // namespace
 
 const char* interval_reason_name(IntervalReason r) {
@@ -235,25 +250,6 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
     out.set(f, column, p);
   }
 }
-
-namespace {
-
-// The largest change of a distance between two of the donors over frames [first, last] (all valid there).
-double donor_spread(const MarkerTake& take, const std::vector<int>& donors, int first, int last) {
-  double spread = 0;
-  for (std::size_t p = 0; p < donors.size(); ++p)
-    for (std::size_t q = p + 1; q < donors.size(); ++q) {
-      double lo = std::numeric_limits<double>::infinity(), hi = -lo;
-      for (int f = first; f <= last; ++f) {
-        const double d = (take.position(f, donors[p]) - take.position(f, donors[q])).norm();
-        lo = std::min(lo, d), hi = std::max(hi, d);
-      }
-      spread = std::max(spread, hi - lo);
-    }
-  return spread;
-}
-
-}  // namespace
 
 bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
                                const IntervalFillOptions& options, MarkerTake& out, const std::vector<int>* joint_of_column) {
