@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <utility>
 
 #include "fill/fill_internal.h"
 #include "kinrepair/core/error.h"
@@ -34,6 +35,25 @@ void check_options(const MarkerTake& take, const FillOptions& o) {
   require(o.pca_distal_threshold > 0, "pca_distal_threshold must be > 0");
   require(o.pca_min_cumulative_sv > 0 && o.pca_min_cumulative_sv <= 1, "pca_min_cumulative_sv must be in (0, 1]");
   require(o.pca_min_complete_frames >= 1, "pca_min_complete_frames must be >= 1");
+  require(o.pca_span_window_frames >= 0, "pca_span_window_frames must be >= 0 (0 = the whole take)");
+}
+
+// Frames [lo, hi] of a take (samples, validity and metadata), as a take of their own.
+MarkerTake copy_frames(const MarkerTake& take, int lo, int hi) {
+  const int m = take.num_markers();
+  MarkerTake out(hi - lo + 1, m);
+  out.labels = take.labels;
+  out.rate = take.rate;
+  const auto begin = static_cast<std::ptrdiff_t>(lo) * m, end = static_cast<std::ptrdiff_t>(hi + 1) * m;
+  std::copy(take.positions().begin() + begin, take.positions().begin() + end, out.positions().begin());
+  std::copy(take.valid_mask().begin() + begin, take.valid_mask().begin() + end, out.valid_mask().begin());
+  return out;
+}
+
+// The frames [lo, hi] that fill_span(pca) decomposes for the span [first, last].
+std::pair<int, int> pca_window(const MarkerTake& take, int first, int last, const FillOptions& o) {
+  if (o.pca_span_window_frames <= 0) return {0, take.num_frames() - 1};
+  return {std::max(0, first - o.pca_span_window_frames), std::min(take.num_frames() - 1, last + o.pca_span_window_frames)};
 }
 
 class FillRepairMethod : public RepairMethod {
@@ -131,7 +151,6 @@ SpanFill fill_span(const MarkerTake& take, int marker, int first, int last, Fill
                    const FillOptions& options) {
   check_options(take, options);
   const int n = take.num_frames();
-  if (method == FillMethod::kPca) throw Error("fill_span: pca fills every gap at once, not one span");
   if (marker < 0 || marker >= take.num_markers() || first < 0 || last >= n || first > last)
     throw Error("fill_span: marker " + std::to_string(marker) + " frames " + std::to_string(first) + "-" +
                 std::to_string(last) + " outside the take (" + std::to_string(n) + " frames x " +
@@ -151,6 +170,18 @@ SpanFill fill_span(const MarkerTake& take, int marker, int first, int last, Fill
     return out;
   }
   const fill_internal::GapJob job{marker, first, last, has_before, has_after};
+  if (method == FillMethod::kPca) {
+    // fill_pca reads the marker's validity: a copy of the window with the span hidden.
+    const auto [lo, hi] = pca_window(take, first, last, options);
+    MarkerTake window = copy_frames(take, lo, hi);
+    for (int f = first; f <= last; ++f) window.set_valid(f - lo, marker, false);
+    const fill_internal::GapJob shifted{marker, first - lo, last - lo, has_before, has_after};
+    fill_internal::GapResult r = std::move(fill_internal::fill_pca(window, {shifted}, options).front());
+    out.filled = r.filled;
+    out.why_not = std::move(r.why_not);
+    out.positions = std::move(r.positions);
+    return out;
+  }
   fill_internal::GapResult r = method == FillMethod::kPattern ? fill_internal::fill_pattern(take, job, options)
                                : method == FillMethod::kRigid ? fill_internal::fill_rigid(take, job, options)
                                                               : fill_internal::fill_interpolating(take, job, method, options);
@@ -175,14 +206,28 @@ int validation_span_start(const MarkerTake& take, int marker, int first, int las
 }
 
 double fill_validation_error(const MarkerTake& take, int marker, int first, int last, FillMethod method,
-                             const FillOptions& options, int search_lengths) {
+                             const FillOptions& options, int search_lengths, bool replay_occlusion) {
   const int length = last - first + 1;
   double sum = 0;
   long count = 0;
   for (int side = 0; side < 2; ++side) {
     const int a = validation_span_start(take, marker, first, last, side, search_lengths);
     if (a < 0) continue;
-    const SpanFill trial = fill_span(take, marker, a, a + length - 1, method, options);
+    SpanFill trial;
+    if (!replay_occlusion) {
+      trial = fill_span(take, marker, a, a + length - 1, method, options);
+    } else {
+      // A copy with the occlusion of [first, last] replayed on the span: only pca's window when it has
+      // one, else the whole take (the other methods read a few frames around the span, but which ones
+      // depends on the method and on where the marker was seen).
+      const auto [lo, hi] = method == FillMethod::kPca ? pca_window(take, a, a + length - 1, options)
+                                                       : std::pair<int, int>{0, take.num_frames() - 1};
+      MarkerTake replayed = copy_frames(take, lo, hi);
+      for (int i = 0; i < length; ++i)
+        for (int q = 0; q < take.num_markers(); ++q)
+          if (q != marker && !take.valid(first + i, q)) replayed.set_valid(a + i - lo, q, false);
+      trial = fill_span(replayed, marker, a - lo, a - lo + length - 1, method, options);
+    }
     if (!trial.filled) continue;
     for (int f = a; f < a + length; ++f) sum += (trial.positions[f - a] - take.position(f, marker)).norm();
     count += length;

@@ -187,7 +187,7 @@ TEST(Fill, SpanFillIgnoresTheMarkersOwnSamplesAndLeavesTheTakeAlone) {
   const SpanFill s = fill_span(moved, 2, 100, 219, FillMethod::kSpline);
   ASSERT_TRUE(s.filled);
   for (int f = 100; f <= 219; ++f) EXPECT_EQ(s.positions[f - 100], gapped.position(f, 2));
-  // A border frame missing: not filled, said why; an edge span needs fill_edges; pca and bad frames throw.
+  // A border frame missing: not filled, said why; an edge span needs fill_edges; bad frames throw.
   MarkerTake holed = t;
   holed.set_valid(99, 2, false);
   EXPECT_FALSE(fill_span(holed, 2, 100, 219, FillMethod::kRigid).filled);
@@ -195,7 +195,6 @@ TEST(Fill, SpanFillIgnoresTheMarkersOwnSamplesAndLeavesTheTakeAlone) {
   FillOptions edges;
   edges.fill_edges = true;
   EXPECT_TRUE(fill_span(t, 2, 0, 50, FillMethod::kRigid, edges).filled);
-  EXPECT_THROW(fill_span(t, 2, 100, 219, FillMethod::kPca), Error);
   EXPECT_THROW(fill_span(t, 2, 300, 400, FillMethod::kRigid), Error);
   EXPECT_THROW(fill_span(t, 9, 100, 219, FillMethod::kRigid), Error);
 }
@@ -251,6 +250,72 @@ TEST(Fill, PcaFillsSeveralGappedMarkersIncludingOverlappingGaps) {
   EXPECT_LT(max_error(t, truth, 5, 500, 739), 1e-3);
   EXPECT_LT(max_error(t, truth, 0, 600, 799), 1e-3);
   EXPECT_LT(max_error(t, truth, 2, 100, 199), 1e-3);
+}
+
+TEST(Fill, SpanPcaIsTheGapFillOfItsWindow) {
+  // fill_span(pca) of a span whose samples are present gives what fill_gaps gives for the same frames as
+  // a gap: of the whole take by default, of the frames within pca_span_window_frames with a window.
+  const Trajectory truth = combination();
+  MarkerTake t = make_take(1200, 6, truth);
+  remove(t, 1, 100, 199);  // another gap, left as it is
+  MarkerTake moved = t;
+  for (int f = 500; f <= 739; ++f) moved.position(f, 5) += Eigen::Vector3d(0.3, 0, 0);  // unused
+  MarkerTake gapped = t;
+  remove(gapped, 5, 500, 739);
+  MarkerTake whole = gapped;
+  fill_gaps(whole, FillMethod::kPca);
+  const SpanFill r = fill_span(moved, 5, 500, 739, FillMethod::kPca);
+  ASSERT_TRUE(r.filled) << r.why_not;
+  ASSERT_EQ(r.positions.size(), 240u);
+  for (int f = 500; f <= 739; ++f) EXPECT_EQ(r.positions[f - 500], whole.position(f, 5)) << f;
+  EXPECT_LT(max_error(whole, truth, 5, 500, 739), 5e-4);
+  EXPECT_FALSE(moved.valid(150, 1));
+  EXPECT_EQ(moved.position(600, 5), t.position(600, 5) + Eigen::Vector3d(0.3, 0, 0));
+  // Window of 100 frames: frames 400..839 alone (marker 1's gap is outside them).
+  MarkerTake part(440, 6);
+  part.rate = t.rate;
+  part.labels = t.labels;
+  for (int f = 400; f < 840; ++f)
+    for (int m = 0; m < 6; ++m)
+      if (gapped.valid(f, m)) part.set(f - 400, m, gapped.position(f, m));
+  fill_gaps(part, FillMethod::kPca);
+  FillOptions o;
+  o.pca_span_window_frames = 100;
+  const SpanFill w = fill_span(moved, 5, 500, 739, FillMethod::kPca, o);
+  ASSERT_TRUE(w.filled) << w.why_not;
+  for (int f = 500; f <= 739; ++f) EXPECT_EQ(w.positions[f - 500], part.position(f - 400, 5)) << f;
+  o.pca_span_window_frames = -1;
+  EXPECT_THROW(fill_span(moved, 5, 500, 739, FillMethod::kPca, o), Error);
+}
+
+TEST(Fill, ValidationWithTheOcclusionReplayedHidesTheMarkersLostTogether) {
+  // Marker 5 carries a motion of its own that only marker 6 (rigidly beside it) shares. Both are lost
+  // together on frames 500..619: the PCA fill of marker 5 from markers 0..4 misses that motion. Tried
+  // beside the gap with marker 6 in view, PCA predicts marker 5 from it and validates far too well;
+  // with the occlusion replayed (marker 6 hidden there too) it validates as badly as it really fills.
+  const Trajectory base = combination();
+  const Trajectory truth = [&](int f, int m) -> Eigen::Vector3d {
+    if (m < 5) return base(f, m);
+    const Eigen::Vector3d own = 0.03 * std::sin(3.7 * f / 120.0) * Eigen::Vector3d(1, 0.5, -0.3);
+    return base(f, 5) + own + (m == 6 ? Eigen::Vector3d(0.05, 0, 0) : Eigen::Vector3d::Zero());
+  };
+  MarkerTake t = make_take(1200, 7, truth);
+  remove(t, 5, 500, 619);
+  remove(t, 6, 500, 619);
+  MarkerTake filled = t;
+  fill_gaps(filled, FillMethod::kPca);
+  double real = 0;
+  for (int f = 500; f <= 619; ++f) real += (filled.position(f, 5) - truth(f, 5)).norm() / 120;
+  const double optimistic = fill_validation_error(t, 5, 500, 619, FillMethod::kPca);
+  const double replayed = fill_validation_error(t, 5, 500, 619, FillMethod::kPca, {}, 0, true);
+  std::printf("pca: real %.4f m, validated %.4f m, with the occlusion replayed %.4f m\n", real, optimistic, replayed);
+  EXPECT_GT(real, 0.01);
+  EXPECT_LT(optimistic, 0.2 * real);
+  EXPECT_GT(replayed, 0.5 * real);
+  EXPECT_LT(replayed, 2 * real);
+  // The marker's own spline reads only its own samples: replaying changes nothing.
+  EXPECT_EQ(fill_validation_error(t, 5, 500, 619, FillMethod::kSpline, {}, 0, true),
+            fill_validation_error(t, 5, 500, 619, FillMethod::kSpline));
 }
 
 // A direct translation of PredictMissingMarkers (strategy R2) on the full matrices, with SVDs and the

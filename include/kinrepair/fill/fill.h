@@ -66,6 +66,10 @@ struct FillOptions {
   double pca_distal_threshold = 0.5;     // gapped markers farther than this x mean distance are dropped
   double pca_min_cumulative_sv = 0.99;   // components kept up to this share of the singular values' sum
   int pca_min_complete_frames = 10;      // fewer frames with every kept marker valid: gap left unfilled
+  // pca in fill_span (one span, not every gap): the principal components come from the frames up to
+  // this many before and after the span (0 = the whole take). A window keeps a span's fill cheap on a
+  // long take and its components those of the motion around it.
+  int pca_span_window_frames = 0;
 };
 
 // One gap of one marker and what happened to it.
@@ -92,7 +96,9 @@ FillReport fill_gaps(MarkerTake& take, FillMethod method, const FillOptions& opt
 // are ignored; those around them are used as fill_gaps would), without changing `take`: the repair uses
 // it to try a donor fill on an interval it has already filled another way. `filled` is false, with
 // `why_not`, when the method cannot fill it (no donor valid over the span, a border frame missing and
-// fill_edges off). Throws kinrepair::Error for pca (it needs every gap at once) and out-of-range frames.
+// fill_edges off). pca decomposes the frames within options.pca_span_window_frames of the span, with every
+// other gap as it is (fill_gaps decomposes each marker's gaps together). Throws kinrepair::Error for
+// out-of-range frames.
 struct SpanFill {
   bool filled = false;
   std::string why_not;
@@ -111,9 +117,11 @@ int validation_span_start(const MarkerTake& take, int marker, int first, int las
 
 // Mean error (metres) of fill_span(method) on those spans of both sides against the marker's seen
 // positions there: the error the fill would make on [first, last]. -1 when no span qualifies or the
-// method fills none.
+// method fills none. With replay_occlusion, the other markers missing at some frame of [first, last] are
+// hidden too at the same frame of each span: a fill from other markers (pattern, rigid, pca) is then
+// tried with only the markers it has on [first, last], not with neighbours that were lost with it.
 double fill_validation_error(const MarkerTake& take, int marker, int first, int last, FillMethod method,
-                             const FillOptions& options = {}, int search_lengths = 0);
+                             const FillOptions& options = {}, int search_lengths = 0, bool replay_occlusion = false);
 
 // RepairMethod adapter for the evaluation harness: name() == fill_method_name(method); repair()
 // copies the take, fills it with `options` and returns it (the context is not used).
