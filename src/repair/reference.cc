@@ -23,48 +23,79 @@
 namespace kinrepair {
 namespace {
 
-// RobustSolveOptions::root_spline_max_s: where the root has fewer than min_own of its own markers of
-// `cleaned` (layout order) in view, its own missing markers at their validated splines, written into
-// `part` (row i is frame frames[i] of `cleaned`). Returns the number of samples put back.
-long spline_hidden_root_markers(const Subject& subject, const MarkerTake& cleaned, const std::vector<int>& frames,
-                                int min_own, double max_s, double max_error_m, MarkerTake& part) {
+// RobustSolveOptions::trunk_fill_max_s: for each trunk joint (the root, and every joint with more than
+// limb_max_markers layout markers on it and below it), in the frames where fewer than min_own of its own
+// markers of `cleaned` (layout order) are in view, its own missing markers at their validated spline or
+// PCA fill, written into `part` (row i is frame frames[i] of `cleaned`). Returns the samples put back.
+long fill_hidden_trunk_markers(const Subject& subject, const MarkerTake& cleaned, const std::vector<int>& frames,
+                               int min_own, int limb_max_markers, const RobustSolveOptions& options, MarkerTake& part) {
   const int n = cleaned.num_frames();
+  const int m = subject.layout.num_markers();
+  const int nj = subject.skeleton.num_joints();
   const std::vector<int> joint = subject.layout.main_joints();
-  std::vector<int> own;
-  for (int k = 0; k < subject.layout.num_markers(); ++k)
-    if (joint[k] == 0) own.push_back(k);
-  if (own.empty()) return 0;
-  // The row of `part` of each frame where the root is short of its markers, -1 elsewhere.
-  std::vector<int> row(static_cast<std::size_t>(n), -1);
-  for (std::size_t i = 0; i < frames.size(); ++i) {
-    int seen = 0;
-    for (int k : own) seen += cleaned.valid(frames[i], k);
-    if (seen < min_own) row[frames[i]] = static_cast<int>(i);
+  // Markers on each joint or below it (a marker blended over joints counts for each).
+  std::vector<int> below(static_cast<std::size_t>(nj), 0);
+  std::vector<std::uint8_t> on(static_cast<std::size_t>(nj));
+  for (int k = 0; k < m; ++k) {
+    std::fill(on.begin(), on.end(), 0);
+    for (const auto& a : subject.layout.markers[static_cast<std::size_t>(k)].attachments) on[a.joint] = 1;
+    for (int i = nj - 1; i > 0; --i)
+      if (on[i]) on[subject.skeleton.joint(i).parent] = 1;
+    for (int i = 0; i < nj; ++i) below[i] += on[i];
   }
-  const int max_frames = std::max(1, static_cast<int>(max_s * (cleaned.rate > 0 ? cleaned.rate : 120.0)));
-  // Each gap of those markers that is short enough and reaches such a frame, at its spline when the
-  // spline validates (on the nearest seen spans up to two gap lengths out, as the repair's limb check does).
+  const int max_frames = std::max(1, static_cast<int>(options.trunk_fill_max_s * (cleaned.rate > 0 ? cleaned.rate : 120.0)));
+  // Validation on the nearest seen spans up to two gap lengths out, as the repair's limb check does.
   constexpr int kSearchLengths = 2;
   long count = 0;
-  for (int k : own) {
-    for (int f = 0; f < n;) {
-      if (cleaned.valid(f, k)) {
-        ++f;
-        continue;
+  std::vector<int> row(static_cast<std::size_t>(n));
+  for (int t = 0; t < nj; ++t) {
+    if (t > 0 && below[t] <= limb_max_markers) continue;
+    std::vector<int> own;
+    for (int k = 0; k < m; ++k)
+      if (joint[k] == t) own.push_back(k);
+    if (own.empty()) continue;
+    // The row of `part` of each frame where the joint is short of its markers, -1 elsewhere.
+    std::fill(row.begin(), row.end(), -1);
+    for (std::size_t i = 0; i < frames.size(); ++i) {
+      int seen = 0;
+      for (int k : own) seen += cleaned.valid(frames[i], k);
+      if (seen < min_own) row[frames[i]] = static_cast<int>(i);
+    }
+    // Each gap of those markers that is short enough and reaches such a frame, at the fill that
+    // validates best, when it validates within trunk_fill_max_error_m.
+    for (int k : own) {
+      for (int f = 0; f < n;) {
+        if (cleaned.valid(f, k)) {
+          ++f;
+          continue;
+        }
+        int e = f;
+        while (e + 1 < n && !cleaned.valid(e + 1, k)) ++e;
+        const bool needed = std::any_of(row.begin() + f, row.begin() + e + 1, [](int r) { return r >= 0; });
+        if (needed && e - f + 1 <= max_frames) {
+          // The spline from the marker's own path; PCA from every marker in view, tried with the
+          // markers lost with this one hidden too (a torso's markers often go together).
+          FillOptions spline, pca;
+          pca.fill_edges = true;
+          pca.pca_span_window_frames = options.trunk_fill_pca_window_lengths * (e - f + 1) + options.trunk_fill_pca_window_frames;
+          const double spline_error = fill_validation_error(cleaned, k, f, e, FillMethod::kSpline, spline, kSearchLengths);
+          const double pca_error = options.trunk_fill_pca
+                                       ? fill_validation_error(cleaned, k, f, e, FillMethod::kPca, pca, kSearchLengths, true)
+                                       : -1.0;
+          const bool use_pca = pca_error >= 0 && (spline_error < 0 || pca_error < spline_error);
+          const double error = use_pca ? pca_error : spline_error;
+          const SpanFill fill = error >= 0 && error <= options.trunk_fill_max_error_m
+                                    ? fill_span(cleaned, k, f, e, use_pca ? FillMethod::kPca : FillMethod::kSpline,
+                                                use_pca ? pca : spline)
+                                    : SpanFill{};
+          for (int g = f; fill.filled && g <= e; ++g)
+            if (row[g] >= 0) {
+              part.set(row[g], k, fill.positions[g - f]);
+              ++count;
+            }
+        }
+        f = e + 1;
       }
-      int e = f;
-      while (e + 1 < n && !cleaned.valid(e + 1, k)) ++e;
-      const bool needed = std::any_of(row.begin() + f, row.begin() + e + 1, [](int r) { return r >= 0; });
-      if (needed && e - f + 1 <= max_frames) {
-        const double error = fill_validation_error(cleaned, k, f, e, FillMethod::kSpline, {}, kSearchLengths);
-        const SpanFill fill = error >= 0 && error <= max_error_m ? fill_span(cleaned, k, f, e, FillMethod::kSpline) : SpanFill{};
-        for (int g = f; fill.filled && g <= e; ++g)
-          if (row[g] >= 0) {
-            part.set(row[g], k, fill.positions[g - f]);
-            ++count;
-          }
-      }
-      f = e + 1;
     }
   }
   return count;
@@ -597,9 +628,9 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
           if (cleaned.valid(f, k)) part.set(i, k, cleaned.position(f, k));
         std::copy(prior.frame(f), prior.frame(f) + nc, start.frame(i));
       }
-      if (options_.root_spline_max_s > 0 && options_.prior_trunk_min_markers > 0)
-        spline_hidden_root_markers(subject, cleaned, frames, options_.prior_trunk_min_markers, options_.root_spline_max_s,
-                                   options_.root_spline_max_error_m, part);
+      if (options_.trunk_fill_max_s > 0 && options_.prior_trunk_min_markers > 0)
+        fill_hidden_trunk_markers(subject, cleaned, frames, options_.prior_trunk_min_markers, options_.prior_max_markers,
+                                  options_, part);
       SolveOptions po = so;
       po.smoothness_weight = options_.prior_weight;
       const SolveResult again = solve_take(subject, part, po, &start);

@@ -287,8 +287,12 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
   // Where no span as long as the interval fits beside it (a short take, other gaps nearby), shorter
   // ones: the rigid fill's error hardly grows with the span, unlike an interpolation's.
   double error = fill_validation_error(unmarked, c, iv.first, iv.last, FillMethod::kRigid, fo);
-  for (int len = (iv.last - iv.first + 1) / 2; error < 0 && options.donor_check_min_validation_frames > 0 &&
-                                               len >= options.donor_check_min_validation_frames;
+  double farthest = 0;  // of the neighbours from the marker, at the frame before the interval
+  for (int d : donors) farthest = std::max(farthest, (unmarked.position(iv.first - 1, d) - unmarked.position(iv.first - 1, c)).norm());
+  const bool short_spans = options.donor_check_min_validation_frames > 0 &&
+                           (options.donor_check_short_span_max_distance_m <= 0 ||
+                            farthest <= options.donor_check_short_span_max_distance_m);
+  for (int len = (iv.last - iv.first + 1) / 2; error < 0 && short_spans && len >= options.donor_check_min_validation_frames;
        len /= 2) {
     // Spans as long as the first / last len frames of the interval: the one before it / after it.
     const double before = fill_validation_error(unmarked, c, iv.first, iv.first + len - 1, FillMethod::kRigid, fo);
@@ -429,9 +433,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0) ||
       !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0) ||
       !(options.fill.donor_check_max_deviation_m >= 0) || !(options.fill.donor_check_max_spread_m >= 0) ||
-      options.fill.donor_check_min_validation_frames < 0) {
+      options.fill.donor_check_min_validation_frames < 0 || !(options.fill.donor_check_short_span_max_distance_m >= 0)) {
     throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factor and "
-                "interval length and the donor check's deviation cap, spread bar and validation length must be >= 0");
+                "interval length and the donor check's deviation cap, spread bar, validation length and neighbour distance must be >= 0");
   }
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
@@ -811,6 +815,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"donor_check_max_deviation_m", f.donor_check_max_deviation_m},
                    {"donor_check_max_spread_m", f.donor_check_max_spread_m},
                    {"donor_check_min_validation_frames", f.donor_check_min_validation_frames},
+                   {"donor_check_short_span_max_distance_m", f.donor_check_short_span_max_distance_m},
                    {"blend_in_joint_frame", f.blend_in_joint_frame},
                    {"limb_check_factor", f.limb_check_factor},
                    {"limb_check_search", f.limb_check_search},
@@ -830,8 +835,11 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                                {"prior_weight", r.prior_weight},
                                {"prior_max_markers", r.prior_max_markers},
                                {"prior_trunk_min_markers", r.prior_trunk_min_markers},
-                               {"root_spline_max_s", r.root_spline_max_s},
-                               {"root_spline_max_error_m", r.root_spline_max_error_m},
+                               {"trunk_fill_max_s", r.trunk_fill_max_s},
+                               {"trunk_fill_max_error_m", r.trunk_fill_max_error_m},
+                               {"trunk_fill_pca", r.trunk_fill_pca},
+                               {"trunk_fill_pca_window_lengths", r.trunk_fill_pca_window_lengths},
+                               {"trunk_fill_pca_window_frames", r.trunk_fill_pca_window_frames},
                                {"interpolate_unobserved", r.interpolate_unobserved},
                                {"smoothing_window", r.smoothing_window}};
   }

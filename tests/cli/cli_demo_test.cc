@@ -38,6 +38,18 @@ TEST(CliDemoSlow, MakesBreaksRepairsAndScores) {
   EXPECT_GT(read_truth(dir / "d" / "truth.json").intervals.size(), 0u);
 }
 
+TEST(CliDemoSlow, TheDefaultDemoKeepsTheReadmesAccuracy) {
+  // The quick start's demo (2400 frames) is a fixed, deterministic take: its score is a regression check
+  // on the whole pipeline. The README quotes 0.80 cm; a change that lets, say, far neighbours' rigid
+  // fills through on it (1.02 cm) fails here.
+  testing::TempDir dir;
+  const auto r = testing::run_cli("demo --out-dir " + testing::quoted(dir / "d") + " --threads 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const double ours = score_of(r.out, "kinrepair repair");
+  ASSERT_GT(ours, 0) << r.out;
+  EXPECT_LT(ours, 0.9) << r.out;
+}
+
 TEST(TemplateMotion, DeterministicWithinLimitsAndWalking) {
   const Subject s = load_template("cmu41");
   synth::TemplateMotionOptions o;

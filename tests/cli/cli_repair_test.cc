@@ -109,8 +109,11 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
       const RobustSolveOptions defaults;
       EXPECT_EQ(settings["robust"]["prior_weight"].get<double>(), defaults.prior_weight);
       EXPECT_EQ(settings["robust"]["prior_trunk_min_markers"].get<int>(), defaults.prior_trunk_min_markers);
-      EXPECT_EQ(settings["robust"]["root_spline_max_s"].get<double>(), defaults.root_spline_max_s);
-      EXPECT_EQ(settings["robust"]["root_spline_max_error_m"].get<double>(), defaults.root_spline_max_error_m);
+      EXPECT_EQ(settings["robust"]["trunk_fill_max_s"].get<double>(), defaults.trunk_fill_max_s);
+      EXPECT_EQ(settings["robust"]["trunk_fill_max_error_m"].get<double>(), defaults.trunk_fill_max_error_m);
+      EXPECT_EQ(settings["robust"]["trunk_fill_pca"].get<bool>(), defaults.trunk_fill_pca);
+      EXPECT_EQ(settings["robust"]["trunk_fill_pca_window_lengths"].get<int>(), defaults.trunk_fill_pca_window_lengths);
+      EXPECT_EQ(settings["robust"]["trunk_fill_pca_window_frames"].get<int>(), defaults.trunk_fill_pca_window_frames);
       EXPECT_EQ(settings["robust"]["jump_m"].get<double>(), defaults.outliers.jump_m);
       EXPECT_EQ(settings["robust"]["loss_scale_m"].get<double>(), defaults.solve.loss_scale);
     }
@@ -121,6 +124,8 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     EXPECT_EQ(settings["blend_in_joint_frame"].get<bool>(), IntervalFillOptions{}.blend_in_joint_frame);
     EXPECT_EQ(settings["donor_check_max_spread_m"].get<double>(), IntervalFillOptions{}.donor_check_max_spread_m);
     EXPECT_EQ(settings["donor_check_min_validation_frames"].get<int>(), IntervalFillOptions{}.donor_check_min_validation_frames);
+    EXPECT_EQ(settings["donor_check_short_span_max_distance_m"].get<double>(),
+              IntervalFillOptions{}.donor_check_short_span_max_distance_m);
     return name;
   };
   EXPECT_EQ(reference_of(""), "robust-solve");

@@ -452,6 +452,9 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   RepairOptions bad_validation;
   bad_validation.fill.donor_check_min_validation_frames = -1;
   EXPECT_THROW(repair_take(s.subject, s.clean, bad_validation), Error);
+  RepairOptions bad_distance;
+  bad_distance.fill.donor_check_short_span_max_distance_m = -0.1;
+  EXPECT_THROW(repair_take(s.subject, s.clean, bad_distance), Error);
   Motion wrong(5, s.subject.skeleton.num_channels(), 1.0 / 120);
   EXPECT_THROW(repair_take(s.subject, s.clean, {}, nullptr, &wrong), Error);
 }
@@ -662,12 +665,56 @@ TEST(RepairReference, AHiddenPelvisFollowsItsMarkersValidatedSplines) {
     return sum / 60 * s.subject.lab.scale;  // metres
   };
   RobustSolveOptions on, off, unmet;
-  off.root_spline_max_s = 0;
-  unmet.root_spline_max_error_m = 1e-12;
+  off.trunk_fill_max_s = 0;
+  unmet.trunk_fill_max_error_m = 1e-12;
   const double with_spline = root_error(on), without = root_error(off);
   EXPECT_LT(with_spline, 0.2 * without) << with_spline << " " << without;
   EXPECT_LT(with_spline, 0.002);  // metres; 11 mm without
   EXPECT_EQ(root_error(unmet), without);
+}
+
+TEST(RepairReference, AHiddenBackFollowsItsMarkersPcaFillValidatedWithTheOcclusionReplayed) {
+  // The back's markers (T10, STRN, LFWT: the lowerback's and upperback's own) out of view for 0.6 s
+  // (frames 200..271) while the back wobbles faster than a spline over the gap can follow. The limbs and
+  // head in view carry that wobble: the PCA fill of the back's markers from them, validated beside the
+  // gap with the same three hidden, puts the back far closer to the truth than the interpolated prior
+  // alone; with the spline as the only candidate nothing validates and the result is the prior's.
+  SyntheticTake s = synthetic_take(480);
+  const Skeleton& sk = s.subject.skeleton;
+  for (const char* name : {"lowerback", "upperback"}) {
+    const int j = sk.find_joint(name);
+    ASSERT_GE(j, 0);
+    for (int c = 0; c < sk.num_channels(); ++c)
+      if (sk.channel_joint(c) == j && is_rotation(sk.channel_dof(c)))
+        for (int f = 0; f < 480; ++f) s.motion.at(f, c) += 0.12 * std::sin(2 * std::numbers::pi * 2.5 * f / 120.0 + c);
+  }
+  s.clean = skin_markers(s.subject, s.motion);
+  s.clean.rate = 120.0;
+  MarkerTake broken = s.clean;
+  for (const char* label : {"T10", "STRN", "LFWT"}) {
+    const int c = broken.find_marker(label);
+    ASSERT_GE(c, 0);
+    for (int f = 200; f < 272; ++f) broken.set_valid(f, c, false);
+  }
+  MatchOptions mo;
+  mo.allow_missing = true;
+  const MarkerMatch match = match_markers(s.subject.layout, broken, mo);
+  const JointTrajectory truth = joint_trajectory(sk, s.motion);
+  const int back = sk.find_joint("upperback");
+  auto back_error = [&](const RobustSolveOptions& o) {  // mean rotation error, degrees
+    const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, 2);
+    double sum = 0;
+    for (int f = 200; f < 272; ++f)
+      sum += Eigen::AngleAxisd(t.frame(f)[back].rotation.transpose() * truth.frame(f)[back].rotation).angle();
+    return sum / 72 * 180 / std::numbers::pi;
+  };
+  RobustSolveOptions pca, spline_only, off;
+  spline_only.trunk_fill_pca = false;
+  off.trunk_fill_max_s = 0;
+  const double with_pca = back_error(pca), with_spline = back_error(spline_only), without = back_error(off);
+  std::printf("upperback %.3f deg with pca, %.3f spline only, %.3f off\n", with_pca, with_spline, without);
+  EXPECT_LT(with_pca, 0.5 * without);
+  EXPECT_EQ(with_spline, without);
 }
 
 TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {
@@ -940,6 +987,18 @@ TEST(RepairDonorCheck, AFillThatBreaksARigidClusterIsReplacedByTheRigidFill) {
   RepairInterval unvalidated = short_iv;
   MarkerTake short_kept = short_out;
   EXPECT_FALSE(check_fill_against_donors(short_unmarked, all, unvalidated, full_spans, short_kept));
+  // Short spans are trusted only from neighbours near the marker: with a bar closer than any of them the
+  // fill stays, with none (0) it is replaced as with the default's 60 cm.
+  IntervalFillOptions near_only = o;
+  near_only.donor_check_short_span_max_distance_m = 1e-3;
+  RepairInterval too_far = short_iv;
+  MarkerTake far_kept = short_out;
+  EXPECT_FALSE(check_fill_against_donors(short_unmarked, all, too_far, near_only, far_kept));
+  IntervalFillOptions no_distance_bar = o;
+  no_distance_bar.donor_check_short_span_max_distance_m = 0;
+  RepairInterval unbarred = short_iv;
+  MarkerTake unbarred_out = short_out;
+  EXPECT_TRUE(check_fill_against_donors(short_unmarked, all, unbarred, no_distance_bar, unbarred_out));
   RepairInterval validated = short_iv;
   EXPECT_TRUE(check_fill_against_donors(short_unmarked, all, validated, o, short_out));
   EXPECT_EQ(validated.fill, "rigid");

@@ -135,15 +135,23 @@ struct RobustSolveOptions {
   // markers gone the root and the spine above it trade places freely under the upper body's markers,
   // and the legs hanging from a turned root swing far. 0: off. Measured in docs/repair.md.
   int prior_trunk_min_markers = 2;
-  // Hidden pelvis: in the frames solved again from the prior where the root has fewer than
-  // prior_trunk_min_markers of its own markers in view, each of its own markers that is missing there
-  // in a gap of at most root_spline_max_s is put back at the marker's own cubic spline through the gap
-  // (fill_span kSpline), when that spline, tried on spans as long as the gap beside it where the marker
-  // was seen (fill_validation_error), missed the seen path by at most root_spline_max_error_m on average.
-  // A pelvis out of view for under a second moves smoothly; the interpolated prior alone let the upper
-  // body's markers turn it, and the legs hanging from it swing far (docs/repair.md). 0 = off.
-  double root_spline_max_s = 1.0;
-  double root_spline_max_error_m = 0.02;
+  // Hidden trunk: in the frames solved again from the prior where a trunk joint (the root, and any joint
+  // with more than prior_max_markers markers on it and below it: the spine, the chest) has fewer than
+  // prior_trunk_min_markers of its own markers in view, each of its own markers that is missing there in
+  // a gap of at most trunk_fill_max_s is put back at the fill of it that validates best, when that fill,
+  // tried on spans as long as the gap beside it where the marker was seen (fill_validation_error), missed
+  // the seen path by at most trunk_fill_max_error_m on average. The candidates: the marker's own cubic
+  // spline through the gap (fill_span kSpline), and with trunk_fill_pca the PCA fill from the markers in
+  // view (kPca, validated with the gap's occlusion replayed, from the frames within
+  // trunk_fill_pca_window_lengths gap lengths plus trunk_fill_pca_window_frames of it). A trunk out of
+  // view for under a second moves smoothly, and the limbs and head in view predict it; the interpolated
+  // prior alone let the markers in view turn it, and the limbs hanging from it swing far (docs/repair.md).
+  // trunk_fill_max_s 0 = off.
+  double trunk_fill_max_s = 1.0;
+  double trunk_fill_max_error_m = 0.02;
+  bool trunk_fill_pca = true;
+  int trunk_fill_pca_window_lengths = 4;
+  int trunk_fill_pca_window_frames = 120;
 };
 
 // The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved

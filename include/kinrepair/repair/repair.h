@@ -101,10 +101,15 @@ struct IntervalFillOptions {
   // The rigid fill is validated on spans as long as the interval just before and after it. Where none
   // fits (a short take: HDM05's 202 frames leave no 77-frame span beside a 77-frame gap in the middle;
   // other gaps of the marker nearby), spans of half, a quarter, ... of its length are tried, down to
-  // this many frames; 0 = only full-length spans. A rigid fill's error hardly depends on the span's
-  // length. On the suite 0 -> 20 took HDM05's medium gaps from 3.06 to 2.90 cm and 135_02's from 2.32
-  // to 2.23 (docs/repair.md).
+  // this many frames; 0 = only full-length spans. A rigid fill from neighbours on the marker's body part
+  // errs about as much on a short span as on a long one. On the suite 0 -> 20 took HDM05's medium gaps
+  // from 3.06 to 2.90 cm and 135_02's from 2.32 to 2.23 (docs/repair.md).
   int donor_check_min_validation_frames = 20;
+  // ... but only when every neighbour is within this distance of the marker (at the frame before the
+  // interval): far ones (a head for a foot, the other shoulder for a finger) can keep still with it for a
+  // short span and not for the interval. The demo's take lost 0.79 -> 1.02 cm to five such rigid fills
+  // without this bar. 0 = no bar.
+  double donor_check_short_span_max_distance_m = 0.6;
   // Limb check: an interval (missing, up to donor_check_max_s) of a marker whose whole limb was out of view
   // is one where the reference only bridged the limb between two observed poses. That bridge, the
   // pattern and rigid fills from the markers in view and the marker's own spline are validated on equally
