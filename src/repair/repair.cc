@@ -307,10 +307,16 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 
 // Limb check (IntervalFillOptions::limb_check): an interval of a marker whose whole limb was out of view
 // (no marker of its joints or below them seen throughout) has a reference that only bridged the limb's
-// two observed poses (interpolate_unobserved_joints). That bridge and the pattern / rigid fills from the
-// markers still in view are tried on equally long spans before and after (the nearest where the marker
-// was seen, up to limb_check_search lengths out), with the same markers hidden; the donor fill replaces
-// the kinematic one when it validates clearly better there. Returns true when it did.
+// two observed poses (interpolate_unobserved_joints). That bridge, the pattern / rigid fills from the
+// markers still in view, the marker's own spline and the PCA fill are tried on equally long spans before
+// and after (the nearest where the marker was seen, up to limb_check_search lengths out), with the same
+// markers hidden; the best fill replaces the kinematic one when it validates clearly better there
+// (PCA: limb_check_pca_factor). Returns true when it did.
+// The limb check's PCA candidate decomposes the frames within this many interval lengths plus frames of
+// it (as the robust reference's hidden-trunk fill does, RobustSolveOptions::trunk_fill_pca_window_*).
+constexpr int kPcaWindowLengths = 4;
+constexpr int kPcaWindowFrames = 120;
+
 bool check_unobserved_limb(const Subject& subject, const JointTrajectory& reference, const MarkerTake& unmarked,
                            const std::vector<int>& take_column, int k, RepairInterval& iv,
                            const IntervalFillOptions& options, const std::vector<int>& root_markers,
@@ -405,6 +411,13 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
     }
   }
   if (count == 0) return false;
+  // PCA from every marker in view, on the same spans (validation_span_start) with the occlusion replayed.
+  FillOptions pca;
+  pca.pca_span_window_frames = kPcaWindowLengths * length + kPcaWindowFrames;
+  const double pca_error = options.limb_check_pca_factor > 0
+                               ? fill_validation_error(unmarked, c, iv.first, iv.last, FillMethod::kPca, pca,
+                                                       options.limb_check_search, true)
+                               : -1.0;
   err_bridge /= count;
   // With the pelvis out of view too the reference guessed the root inside the interval, but it saw it
   // on the spans beside it: there the bridge validates better than it was made.
@@ -415,6 +428,14 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
     if (fill_count[t] != count) continue;  // validated on fewer spans than the bridge: not comparable
     const double e = err_fill[t] / fill_count[t];
     if (e < best_error) best_error = e, best = t;
+  }
+  if (pca_error >= 0 && pca_error < options.limb_check_pca_factor * best_error) {
+    const SpanFill fill = fill_span(unmarked, c, iv.first, iv.last, FillMethod::kPca, pca);
+    if (fill.filled) {
+      for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
+      iv.fill = fill_method_name(FillMethod::kPca);
+      return true;
+    }
   }
   if (best < 0) return false;
   const SpanFill fill = fill_span(unmarked, c, iv.first, iv.last, methods[best], fo);
@@ -433,8 +454,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       options.fill.limb_check_search < 0 || !(options.fill.max_velocity_offset_m_per_s >= 0) ||
       !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0) ||
       !(options.fill.donor_check_max_deviation_m >= 0) || !(options.fill.donor_check_max_spread_m >= 0) ||
-      options.fill.donor_check_min_validation_frames < 0 || !(options.fill.donor_check_short_span_max_distance_m >= 0)) {
-    throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factor and "
+      options.fill.donor_check_min_validation_frames < 0 || !(options.fill.donor_check_short_span_max_distance_m >= 0) ||
+      !(options.fill.limb_check_pca_factor >= 0)) {
+    throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factors and "
                 "interval length and the donor check's deviation cap, spread bar, validation length and neighbour distance must be >= 0");
   }
   const int n = take.num_frames();
@@ -821,6 +843,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"limb_check_search", f.limb_check_search},
                    {"limb_check_hidden_root_factor", f.limb_check_hidden_root_factor},
                    {"limb_check_any_view_max_s", f.limb_check_any_view_max_s},
+                   {"limb_check_pca_factor", f.limb_check_pca_factor},
                    {"refine_passes", options.refine_passes},
                    {"reference", result.reference_name}};
   // The robust solve's settings, when it was the reference.

@@ -120,6 +120,7 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     EXPECT_EQ(settings["donor_check_m"].get<double>(), IntervalFillOptions{}.donor_check_m);
     EXPECT_EQ(settings["limb_check_search"].get<int>(), IntervalFillOptions{}.limb_check_search);
     EXPECT_EQ(settings["limb_check_any_view_max_s"].get<double>(), IntervalFillOptions{}.limb_check_any_view_max_s);
+    EXPECT_EQ(settings["limb_check_pca_factor"].get<double>(), IntervalFillOptions{}.limb_check_pca_factor);
     EXPECT_EQ(settings["donor_check_max_deviation_m"].get<double>(), IntervalFillOptions{}.donor_check_max_deviation_m);
     EXPECT_EQ(settings["blend_in_joint_frame"].get<bool>(), IntervalFillOptions{}.blend_in_joint_frame);
     EXPECT_EQ(settings["donor_check_max_spread_m"].get<double>(), IntervalFillOptions{}.donor_check_max_spread_m);

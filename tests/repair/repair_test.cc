@@ -452,6 +452,9 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   RepairOptions bad_validation;
   bad_validation.fill.donor_check_min_validation_frames = -1;
   EXPECT_THROW(repair_take(s.subject, s.clean, bad_validation), Error);
+  RepairOptions bad_pca;
+  bad_pca.fill.limb_check_pca_factor = -1;
+  EXPECT_THROW(repair_take(s.subject, s.clean, bad_pca), Error);
   RepairOptions bad_distance;
   bad_distance.fill.donor_check_short_span_max_distance_m = -0.1;
   EXPECT_THROW(repair_take(s.subject, s.clean, bad_distance), Error);
@@ -715,6 +718,40 @@ TEST(RepairReference, AHiddenBackFollowsItsMarkersPcaFillValidatedWithTheOcclusi
   std::printf("upperback %.3f deg with pca, %.3f spline only, %.3f off\n", with_pca, with_spline, without);
   EXPECT_LT(with_pca, 0.5 * without);
   EXPECT_EQ(with_spline, without);
+}
+
+TEST(RepairTake, TheLimbCheckTakesThePcaFillOnlyWhereItValidatesClearlyBetter) {
+  // The left arm's markers out of view for half a second (frames 200..259): the limb check validates the
+  // bridge, the donor fills, the splines and the PCA fill beside the gap with the arm hidden there too.
+  // On this smooth motion the arm's own splines validate to about 1 mm; PCA (from markers weighted by
+  // their distance, the arm's nearest being the torso's) 13 times worse for the upper arm's two markers,
+  // 27 times for the forearm's and over 100 for the hand's. So PCA is taken at no sensible factor (the
+  // default 0.5, or 0 = off), for the upper arm alone at 20, and everywhere it validated at a factor
+  // that accepts any error.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  std::vector<int> hidden;
+  for (const char* label : {"LUPA", "LELB", "LFRM", "LWRA", "LWRB", "LFIN"}) hidden.push_back(broken.find_marker(label));
+  for (int c : hidden) {
+    ASSERT_GE(c, 0);
+    for (int f = 200; f < 260; ++f) broken.set_valid(f, c, false);
+  }
+  auto pca_fills = [&](double factor) {
+    RepairOptions o;
+    o.num_threads = 2;
+    o.final_solve = false;
+    o.fill.limb_check_pca_factor = factor;
+    const RepairResult r = repair_take(s.subject, broken, o);
+    std::vector<std::string> labels;
+    for (const RepairInterval& iv : r.intervals)
+      if (iv.fill == "pca") labels.push_back(s.clean.labels[iv.marker]);
+    std::sort(labels.begin(), labels.end());
+    return labels;
+  };
+  EXPECT_TRUE(pca_fills(0.5).empty());
+  EXPECT_TRUE(pca_fills(0).empty());
+  EXPECT_EQ(pca_fills(20), (std::vector<std::string>{"LELB", "LUPA"}));
+  EXPECT_EQ(pca_fills(1e9), (std::vector<std::string>{"LELB", "LFIN", "LFRM", "LUPA", "LWRA", "LWRB"}));
 }
 
 TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {

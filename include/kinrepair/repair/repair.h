@@ -132,6 +132,14 @@ struct IntervalFillOptions {
   // few cm off the path. 0.25 s (the evaluation's short bucket) took the suite's short gaps from 1.05 /
   // 1.91 / 0.44 to 0.97 / 1.75 / 0.35 cm (135_02 / HDM05 / 01_01; docs/repair.md). 0 = unobserved limbs only.
   double limb_check_any_view_max_s = 0.25;
+  // The PCA fill (Gloersen & Federolf 2016) from every marker in view is the limb check's last candidate,
+  // validated on the same spans with the interval's occlusion replayed (fill_validation_error's
+  // replay_occlusion) and decomposed over the frames within 4 interval lengths plus 120 frames of it. It
+  // replaces the kinematic fill when its error is below this factor times the best of the others' (the
+  // bridge's times limb_check_factor included): PCA beats the rest clearly or not at all. 0.5 took
+  // HDM05's short gaps and swaps from 1.58 / 2.57 to 1.57 / 2.39 cm and changed neither 135_02 nor
+  // 01_01; 1.0 took 135_02's medium gaps from 2.21 to 2.25 (docs/repair.md). 0 = off.
+  double limb_check_pca_factor = 0.5;
   // The border offsets D = X̂ - X are blended in the frame of the marker's main joint as the reference
   // poses it, not in lab axes: an offset that comes from the bone (the subject's marker placement, a
   // twist) turns with the limb through the interval. On the suite it took 135_02 from 1.789 to 1.721 cm
