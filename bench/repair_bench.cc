@@ -62,7 +62,7 @@ const Fixture& fixture() {
 // range(0): threads; range(1): 1 = the neural reference (the shipped cmu41 model), 0 = the robust solve;
 // range(2): 0 = the robust solve without its prior for partly observed limbs (what that costs), 1 = the
 // defaults, 2 = the prior for limbs only (without its trunk rule, prior_trunk_min_markers), 3 = the
-// defaults without the hidden trunk's fills (trunk_fill_max_s).
+// defaults without the hidden markers' fills (hidden_fill_max_s).
 void BM_RepairTake(benchmark::State& state) {
   const Fixture& fx = fixture();
   if (!fx.ok) {
@@ -73,7 +73,7 @@ void BM_RepairTake(benchmark::State& state) {
   options.num_threads = static_cast<int>(state.range(0));
   if (state.range(2) == 0) options.robust.prior_weight = 0.0;
   if (state.range(2) == 2) options.robust.prior_trunk_min_markers = 0;
-  if (state.range(2) == 3) options.robust.trunk_fill_max_s = 0.0;
+  if (state.range(2) == 3) options.robust.hidden_fill_max_s = 0.0;
   std::unique_ptr<NeuralReference> neural;
   if (state.range(1) == 1) {
     if (!std::filesystem::exists(default_model_path("cmu41"))) {

@@ -23,33 +23,21 @@
 namespace kinrepair {
 namespace {
 
-// RobustSolveOptions::trunk_fill_max_s: for each trunk joint (the root, and every joint with more than
-// limb_max_markers layout markers on it and below it), in the frames where fewer than min_own of its own
+// RobustSolveOptions::hidden_fill_max_s: for each joint, in the frames where fewer than min_own of its own
 // markers of `cleaned` (layout order) are in view, its own missing markers at their validated spline or
 // PCA fill, written into `part` (row i is frame frames[i] of `cleaned`). Returns the samples put back.
-long fill_hidden_trunk_markers(const Subject& subject, const MarkerTake& cleaned, const std::vector<int>& frames,
-                               int min_own, int limb_max_markers, const RobustSolveOptions& options, MarkerTake& part) {
+long fill_hidden_markers(const Subject& subject, const MarkerTake& cleaned, const std::vector<int>& frames, int min_own,
+                         const RobustSolveOptions& options, MarkerTake& part) {
   const int n = cleaned.num_frames();
   const int m = subject.layout.num_markers();
   const int nj = subject.skeleton.num_joints();
   const std::vector<int> joint = subject.layout.main_joints();
-  // Markers on each joint or below it (a marker blended over joints counts for each).
-  std::vector<int> below(static_cast<std::size_t>(nj), 0);
-  std::vector<std::uint8_t> on(static_cast<std::size_t>(nj));
-  for (int k = 0; k < m; ++k) {
-    std::fill(on.begin(), on.end(), 0);
-    for (const auto& a : subject.layout.markers[static_cast<std::size_t>(k)].attachments) on[a.joint] = 1;
-    for (int i = nj - 1; i > 0; --i)
-      if (on[i]) on[subject.skeleton.joint(i).parent] = 1;
-    for (int i = 0; i < nj; ++i) below[i] += on[i];
-  }
-  const int max_frames = std::max(1, static_cast<int>(options.trunk_fill_max_s * (cleaned.rate > 0 ? cleaned.rate : 120.0)));
+  const int max_frames = std::max(1, static_cast<int>(options.hidden_fill_max_s * (cleaned.rate > 0 ? cleaned.rate : 120.0)));
   // Validation on the nearest seen spans up to two gap lengths out, as the repair's limb check does.
   constexpr int kSearchLengths = 2;
   long count = 0;
   std::vector<int> row(static_cast<std::size_t>(n));
   for (int t = 0; t < nj; ++t) {
-    if (t > 0 && below[t] <= limb_max_markers) continue;
     std::vector<int> own;
     for (int k = 0; k < m; ++k)
       if (joint[k] == t) own.push_back(k);
@@ -62,7 +50,7 @@ long fill_hidden_trunk_markers(const Subject& subject, const MarkerTake& cleaned
       if (seen < min_own) row[frames[i]] = static_cast<int>(i);
     }
     // Each gap of those markers that is short enough and reaches such a frame, at the fill that
-    // validates best, when it validates within trunk_fill_max_error_m.
+    // validates best, when it validates within hidden_fill_max_error_m.
     for (int k : own) {
       for (int f = 0; f < n;) {
         if (cleaned.valid(f, k)) {
@@ -74,17 +62,18 @@ long fill_hidden_trunk_markers(const Subject& subject, const MarkerTake& cleaned
         const bool needed = std::any_of(row.begin() + f, row.begin() + e + 1, [](int r) { return r >= 0; });
         if (needed && e - f + 1 <= max_frames) {
           // The spline from the marker's own path; PCA from every marker in view, tried with the
-          // markers lost with this one hidden too (a torso's markers often go together).
+          // markers lost with this one hidden too (a torso's or a limb's markers often go together).
           FillOptions spline, pca;
           pca.fill_edges = true;
-          pca.pca_span_window_frames = options.trunk_fill_pca_window_lengths * (e - f + 1) + options.trunk_fill_pca_window_frames;
+          pca.pca_span_window_frames = options.hidden_fill_pca_window_lengths * (e - f + 1) + options.hidden_fill_pca_window_frames;
           const double spline_error = fill_validation_error(cleaned, k, f, e, FillMethod::kSpline, spline, kSearchLengths);
-          const double pca_error = options.trunk_fill_pca
+          const bool spline_good = spline_error >= 0 && spline_error < options.hidden_fill_spline_good_m;
+          const double pca_error = options.hidden_fill_pca && !spline_good
                                        ? fill_validation_error(cleaned, k, f, e, FillMethod::kPca, pca, kSearchLengths, true)
                                        : -1.0;
           const bool use_pca = pca_error >= 0 && (spline_error < 0 || pca_error < spline_error);
           const double error = use_pca ? pca_error : spline_error;
-          const SpanFill fill = error >= 0 && error <= options.trunk_fill_max_error_m
+          const SpanFill fill = error >= 0 && error <= options.hidden_fill_max_error_m
                                     ? fill_span(cleaned, k, f, e, use_pca ? FillMethod::kPca : FillMethod::kSpline,
                                                 use_pca ? pca : spline)
                                     : SpanFill{};
@@ -628,9 +617,8 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
           if (cleaned.valid(f, k)) part.set(i, k, cleaned.position(f, k));
         std::copy(prior.frame(f), prior.frame(f) + nc, start.frame(i));
       }
-      if (options_.trunk_fill_max_s > 0 && options_.prior_trunk_min_markers > 0)
-        fill_hidden_trunk_markers(subject, cleaned, frames, options_.prior_trunk_min_markers, options_.prior_max_markers,
-                                  options_, part);
+      if (options_.hidden_fill_max_s > 0 && options_.prior_trunk_min_markers > 0)
+        fill_hidden_markers(subject, cleaned, frames, options_.prior_trunk_min_markers, options_, part);
       SolveOptions po = so;
       po.smoothness_weight = options_.prior_weight;
       const SolveResult again = solve_take(subject, part, po, &start);

@@ -313,7 +313,7 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 // markers hidden; the best fill replaces the kinematic one when it validates clearly better there
 // (PCA: limb_check_pca_factor). Returns true when it did.
 // The limb check's PCA candidate decomposes the frames within this many interval lengths plus frames of
-// it (as the robust reference's hidden-trunk fill does, RobustSolveOptions::trunk_fill_pca_window_*).
+// it (as the robust reference's hidden-marker fills do, RobustSolveOptions::hidden_fill_pca_window_*).
 constexpr int kPcaWindowLengths = 4;
 constexpr int kPcaWindowFrames = 120;
 
@@ -858,11 +858,12 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                                {"prior_weight", r.prior_weight},
                                {"prior_max_markers", r.prior_max_markers},
                                {"prior_trunk_min_markers", r.prior_trunk_min_markers},
-                               {"trunk_fill_max_s", r.trunk_fill_max_s},
-                               {"trunk_fill_max_error_m", r.trunk_fill_max_error_m},
-                               {"trunk_fill_pca", r.trunk_fill_pca},
-                               {"trunk_fill_pca_window_lengths", r.trunk_fill_pca_window_lengths},
-                               {"trunk_fill_pca_window_frames", r.trunk_fill_pca_window_frames},
+                               {"hidden_fill_max_s", r.hidden_fill_max_s},
+                               {"hidden_fill_max_error_m", r.hidden_fill_max_error_m},
+                               {"hidden_fill_pca", r.hidden_fill_pca},
+                               {"hidden_fill_pca_window_lengths", r.hidden_fill_pca_window_lengths},
+                               {"hidden_fill_pca_window_frames", r.hidden_fill_pca_window_frames},
+                               {"hidden_fill_spline_good_m", r.hidden_fill_spline_good_m},
                                {"interpolate_unobserved", r.interpolate_unobserved},
                                {"smoothing_window", r.smoothing_window}};
   }

@@ -109,11 +109,12 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
       const RobustSolveOptions defaults;
       EXPECT_EQ(settings["robust"]["prior_weight"].get<double>(), defaults.prior_weight);
       EXPECT_EQ(settings["robust"]["prior_trunk_min_markers"].get<int>(), defaults.prior_trunk_min_markers);
-      EXPECT_EQ(settings["robust"]["trunk_fill_max_s"].get<double>(), defaults.trunk_fill_max_s);
-      EXPECT_EQ(settings["robust"]["trunk_fill_max_error_m"].get<double>(), defaults.trunk_fill_max_error_m);
-      EXPECT_EQ(settings["robust"]["trunk_fill_pca"].get<bool>(), defaults.trunk_fill_pca);
-      EXPECT_EQ(settings["robust"]["trunk_fill_pca_window_lengths"].get<int>(), defaults.trunk_fill_pca_window_lengths);
-      EXPECT_EQ(settings["robust"]["trunk_fill_pca_window_frames"].get<int>(), defaults.trunk_fill_pca_window_frames);
+      EXPECT_EQ(settings["robust"]["hidden_fill_max_s"].get<double>(), defaults.hidden_fill_max_s);
+      EXPECT_EQ(settings["robust"]["hidden_fill_max_error_m"].get<double>(), defaults.hidden_fill_max_error_m);
+      EXPECT_EQ(settings["robust"]["hidden_fill_pca"].get<bool>(), defaults.hidden_fill_pca);
+      EXPECT_EQ(settings["robust"]["hidden_fill_pca_window_lengths"].get<int>(), defaults.hidden_fill_pca_window_lengths);
+      EXPECT_EQ(settings["robust"]["hidden_fill_pca_window_frames"].get<int>(), defaults.hidden_fill_pca_window_frames);
+      EXPECT_EQ(settings["robust"]["hidden_fill_spline_good_m"].get<double>(), defaults.hidden_fill_spline_good_m);
       EXPECT_EQ(settings["robust"]["jump_m"].get<double>(), defaults.outliers.jump_m);
       EXPECT_EQ(settings["robust"]["loss_scale_m"].get<double>(), defaults.solve.loss_scale);
     }

@@ -668,8 +668,8 @@ TEST(RepairReference, AHiddenPelvisFollowsItsMarkersValidatedSplines) {
     return sum / 60 * s.subject.lab.scale;  // metres
   };
   RobustSolveOptions on, off, unmet;
-  off.trunk_fill_max_s = 0;
-  unmet.trunk_fill_max_error_m = 1e-12;
+  off.hidden_fill_max_s = 0;
+  unmet.hidden_fill_max_error_m = 1e-12;
   const double with_spline = root_error(on), without = root_error(off);
   EXPECT_LT(with_spline, 0.2 * without) << with_spline << " " << without;
   EXPECT_LT(with_spline, 0.002);  // metres; 11 mm without
@@ -712,12 +712,46 @@ TEST(RepairReference, AHiddenBackFollowsItsMarkersPcaFillValidatedWithTheOcclusi
     return sum / 72 * 180 / std::numbers::pi;
   };
   RobustSolveOptions pca, spline_only, off;
-  spline_only.trunk_fill_pca = false;
-  off.trunk_fill_max_s = 0;
+  spline_only.hidden_fill_pca = false;
+  off.hidden_fill_max_s = 0;
   const double with_pca = back_error(pca), with_spline = back_error(spline_only), without = back_error(off);
   std::printf("upperback %.3f deg with pca, %.3f spline only, %.3f off\n", with_pca, with_spline, without);
   EXPECT_LT(with_pca, 0.5 * without);
   EXPECT_EQ(with_spline, without);
+}
+
+TEST(RepairReference, APartlySeenForearmFollowsItsHiddenMarkersValidatedFills) {
+  // The left forearm's own markers (LFRM, on the radius) and the wrist's (LWRA, LWRB) out of view for
+  // 0.6 s (frames 200..271) while the hand's LFIN stays in view: the forearm's twist and the wrist are
+  // left to the interpolated prior and to one marker. Their own splines validate beside the gap on this
+  // smooth motion, and the reference solved with them put back comes out closer to the truth.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  for (const char* label : {"LFRM", "LWRA", "LWRB"}) {
+    const int c = broken.find_marker(label);
+    ASSERT_GE(c, 0);
+    for (int f = 200; f < 272; ++f) broken.set_valid(f, c, false);
+  }
+  MatchOptions mo;
+  mo.allow_missing = true;
+  const MarkerMatch match = match_markers(s.subject.layout, broken, mo);
+  const Skeleton& sk = s.subject.skeleton;
+  const JointTrajectory truth = joint_trajectory(sk, s.motion);
+  auto error = [&](const RobustSolveOptions& o) {  // mean rotation error of the radius and wrist, degrees
+    const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, 2);
+    double sum = 0;
+    for (const char* name : {"lradius", "lwrist"}) {
+      const int j = sk.find_joint(name);
+      for (int f = 200; f < 272; ++f)
+        sum += Eigen::AngleAxisd(t.frame(f)[j].rotation.transpose() * truth.frame(f)[j].rotation).angle();
+    }
+    return sum / 144 * 180 / std::numbers::pi;
+  };
+  RobustSolveOptions on, off;
+  off.hidden_fill_max_s = 0;
+  const double with_fills = error(on), without = error(off);
+  std::printf("forearm and wrist %.3f deg with the hidden markers' fills, %.3f without\n", with_fills, without);
+  EXPECT_LT(with_fills, 0.5 * without);
 }
 
 TEST(RepairTake, TheLimbCheckTakesThePcaFillOnlyWhereItValidatesClearlyBetter) {

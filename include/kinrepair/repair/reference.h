@@ -135,23 +135,25 @@ struct RobustSolveOptions {
   // markers gone the root and the spine above it trade places freely under the upper body's markers,
   // and the legs hanging from a turned root swing far. 0: off. Measured in docs/repair.md.
   int prior_trunk_min_markers = 2;
-  // Hidden trunk: in the frames solved again from the prior where a trunk joint (the root, and any joint
-  // with more than prior_max_markers markers on it and below it: the spine, the chest) has fewer than
-  // prior_trunk_min_markers of its own markers in view, each of its own markers that is missing there in
-  // a gap of at most trunk_fill_max_s is put back at the fill of it that validates best, when that fill,
-  // tried on spans as long as the gap beside it where the marker was seen (fill_validation_error), missed
-  // the seen path by at most trunk_fill_max_error_m on average. The candidates: the marker's own cubic
-  // spline through the gap (fill_span kSpline), and with trunk_fill_pca the PCA fill from the markers in
-  // view (kPca, validated with the gap's occlusion replayed, from the frames within
-  // trunk_fill_pca_window_lengths gap lengths plus trunk_fill_pca_window_frames of it). A trunk out of
-  // view for under a second moves smoothly, and the limbs and head in view predict it; the interpolated
-  // prior alone let the markers in view turn it, and the limbs hanging from it swing far (docs/repair.md).
-  // trunk_fill_max_s 0 = off.
-  double trunk_fill_max_s = 1.0;
-  double trunk_fill_max_error_m = 0.02;
-  bool trunk_fill_pca = true;
-  int trunk_fill_pca_window_lengths = 4;
-  int trunk_fill_pca_window_frames = 120;
+  // Hidden markers: in the frames solved again from the prior, every joint (the root, the spine, a limb
+  // joint) with fewer than prior_trunk_min_markers of its own markers in view gets each of its own
+  // markers that is missing there, in a gap of at most hidden_fill_max_s, put back at the fill of it that
+  // validates best, when that fill, tried on spans as long as the gap beside it where the marker was seen
+  // (fill_validation_error), missed the seen path by at most hidden_fill_max_error_m on average. The
+  // candidates: the marker's own cubic spline through the gap (fill_span kSpline), and with
+  // hidden_fill_pca the PCA fill from the markers in view (kPca, validated with the gap's occlusion
+  // replayed, from the frames within hidden_fill_pca_window_lengths gap lengths plus
+  // hidden_fill_pca_window_frames of it). A body part out of view for under a second moves smoothly, and
+  // the markers in view predict it; the interpolated prior alone let them turn a hidden pelvis or spine,
+  // and left a partly seen limb's joints to guesswork (docs/repair.md). hidden_fill_max_s 0 = off.
+  double hidden_fill_max_s = 1.0;
+  double hidden_fill_max_error_m = 0.02;
+  bool hidden_fill_pca = true;
+  int hidden_fill_pca_window_lengths = 4;
+  int hidden_fill_pca_window_frames = 120;
+  // PCA is not tried for a gap whose spline validates within this (metres): PCA's validation was most of
+  // these fills' time (0.17 -> 0.07 s on the demo take without it there) and won no such gap on the suite.
+  double hidden_fill_spline_good_m = 0.003;
 };
 
 // The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved
