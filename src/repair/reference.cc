@@ -617,8 +617,8 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
           if (cleaned.valid(f, k)) part.set(i, k, cleaned.position(f, k));
         std::copy(prior.frame(f), prior.frame(f) + nc, start.frame(i));
       }
-      if (options_.hidden_fill_max_s > 0 && options_.prior_trunk_min_markers > 0)
-        fill_hidden_markers(subject, cleaned, frames, options_.prior_trunk_min_markers, options_, part);
+      if (options_.hidden_fill_max_s > 0 && options_.hidden_fill_min_own_markers > 0)
+        fill_hidden_markers(subject, cleaned, frames, options_.hidden_fill_min_own_markers, options_, part);
       SolveOptions po = so;
       po.smoothness_weight = options_.prior_weight;
       const SolveResult again = solve_take(subject, part, po, &start);

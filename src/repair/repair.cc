@@ -859,6 +859,7 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                                {"prior_max_markers", r.prior_max_markers},
                                {"prior_trunk_min_markers", r.prior_trunk_min_markers},
                                {"hidden_fill_max_s", r.hidden_fill_max_s},
+                               {"hidden_fill_min_own_markers", r.hidden_fill_min_own_markers},
                                {"hidden_fill_max_error_m", r.hidden_fill_max_error_m},
                                {"hidden_fill_pca", r.hidden_fill_pca},
                                {"hidden_fill_pca_window_lengths", r.hidden_fill_pca_window_lengths},

@@ -110,6 +110,7 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
       EXPECT_EQ(settings["robust"]["prior_weight"].get<double>(), defaults.prior_weight);
       EXPECT_EQ(settings["robust"]["prior_trunk_min_markers"].get<int>(), defaults.prior_trunk_min_markers);
       EXPECT_EQ(settings["robust"]["hidden_fill_max_s"].get<double>(), defaults.hidden_fill_max_s);
+      EXPECT_EQ(settings["robust"]["hidden_fill_min_own_markers"].get<int>(), defaults.hidden_fill_min_own_markers);
       EXPECT_EQ(settings["robust"]["hidden_fill_max_error_m"].get<double>(), defaults.hidden_fill_max_error_m);
       EXPECT_EQ(settings["robust"]["hidden_fill_pca"].get<bool>(), defaults.hidden_fill_pca);
       EXPECT_EQ(settings["robust"]["hidden_fill_pca_window_lengths"].get<int>(), defaults.hidden_fill_pca_window_lengths);

@@ -849,7 +849,9 @@ TEST(RepairTake, AShortGapOfASeenLimbIsCheckedToo) {
   // A 20-frame gap of LKNE while the rest of the leg is in view, with a subject whose LKNE offset is
   // 40 % too long (a calibration error: the rebuilt knee marker swings off the true path as the knee
   // turns). The limb check now also runs on such short intervals (limb_check_any_view_max_s): a fill
-  // validated beside the gap replaces the kinematic one and comes out closer to the truth.
+  // validated beside the gap replaces the kinematic one and comes out closer to the truth. (The
+  // reference's own hidden-marker fill, which puts LKNE back at its spline for the solve and so already
+  // mends this case, is off here: this test is about the limb check.)
   SyntheticTake s = synthetic_take(480);
   Subject off_subject = s.subject;
   const int knee_marker = off_subject.layout.find("LKNE");
@@ -861,6 +863,7 @@ TEST(RepairTake, AShortGapOfASeenLimbIsCheckedToo) {
   RepairOptions on;
   on.num_threads = 2;
   on.final_solve = false;
+  on.robust.hidden_fill_max_s = 0;
   RepairOptions seen_limbs_unchecked = on;
   seen_limbs_unchecked.fill.limb_check_any_view_max_s = 0;
   auto result = [&](const RepairOptions& o, double& error) {

@@ -136,7 +136,7 @@ struct RobustSolveOptions {
   // and the legs hanging from a turned root swing far. 0: off. Measured in docs/repair.md.
   int prior_trunk_min_markers = 2;
   // Hidden markers: in the frames solved again from the prior, every joint (the root, the spine, a limb
-  // joint) with fewer than prior_trunk_min_markers of its own markers in view gets each of its own
+  // joint) with fewer than hidden_fill_min_own_markers of its own markers in view gets each of its own
   // markers that is missing there, in a gap of at most hidden_fill_max_s, put back at the fill of it that
   // validates best, when that fill, tried on spans as long as the gap beside it where the marker was seen
   // (fill_validation_error), missed the seen path by at most hidden_fill_max_error_m on average. The
@@ -145,8 +145,10 @@ struct RobustSolveOptions {
   // replayed, from the frames within hidden_fill_pca_window_lengths gap lengths plus
   // hidden_fill_pca_window_frames of it). A body part out of view for under a second moves smoothly, and
   // the markers in view predict it; the interpolated prior alone let them turn a hidden pelvis or spine,
-  // and left a partly seen limb's joints to guesswork (docs/repair.md). hidden_fill_max_s 0 = off.
+  // and left a partly seen limb's joints to guesswork (docs/repair.md). hidden_fill_max_s or
+  // hidden_fill_min_own_markers 0 = off.
   double hidden_fill_max_s = 1.0;
+  int hidden_fill_min_own_markers = 3;
   double hidden_fill_max_error_m = 0.02;
   bool hidden_fill_pca = true;
   int hidden_fill_pca_window_lengths = 4;
