@@ -676,6 +676,35 @@ TEST(RepairReference, AHiddenPelvisFollowsItsMarkersValidatedSplines) {
   EXPECT_EQ(root_error(unmet), without);
 }
 
+// Hides the labelled markers of `take` on frames [first, end).
+void hide_markers(MarkerTake& take, std::initializer_list<const char*> labels, int first, int end) {
+  for (const char* label : labels) {
+    const int c = take.find_marker(label);
+    ASSERT_GE(c, 0) << label;
+    for (int f = first; f < end; ++f) take.set_valid(f, c, false);
+  }
+}
+
+// Mean rotation error (degrees) of the robust reference solved from `broken` with `o`, against the
+// synthetic truth, over the named joints and frames [first, end).
+double reference_rotation_error(const SyntheticTake& s, const MarkerTake& broken, const RobustSolveOptions& o,
+                                std::initializer_list<const char*> joints, int first, int end) {
+  MatchOptions mo;
+  mo.allow_missing = true;
+  const MarkerMatch match = match_markers(s.subject.layout, broken, mo);
+  const JointTrajectory truth = joint_trajectory(s.subject.skeleton, s.motion);
+  const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, 2);
+  double sum = 0;
+  int count = 0;
+  for (const char* name : joints) {
+    const int j = s.subject.skeleton.find_joint(name);
+    EXPECT_GE(j, 0) << name;
+    for (int f = first; f < end && j >= 0; ++f, ++count)
+      sum += Eigen::AngleAxisd(t.frame(f)[j].rotation.transpose() * truth.frame(f)[j].rotation).angle();
+  }
+  return count > 0 ? sum / count * 180 / std::numbers::pi : 0.0;
+}
+
 TEST(RepairReference, AHiddenBackFollowsItsMarkersPcaFillValidatedWithTheOcclusionReplayed) {
   // The back's markers (T10, STRN, LFWT: the lowerback's and upperback's own) out of view for 0.6 s
   // (frames 200..271) while the back wobbles faster than a spline over the gap can follow. The limbs and
@@ -694,22 +723,9 @@ TEST(RepairReference, AHiddenBackFollowsItsMarkersPcaFillValidatedWithTheOcclusi
   s.clean = skin_markers(s.subject, s.motion);
   s.clean.rate = 120.0;
   MarkerTake broken = s.clean;
-  for (const char* label : {"T10", "STRN", "LFWT"}) {
-    const int c = broken.find_marker(label);
-    ASSERT_GE(c, 0);
-    for (int f = 200; f < 272; ++f) broken.set_valid(f, c, false);
-  }
-  MatchOptions mo;
-  mo.allow_missing = true;
-  const MarkerMatch match = match_markers(s.subject.layout, broken, mo);
-  const JointTrajectory truth = joint_trajectory(sk, s.motion);
-  const int back = sk.find_joint("upperback");
-  auto back_error = [&](const RobustSolveOptions& o) {  // mean rotation error, degrees
-    const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, 2);
-    double sum = 0;
-    for (int f = 200; f < 272; ++f)
-      sum += Eigen::AngleAxisd(t.frame(f)[back].rotation.transpose() * truth.frame(f)[back].rotation).angle();
-    return sum / 72 * 180 / std::numbers::pi;
+  hide_markers(broken, {"T10", "STRN", "LFWT"}, 200, 272);
+  auto back_error = [&](const RobustSolveOptions& o) {
+    return reference_rotation_error(s, broken, o, {"upperback"}, 200, 272);
   };
   RobustSolveOptions pca, spline_only, off;
   spline_only.hidden_fill_pca = false;
@@ -727,25 +743,9 @@ TEST(RepairReference, APartlySeenForearmFollowsItsHiddenMarkersValidatedFills) {
   // smooth motion, and the reference solved with them put back comes out closer to the truth.
   SyntheticTake s = synthetic_take(480);
   MarkerTake broken = s.clean;
-  for (const char* label : {"LFRM", "LWRA", "LWRB"}) {
-    const int c = broken.find_marker(label);
-    ASSERT_GE(c, 0);
-    for (int f = 200; f < 272; ++f) broken.set_valid(f, c, false);
-  }
-  MatchOptions mo;
-  mo.allow_missing = true;
-  const MarkerMatch match = match_markers(s.subject.layout, broken, mo);
-  const Skeleton& sk = s.subject.skeleton;
-  const JointTrajectory truth = joint_trajectory(sk, s.motion);
-  auto error = [&](const RobustSolveOptions& o) {  // mean rotation error of the radius and wrist, degrees
-    const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, 2);
-    double sum = 0;
-    for (const char* name : {"lradius", "lwrist"}) {
-      const int j = sk.find_joint(name);
-      for (int f = 200; f < 272; ++f)
-        sum += Eigen::AngleAxisd(t.frame(f)[j].rotation.transpose() * truth.frame(f)[j].rotation).angle();
-    }
-    return sum / 144 * 180 / std::numbers::pi;
+  hide_markers(broken, {"LFRM", "LWRA", "LWRB"}, 200, 272);
+  auto error = [&](const RobustSolveOptions& o) {
+    return reference_rotation_error(s, broken, o, {"lradius", "lwrist"}, 200, 272);
   };
   RobustSolveOptions on, off;
   off.hidden_fill_max_s = 0;
