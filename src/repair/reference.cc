@@ -52,13 +52,8 @@ long fill_hidden_markers(const Subject& subject, const MarkerTake& cleaned, cons
     // Each gap of those markers that is short enough and reaches such a frame, at the fill that
     // validates best, when it validates within hidden_fill_max_error_m.
     for (int k : own) {
-      for (int f = 0; f < n;) {
-        if (cleaned.valid(f, k)) {
-          ++f;
-          continue;
-        }
-        int e = f;
-        while (e + 1 < n && !cleaned.valid(e + 1, k)) ++e;
+      for (const Gap& gap : find_gaps(cleaned, k)) {
+        const int f = gap.first, e = gap.last;
         const bool needed = std::any_of(row.begin() + f, row.begin() + e + 1, [](int r) { return r >= 0; });
         if (needed && e - f + 1 <= max_frames) {
           // The spline from the marker's own path; PCA from every marker in view, tried with the
@@ -83,7 +78,6 @@ long fill_hidden_markers(const Subject& subject, const MarkerTake& cleaned, cons
               ++count;
             }
         }
-        f = e + 1;
       }
     }
   }

@@ -440,24 +440,17 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   } catch (const Error& e) {
     EXPECT_NE(std::string(e.what()).find("none of the subject's 41 markers"), std::string::npos) << e.what();
   }
-  RepairOptions bad;
-  bad.fill.padding_frames = -1;
-  EXPECT_THROW(repair_take(s.subject, s.clean, bad), Error);
-  RepairOptions bad_cap;
-  bad_cap.fill.donor_check_max_deviation_m = std::nan("");
-  EXPECT_THROW(repair_take(s.subject, s.clean, bad_cap), Error);
-  RepairOptions bad_spread;
-  bad_spread.fill.donor_check_max_spread_m = -0.01;
-  EXPECT_THROW(repair_take(s.subject, s.clean, bad_spread), Error);
-  RepairOptions bad_validation;
-  bad_validation.fill.donor_check_min_validation_frames = -1;
-  EXPECT_THROW(repair_take(s.subject, s.clean, bad_validation), Error);
-  RepairOptions bad_pca;
-  bad_pca.fill.limb_check_pca_factor = -1;
-  EXPECT_THROW(repair_take(s.subject, s.clean, bad_pca), Error);
-  RepairOptions bad_distance;
-  bad_distance.fill.donor_check_short_span_max_distance_m = -0.1;
-  EXPECT_THROW(repair_take(s.subject, s.clean, bad_distance), Error);
+  auto expect_refused = [&](auto spoil) {
+    RepairOptions bad;
+    spoil(bad.fill);
+    EXPECT_THROW(repair_take(s.subject, s.clean, bad), Error);
+  };
+  expect_refused([](IntervalFillOptions& f) { f.padding_frames = -1; });
+  expect_refused([](IntervalFillOptions& f) { f.donor_check_max_deviation_m = std::nan(""); });
+  expect_refused([](IntervalFillOptions& f) { f.donor_check_max_spread_m = -0.01; });
+  expect_refused([](IntervalFillOptions& f) { f.donor_check_min_validation_frames = -1; });
+  expect_refused([](IntervalFillOptions& f) { f.limb_check_pca_factor = -1; });
+  expect_refused([](IntervalFillOptions& f) { f.donor_check_short_span_max_distance_m = -0.1; });
   Motion wrong(5, s.subject.skeleton.num_channels(), 1.0 / 120);
   EXPECT_THROW(repair_take(s.subject, s.clean, {}, nullptr, &wrong), Error);
 }
