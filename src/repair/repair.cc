@@ -8,7 +8,10 @@
 #include <limits>
 #include <numbers>
 
+#include <Eigen/Cholesky>
 #include <fmt/format.h>
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/fill/fill.h"
@@ -251,6 +254,75 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
   }
 }
 
+bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
+                             const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input, int column,
+                             const std::vector<std::uint8_t>& bad_column, double ridge, int reach,
+                             std::vector<Eigen::Vector3d>& rebuilt) {
+  constexpr int kMinTrainingFrames = 60;
+  const int n = input.num_frames();
+  // Training frames: every one where the marker was seen, thinned to at most kMaxTrainingFrames evenly
+  // over the take (neighbouring frames add little new pose; the fit's cost stays bounded on long takes).
+  constexpr int kMaxTrainingFrames = 2000;
+  std::vector<int> seen;
+  for (int f = 0; f < n; ++f)
+    if (input.valid(f, column) && !bad_column[f]) seen.push_back(f);
+  if (static_cast<int>(seen.size()) < kMinTrainingFrames) return false;
+  std::vector<int> train;
+  const std::size_t stride = (seen.size() + kMaxTrainingFrames - 1) / kMaxTrainingFrames;
+  for (std::size_t i = 0; i < seen.size(); i += stride) train.push_back(seen[i]);
+  const int t = static_cast<int>(train.size());
+  // The joints whose local rotation the offset may depend on: the marker's own joint, its ancestors and
+  // its descendants up to `reach` steps, the root's local rotation (the heading in the lab) left out.
+  std::vector<int> joints;
+  if (skeleton.joint(joint).parent >= 0) joints.push_back(joint);
+  for (int up = skeleton.joint(joint).parent, step = 1; step <= reach && up >= 0 && skeleton.joint(up).parent >= 0;
+       up = skeleton.joint(up).parent, ++step)
+    joints.push_back(up);
+  std::vector<int> level{joint};
+  for (int step = 1; step <= reach; ++step) {
+    std::vector<int> next;
+    for (int q : level)
+      for (int c : skeleton.children(q)) next.push_back(c);
+    joints.insert(joints.end(), next.begin(), next.end());
+    level = std::move(next);
+  }
+  if (joints.empty()) return false;
+  // Features: 1 (the intercept) and the nine entries of each local rotation, all of unit scale.
+  const int p = 1 + 9 * static_cast<int>(joints.size());
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> phi(n, p);  // filled row by row
+  for (int f = 0; f < n; ++f) {
+    const RigidTransform* g = reference.frame(f);
+    phi(f, 0) = 1.0;
+    for (std::size_t q = 0; q < joints.size(); ++q) {
+      const int jq = joints[q];
+      const Eigen::Matrix3d local = g[skeleton.joint(jq).parent].rotation.transpose() * g[jq].rotation;
+      for (int e = 0; e < 9; ++e) phi(f, 1 + 9 * static_cast<int>(q) + e) = local(e % 3, e / 3);
+    }
+  }
+  Eigen::MatrixXd a(t, p), b(t, 3);
+  for (int i = 0; i < t; ++i) {
+    const int f = train[static_cast<std::size_t>(i)];
+    a.row(i) = phi.row(f);
+    b.row(i) = (joint_rotation[f].transpose() * (input.position(f, column) - rebuilt[f])).transpose();
+  }
+  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(p, p);
+  normal.selfadjointView<Eigen::Lower>().rankUpdate(a.transpose());
+  normal.triangularView<Eigen::StrictlyUpper>() = normal.transpose();
+  normal.diagonal().tail(p - 1).array() += ridge * t;
+  const Eigen::MatrixXd w = normal.ldlt().solve(a.transpose() * b);
+  if (!w.allFinite()) return false;
+  const Eigen::Vector3d mean = b.colwise().mean().transpose();
+  double cap = 0.0;
+  for (int i = 0; i < t; ++i) cap = std::max(cap, (b.row(i).transpose() - mean).norm());
+  const Eigen::MatrixXd local_offset = phi * w;  // n x 3
+  for (int f = 0; f < n; ++f) {
+    Eigen::Vector3d deviation = local_offset.row(f).transpose() - mean;
+    if (const double norm = deviation.norm(); norm > cap) deviation *= cap / norm;
+    rebuilt[f] += joint_rotation[f] * (mean + deviation);
+  }
+  return true;
+}
+
 bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
                                const IntervalFillOptions& options, MarkerTake& out, const std::vector<int>* joint_of_column) {
   const int n = unmarked.num_frames();
@@ -455,9 +527,10 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       !(options.fill.limb_check_hidden_root_factor >= 0) || !(options.fill.limb_check_any_view_max_s >= 0) ||
       !(options.fill.donor_check_max_deviation_m >= 0) || !(options.fill.donor_check_max_spread_m >= 0) ||
       options.fill.donor_check_min_validation_frames < 0 || !(options.fill.donor_check_short_span_max_distance_m >= 0) ||
-      !(options.fill.limb_check_pca_factor >= 0)) {
+      !(options.fill.limb_check_pca_factor >= 0) || !(options.fill.pose_offset_ridge >= 0) ||
+      options.fill.pose_offset_reach < 0) {
     throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factors and "
-                "interval length and the donor check's deviation cap, spread bar, validation length and neighbour distance must be >= 0");
+                "interval length, the pose offsets' ridge and reach and the donor check's deviation cap, spread bar, validation length and neighbour distance must be >= 0");
   }
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
@@ -683,6 +756,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   std::vector<std::uint8_t> bad_column(static_cast<std::size_t>(n));
   // The reference's rotation of each marker's main joint, in lab axes (IntervalFillOptions::blend_in_joint_frame).
   std::vector<Eigen::Matrix3d> rotation_column;
+  const bool pose_offsets = options.fill.pose_offset_ridge > 0 && options.fill.blend != BlendKind::kNone;
   if (options.fill.blend_in_joint_frame) rotation_column.resize(static_cast<std::size_t>(n));
   const std::vector<int> main_joint = subject.layout.main_joints();
   // The donor check works on the input without its marked samples (no donor carries a swap or a spike).
@@ -704,19 +778,46 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       if (main_joint[k] == 0) root_markers.push_back(k);
     }
   }
+  // One marker's columns of X̂, the marks and its main joint's rotation.
+  auto load_column = [&](int k, std::vector<Eigen::Vector3d>& rebuilt_k, std::vector<std::uint8_t>& bad_k,
+                         std::vector<Eigen::Matrix3d>& rotation_k) {
+    for (int f = 0; f < n; ++f) {
+      rebuilt_k[f] = rebuilt[static_cast<std::size_t>(f) * m + k];
+      bad_k[f] = bad[static_cast<std::size_t>(f) * m + k];
+      if (!rotation_k.empty()) rotation_k[f] = subject.lab.rotation * robust.frame(f)[main_joint[k]].rotation;
+    }
+  };
+  // X̂ with the pose-dependent offsets, for every marker with an interval, the markers in parallel.
+  std::vector<std::vector<Eigen::Vector3d>> pose_corrected(static_cast<std::size_t>(m));
+  if (pose_offsets) {
+    std::vector<int> with_intervals;
+    for (const auto& iv : result.intervals)
+      if (with_intervals.empty() || with_intervals.back() != layout_of_column[iv.marker])
+        with_intervals.push_back(layout_of_column[iv.marker]);
+    tbb::task_arena arena(options.num_threads > 0 ? options.num_threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+      tbb::parallel_for(0, static_cast<int>(with_intervals.size()), [&](int i) {
+        const int k = with_intervals[static_cast<std::size_t>(i)];
+        std::vector<Eigen::Vector3d> rebuilt_k(static_cast<std::size_t>(n));
+        std::vector<std::uint8_t> bad_k(static_cast<std::size_t>(n));
+        std::vector<Eigen::Matrix3d> rotation_k(static_cast<std::size_t>(n));
+        load_column(k, rebuilt_k, bad_k, rotation_k);
+        if (correct_rebuilt_by_pose(skeleton, robust, main_joint[k], rotation_k, *x, match.take_column[k], bad_k,
+                                    options.fill.pose_offset_ridge, options.fill.pose_offset_reach, rebuilt_k))
+          pose_corrected[static_cast<std::size_t>(k)] = std::move(rebuilt_k);
+      });
+    });
+  }
   int current = -1;
   for (auto& iv : result.intervals) {
     const int k = layout_of_column[iv.marker];
     if (k != current) {
-      for (int f = 0; f < n; ++f) {
-        rebuilt_column[f] = rebuilt[static_cast<std::size_t>(f) * m + k];
-        bad_column[f] = bad[static_cast<std::size_t>(f) * m + k];
-        if (!rotation_column.empty()) rotation_column[f] = subject.lab.rotation * robust.frame(f)[main_joint[k]].rotation;
-      }
+      load_column(k, rebuilt_column, bad_column, rotation_column);
+      if (!pose_corrected[static_cast<std::size_t>(k)].empty()) rebuilt_column = pose_corrected[static_cast<std::size_t>(k)];
       current = k;
     }
     fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired,
-                  rotation_column.empty() ? nullptr : &rotation_column);
+                  options.fill.blend_in_joint_frame ? &rotation_column : nullptr);
     iv.fill = blend_name(options.fill.blend);
     if (options.fill.donor_check_m > 0 && options.fill.blend != BlendKind::kNone)
       check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired, &joint_of_column);
@@ -844,6 +945,8 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"limb_check_hidden_root_factor", f.limb_check_hidden_root_factor},
                    {"limb_check_any_view_max_s", f.limb_check_any_view_max_s},
                    {"limb_check_pca_factor", f.limb_check_pca_factor},
+                   {"pose_offset_ridge", f.pose_offset_ridge},
+                   {"pose_offset_reach", f.pose_offset_reach},
                    {"refine_passes", options.refine_passes},
                    {"reference", result.reference_name}};
   // The robust solve's settings, when it was the reference.

@@ -123,6 +123,8 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     EXPECT_EQ(settings["limb_check_search"].get<int>(), IntervalFillOptions{}.limb_check_search);
     EXPECT_EQ(settings["limb_check_any_view_max_s"].get<double>(), IntervalFillOptions{}.limb_check_any_view_max_s);
     EXPECT_EQ(settings["limb_check_pca_factor"].get<double>(), IntervalFillOptions{}.limb_check_pca_factor);
+    EXPECT_EQ(settings["pose_offset_ridge"].get<double>(), IntervalFillOptions{}.pose_offset_ridge);
+    EXPECT_EQ(settings["pose_offset_reach"].get<int>(), IntervalFillOptions{}.pose_offset_reach);
     EXPECT_EQ(settings["donor_check_max_deviation_m"].get<double>(), IntervalFillOptions{}.donor_check_max_deviation_m);
     EXPECT_EQ(settings["blend_in_joint_frame"].get<bool>(), IntervalFillOptions{}.blend_in_joint_frame);
     EXPECT_EQ(settings["donor_check_max_spread_m"].get<double>(), IntervalFillOptions{}.donor_check_max_spread_m);

@@ -331,6 +331,105 @@ SyntheticTake synthetic_take(int frames) {
   return s;
 }
 
+// The synthetic take with the rotation channels of the foot (the child of LKNE's main joint, the shin)
+// swinging at their own frequency (2.9 rad/s, against 1.3 for the others), and LKNE's true place moving
+// with that joint's pose: in the shin's frame it sits 0.1 m times two entries of the ankle's local
+// rotation off where the skinning puts it (skin sliding as the joint below turns; a 2-3 cm swing).
+// `pose_truth` holds the moving markers, `clean` the skinned ones (the subject's own prediction).
+struct PoseDependentTake {
+  SyntheticTake s;
+  MarkerTake pose_truth;
+  int marker = -1, joint = -1;
+  std::vector<Eigen::Matrix3d> joint_rotation;  // lab axes, the marker's main joint
+};
+
+PoseDependentTake pose_dependent_take(int frames) {
+  PoseDependentTake p{synthetic_take(frames), {}, -1, -1, {}};
+  SyntheticTake& s = p.s;
+  const Skeleton& sk = s.subject.skeleton;
+  p.joint = s.subject.layout.main_joints()[static_cast<std::size_t>(s.subject.layout.find("LKNE"))];
+  const int child = sk.children(p.joint).front();
+  for (int c = 0; c < sk.num_channels(); ++c)
+    if (sk.channel_joint(c) == child && is_rotation(sk.channel_dof(c))) {
+      const ChannelLimit& l = sk.channel_limit(c);
+      for (int f = 0; f < frames; ++f) s.motion.at(f, c) = std::clamp(0.3 * std::sin(2.9 * f / 120.0 + c), l.lo, l.hi);
+    }
+  s.clean = skin_markers(s.subject, s.motion);
+  s.clean.rate = 120.0;
+  p.pose_truth = s.clean;
+  p.marker = s.clean.find_marker("LKNE");
+  const JointTrajectory t = joint_trajectory(sk, s.motion);
+  for (int f = 0; f < frames; ++f) {
+    const RigidTransform* g = t.frame(f);
+    const Eigen::Matrix3d below = g[p.joint].rotation.transpose() * g[child].rotation;
+    p.joint_rotation.push_back(s.subject.lab.rotation * g[p.joint].rotation);
+    p.pose_truth.position(f, p.marker) += p.joint_rotation.back() * Eigen::Vector3d(0.1 * below(0, 1), 0.1 * below(1, 2), 0.0);
+  }
+  return p;
+}
+
+TEST(RepairFill, APoseDependentOffsetIsLearnedWhereTheMarkerWasSeen) {
+  // LKNE hidden for frames 400..519: the correction fitted on the other frames predicts it there to a
+  // fraction of a millimetre (the offset is linear in the ankle's rotation entries), where the skinned
+  // place is 1-3 cm off. With reach 0 (the shin's own rotation, which swings at another frequency) the
+  // regression has nothing that follows the ankle and gives nothing.
+  PoseDependentTake p = pose_dependent_take(1200);
+  const int n = p.s.clean.num_frames();
+  MarkerTake input = p.pose_truth;
+  std::vector<std::uint8_t> bad(static_cast<std::size_t>(n), 0);
+  for (int f = 400; f < 520; ++f) input.set_valid(f, p.marker, false);
+  bad[450] = 1;  // a marked frame (a spike, say) is not learned from either
+  input.position(450, p.marker) += Eigen::Vector3d(0.5, 0, 0);
+  const JointTrajectory reference = joint_trajectory(p.s.subject.skeleton, p.s.motion);
+  auto worst_in_gap = [&](const std::vector<Eigen::Vector3d>& rebuilt) {
+    double e = 0;
+    for (int f = 400; f < 520; ++f) e = std::max(e, (rebuilt[f] - p.pose_truth.position(f, p.marker)).norm());
+    return e;
+  };
+  std::vector<Eigen::Vector3d> skinned;
+  for (int f = 0; f < n; ++f) skinned.push_back(p.s.clean.position(f, p.marker));
+  std::vector<Eigen::Vector3d> reach2 = skinned, reach0 = skinned;
+  ASSERT_TRUE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, input, p.marker, bad,
+                                      1e-6, 2, reach2));
+  ASSERT_TRUE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, input, p.marker, bad,
+                                      1e-6, 0, reach0));
+  std::printf("LKNE in its gap: skinned %.2f mm, corrected %.3f mm (reach 2), %.2f mm (reach 0)\n",
+              1e3 * worst_in_gap(skinned), 1e3 * worst_in_gap(reach2), 1e3 * worst_in_gap(reach0));
+  EXPECT_GT(worst_in_gap(skinned), 0.01);
+  EXPECT_LT(worst_in_gap(reach2), 5e-4);
+  EXPECT_GT(worst_in_gap(reach0), 0.5 * worst_in_gap(skinned));
+  // Too few frames seen to learn from: nothing changes.
+  MarkerTake hardly_seen = input;
+  for (int f = 59; f < n; ++f) hardly_seen.set_valid(f, p.marker, false);
+  std::vector<Eigen::Vector3d> untouched = skinned;
+  EXPECT_FALSE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, hardly_seen, p.marker,
+                                       bad, 1e-4, 2, untouched));
+  EXPECT_EQ(untouched, skinned);
+}
+
+TEST(RepairTake, TheFillFollowsAPoseDependentOffsetOfTheMarker) {
+  // The same take through the whole repair: LKNE lost for 1 s while the ankle swings. The fill meets the
+  // real path at both borders either way; inside, the pose-dependent offset is followed only with
+  // IntervalFillOptions::pose_offset_ridge on.
+  PoseDependentTake p = pose_dependent_take(1200);
+  MarkerTake broken = p.pose_truth;
+  for (int f = 600; f < 720; ++f) broken.set_valid(f, p.marker, false);
+  auto fill_error = [&](double ridge) {
+    RepairOptions o;
+    o.num_threads = 2;
+    o.final_solve = false;
+    o.fill.pose_offset_ridge = ridge;
+    const RepairResult r = repair_take(p.s.subject, broken, o);
+    double e = 0;
+    for (int f = 600; f < 720; ++f) e += (r.repaired.position(f, p.marker) - p.pose_truth.position(f, p.marker)).norm();
+    return e / 120;
+  };
+  const double with = fill_error(IntervalFillOptions{}.pose_offset_ridge), without = fill_error(0);
+  std::printf("LKNE's 1 s gap: %.2f mm with the pose-dependent offsets, %.2f mm without\n", 1e3 * with, 1e3 * without);
+  EXPECT_GT(without, 0.005);
+  EXPECT_LT(with, 0.25 * without);
+}
+
 TEST(RepairFinalSolve, SolveTakeFromAGivenMotionStartsEachFrameThere) {
   SyntheticTake s = synthetic_take(100);
   SolveOptions o;
@@ -450,6 +549,8 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   expect_refused([](IntervalFillOptions& f) { f.donor_check_max_spread_m = -0.01; });
   expect_refused([](IntervalFillOptions& f) { f.donor_check_min_validation_frames = -1; });
   expect_refused([](IntervalFillOptions& f) { f.limb_check_pca_factor = -1; });
+  expect_refused([](IntervalFillOptions& f) { f.pose_offset_ridge = -1; });
+  expect_refused([](IntervalFillOptions& f) { f.pose_offset_reach = -1; });
   expect_refused([](IntervalFillOptions& f) { f.donor_check_short_span_max_distance_m = -0.1; });
   Motion wrong(5, s.subject.skeleton.num_channels(), 1.0 / 120);
   EXPECT_THROW(repair_take(s.subject, s.clean, {}, nullptr, &wrong), Error);
@@ -843,8 +944,9 @@ TEST(RepairTake, AShortGapOfASeenLimbIsCheckedToo) {
   // 40 % too long (a calibration error: the rebuilt knee marker swings off the true path as the knee
   // turns). The limb check now also runs on such short intervals (limb_check_any_view_max_s): a fill
   // validated beside the gap replaces the kinematic one and comes out closer to the truth. (The
-  // reference's own hidden-marker fill, which puts LKNE back at its spline for the solve and so already
-  // mends this case, is off here: this test is about the limb check.)
+  // reference's own hidden-marker fill, which puts LKNE back at its spline for the solve, and the
+  // pose-dependent offsets, which learn the wrong offset where LKNE was seen, each already mend this
+  // case; both are off here: this test is about the limb check.)
   SyntheticTake s = synthetic_take(480);
   Subject off_subject = s.subject;
   const int knee_marker = off_subject.layout.find("LKNE");
@@ -857,6 +959,7 @@ TEST(RepairTake, AShortGapOfASeenLimbIsCheckedToo) {
   on.num_threads = 2;
   on.final_solve = false;
   on.robust.hidden_fill_max_s = 0;
+  on.fill.pose_offset_ridge = 0;
   RepairOptions seen_limbs_unchecked = on;
   seen_limbs_unchecked.fill.limb_check_any_view_max_s = 0;
   auto result = [&](const RepairOptions& o, double& error) {

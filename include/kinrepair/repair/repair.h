@@ -145,6 +145,17 @@ struct IntervalFillOptions {
   // twist) turns with the limb through the interval. On the suite it took 135_02 from 1.789 to 1.721 cm
   // (long gaps 2.36 -> 1.91) and HDM05 from 2.413 to 2.397, 01_01 unchanged (docs/repair.md).
   bool blend_in_joint_frame = true;
+  // Pose-dependent marker offsets (our addition): before the blend, X̂ of a marker with intervals is
+  // corrected by a ridge regression of its offset X - X̂, in its main joint's frame, on the local
+  // rotations (matrix entries) of the joints up to pose_offset_reach steps up and down the chain from
+  // that joint as the reference poses them, fitted on the frames where the marker was seen and not
+  // marked (correct_rebuilt_by_pose). Skin slides over muscle that bulges as the next joint bends, and a
+  // subject's joint centres a little off leave the solve a pose-dependent compromise: the rigid skinning
+  // cannot follow either, the blend only meets them at the borders. On the suite it took Δpos from
+  // 1.504 / 2.158 / 0.928 to 1.417 / 1.991 / 0.803 cm (135_02 / HDM05 / 01_01; docs/repair.md).
+  // pose_offset_ridge: the ridge weight per training frame on the (unit-scale) features; 0 = off.
+  double pose_offset_ridge = 1e-4;
+  int pose_offset_reach = 2;
 };
 
 struct RepairOptions {
@@ -206,6 +217,19 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
                    const std::vector<std::uint8_t>& bad_column, RepairInterval& interval,
                    const IntervalFillOptions& options, double rate, MarkerTake& out,
                    const std::vector<Eigen::Matrix3d>* joint_rotation = nullptr);
+
+// X̂ of one marker corrected by its pose-dependent offset (IntervalFillOptions::pose_offset_ridge):
+// `rebuilt` (lab, one per frame) += R_j(f) · W φ(f), where R_j = `joint_rotation` (lab
+// axes, one per frame) is the rotation of the marker's main joint `joint`, φ(f) the entries of the local
+// rotations in `reference` of that joint (unless it is the root) and of the non-root joints up to `reach`
+// steps above and below it, and W the ridge regression (weight `ridge` per training frame, intercept
+// free) of R_jᵀ (X - X̂) on φ over the frames where marker `column` of `input` is valid and not
+// `bad_column`. A correction's deviation from the mean offset is capped at the largest deviation
+// seen in training (no extrapolation beyond it). Returns false, leaving `rebuilt` as it was, with fewer than 60 such frames.
+bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
+                             const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input, int column,
+                             const std::vector<std::uint8_t>& bad_column, double ridge, int reach,
+                             std::vector<Eigen::Vector3d>& rebuilt);
 
 // The donor check of one filled interval (IntervalFillOptions::donor_check_m): `unmarked` is the input
 // without its marked samples, `candidates` the take columns that may serve as donors (the layout's),
