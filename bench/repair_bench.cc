@@ -62,7 +62,8 @@ const Fixture& fixture() {
 // range(0): threads; range(1): 1 = the neural reference (the shipped cmu41 model), 0 = the robust solve;
 // range(2): 0 = the robust solve without its prior for partly observed limbs (what that costs), 1 = the
 // defaults, 2 = the prior for limbs only (without its trunk rule, prior_trunk_min_markers), 3 = the
-// defaults without the hidden markers' fills (hidden_fill_max_s).
+// defaults without the hidden markers' fills (hidden_fill_max_s), 4 = the defaults without the
+// pose-dependent offsets (pose_offset_ridge).
 void BM_RepairTake(benchmark::State& state) {
   const Fixture& fx = fixture();
   if (!fx.ok) {
@@ -74,6 +75,7 @@ void BM_RepairTake(benchmark::State& state) {
   if (state.range(2) == 0) options.robust.prior_weight = 0.0;
   if (state.range(2) == 2) options.robust.prior_trunk_min_markers = 0;
   if (state.range(2) == 3) options.robust.hidden_fill_max_s = 0.0;
+  if (state.range(2) == 4) options.fill.pose_offset_ridge = 0.0;
   std::unique_ptr<NeuralReference> neural;
   if (state.range(1) == 1) {
     if (!std::filesystem::exists(default_model_path("cmu41"))) {
@@ -114,6 +116,7 @@ BENCHMARK(BM_RepairTake)
     ->Args({2, 0, 0})
     ->Args({2, 0, 2})
     ->Args({2, 0, 3})
+    ->Args({2, 0, 4})
     ->ArgNames({"threads", "neural", "prior"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();
