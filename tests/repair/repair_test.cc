@@ -398,6 +398,21 @@ TEST(RepairFill, APoseDependentOffsetIsLearnedWhereTheMarkerWasSeen) {
   EXPECT_GT(worst_in_gap(skinned), 0.01);
   EXPECT_LT(worst_in_gap(reach2), 5e-4);
   EXPECT_GT(worst_in_gap(reach0), 0.5 * worst_in_gap(skinned));
+  // A take long enough for the training frames to be thinned (4500 frames: every third seen one is
+  // used) is learned as exactly.
+  PoseDependentTake longer = pose_dependent_take(4500);
+  MarkerTake longer_input = longer.pose_truth;
+  for (int f = 400; f < 520; ++f) longer_input.set_valid(f, longer.marker, false);
+  std::vector<Eigen::Vector3d> longer_rebuilt;
+  for (int f = 0; f < longer_input.num_frames(); ++f) longer_rebuilt.push_back(longer.s.clean.position(f, longer.marker));
+  ASSERT_TRUE(correct_rebuilt_by_pose(longer.s.subject.skeleton, joint_trajectory(longer.s.subject.skeleton, longer.s.motion),
+                                      longer.joint, longer.joint_rotation, longer_input, longer.marker,
+                                      std::vector<std::uint8_t>(static_cast<std::size_t>(longer_input.num_frames()), 0), 1e-6,
+                                      2, longer_rebuilt));
+  double longer_worst = 0;
+  for (int f = 400; f < 520; ++f)
+    longer_worst = std::max(longer_worst, (longer_rebuilt[f] - longer.pose_truth.position(f, longer.marker)).norm());
+  EXPECT_LT(longer_worst, 5e-4);
   // Too few frames seen to learn from: nothing changes.
   MarkerTake hardly_seen = input;
   for (int f = 59; f < n; ++f) hardly_seen.set_valid(f, p.marker, false);
