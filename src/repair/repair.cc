@@ -254,19 +254,31 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
   }
 }
 
-bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
-                             const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input, int column,
-                             const std::vector<std::uint8_t>& bad_column, double ridge, int reach,
-                             std::vector<Eigen::Vector3d>& rebuilt) {
+Eigen::Vector3d PoseOffsetModel::local_offset(const Skeleton& skeleton, const RigidTransform* pose) const {
+  Eigen::Vector3d deviation = weights.row(0).transpose() - mean;  // the intercept
+  for (std::size_t q = 0; q < joints.size(); ++q) {
+    const int j = joints[q];
+    const Eigen::Matrix3d local = pose[skeleton.joint(j).parent].rotation.transpose() * pose[j].rotation;
+    for (int e = 0; e < 9; ++e) deviation += local(e % 3, e / 3) * weights.row(1 + 9 * static_cast<int>(q) + e).transpose();
+  }
+  if (const double norm = deviation.norm(); norm > cap) deviation *= cap / norm;
+  return mean + deviation;
+}
+
+PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
+                                      const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input,
+                                      int column, const std::vector<std::uint8_t>& bad_column,
+                                      const std::vector<Eigen::Vector3d>& rebuilt, double ridge, int reach) {
   constexpr int kMinTrainingFrames = 60;
-  const int n = input.num_frames();
   // Training frames: every one where the marker was seen, thinned to at most kMaxTrainingFrames evenly
   // over the take (neighbouring frames add little new pose; the fit's cost stays bounded on long takes).
   constexpr int kMaxTrainingFrames = 2000;
+  PoseOffsetModel model;
+  const int n = input.num_frames();
   std::vector<int> seen;
   for (int f = 0; f < n; ++f)
     if (input.valid(f, column) && !bad_column[f]) seen.push_back(f);
-  if (static_cast<int>(seen.size()) < kMinTrainingFrames) return false;
+  if (static_cast<int>(seen.size()) < kMinTrainingFrames) return model;
   std::vector<int> train;
   const std::size_t stride = (seen.size() + kMaxTrainingFrames - 1) / kMaxTrainingFrames;
   for (std::size_t i = 0; i < seen.size(); i += stride) train.push_back(seen[i]);
@@ -286,40 +298,43 @@ bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& re
     joints.insert(joints.end(), next.begin(), next.end());
     level = std::move(next);
   }
-  if (joints.empty()) return false;
+  if (joints.empty()) return model;
   // Features: 1 (the intercept) and the nine entries of each local rotation, all of unit scale.
   const int p = 1 + 9 * static_cast<int>(joints.size());
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> phi(n, p);  // filled row by row
-  for (int f = 0; f < n; ++f) {
-    const RigidTransform* g = reference.frame(f);
-    phi(f, 0) = 1.0;
-    for (std::size_t q = 0; q < joints.size(); ++q) {
-      const int jq = joints[q];
-      const Eigen::Matrix3d local = g[skeleton.joint(jq).parent].rotation.transpose() * g[jq].rotation;
-      for (int e = 0; e < 9; ++e) phi(f, 1 + 9 * static_cast<int>(q) + e) = local(e % 3, e / 3);
-    }
-  }
   Eigen::MatrixXd a(t, p), b(t, 3);
   for (int i = 0; i < t; ++i) {
     const int f = train[static_cast<std::size_t>(i)];
-    a.row(i) = phi.row(f);
+    const RigidTransform* g = reference.frame(f);
+    a(i, 0) = 1.0;
+    for (std::size_t q = 0; q < joints.size(); ++q) {
+      const int jq = joints[q];
+      const Eigen::Matrix3d local = g[skeleton.joint(jq).parent].rotation.transpose() * g[jq].rotation;
+      for (int e = 0; e < 9; ++e) a(i, 1 + 9 * static_cast<int>(q) + e) = local(e % 3, e / 3);
+    }
     b.row(i) = (joint_rotation[f].transpose() * (input.position(f, column) - rebuilt[f])).transpose();
   }
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(p, p);
   normal.selfadjointView<Eigen::Lower>().rankUpdate(a.transpose());
   normal.triangularView<Eigen::StrictlyUpper>() = normal.transpose();
   normal.diagonal().tail(p - 1).array() += ridge * t;
-  const Eigen::MatrixXd w = normal.ldlt().solve(a.transpose() * b);
-  if (!w.allFinite()) return false;
-  const Eigen::Vector3d mean = b.colwise().mean().transpose();
-  double cap = 0.0;
-  for (int i = 0; i < t; ++i) cap = std::max(cap, (b.row(i).transpose() - mean).norm());
-  const Eigen::MatrixXd local_offset = phi * w;  // n x 3
-  for (int f = 0; f < n; ++f) {
-    Eigen::Vector3d deviation = local_offset.row(f).transpose() - mean;
-    if (const double norm = deviation.norm(); norm > cap) deviation *= cap / norm;
-    rebuilt[f] += joint_rotation[f] * (mean + deviation);
-  }
+  Eigen::MatrixXd w = normal.ldlt().solve(a.transpose() * b);
+  if (!w.allFinite()) return model;
+  model.joints = std::move(joints);
+  model.weights = std::move(w);
+  model.mean = b.colwise().mean().transpose();
+  for (int i = 0; i < t; ++i) model.cap = std::max(model.cap, (b.row(i).transpose() - model.mean).norm());
+  return model;
+}
+
+bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
+                             const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input, int column,
+                             const std::vector<std::uint8_t>& bad_column, double ridge, int reach,
+                             std::vector<Eigen::Vector3d>& rebuilt) {
+  const PoseOffsetModel model =
+      fit_pose_offset_model(skeleton, reference, joint, joint_rotation, input, column, bad_column, rebuilt, ridge, reach);
+  if (model.empty()) return false;
+  for (int f = 0; f < input.num_frames(); ++f)
+    rebuilt[f] += joint_rotation[f] * model.local_offset(skeleton, reference.frame(f));
   return true;
 }
 
@@ -787,8 +802,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       if (!rotation_k.empty()) rotation_k[f] = subject.lab.rotation * robust.frame(f)[main_joint[k]].rotation;
     }
   };
-  // X̂ with the pose-dependent offsets, for every marker with an interval, the markers in parallel.
-  std::vector<std::vector<Eigen::Vector3d>> pose_corrected(static_cast<std::size_t>(m));
+  // The pose-dependent offsets of every marker with an interval, fitted in parallel (the models are
+  // small; each is applied to its marker's X̂ column as the loop below reaches it).
+  std::vector<PoseOffsetModel> pose_models(static_cast<std::size_t>(m));
   if (pose_offsets) {
     std::vector<int> with_intervals;
     for (const auto& iv : result.intervals)
@@ -802,18 +818,32 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
         std::vector<std::uint8_t> bad_k(static_cast<std::size_t>(n));
         std::vector<Eigen::Matrix3d> rotation_k(static_cast<std::size_t>(n));
         load_column(k, rebuilt_k, bad_k, rotation_k);
-        if (correct_rebuilt_by_pose(skeleton, robust, main_joint[k], rotation_k, *x, match.take_column[k], bad_k,
-                                    options.fill.pose_offset_ridge, options.fill.pose_offset_reach, rebuilt_k))
-          pose_corrected[static_cast<std::size_t>(k)] = std::move(rebuilt_k);
+        pose_models[static_cast<std::size_t>(k)] =
+            fit_pose_offset_model(skeleton, robust, main_joint[k], rotation_k, *x, match.take_column[k], bad_k, rebuilt_k,
+                                  options.fill.pose_offset_ridge, options.fill.pose_offset_reach);
       });
     });
   }
   int current = -1;
-  for (auto& iv : result.intervals) {
+  for (std::size_t i = 0; i < result.intervals.size(); ++i) {
+    RepairInterval& iv = result.intervals[i];
     const int k = layout_of_column[iv.marker];
     if (k != current) {
       load_column(k, rebuilt_column, bad_column, rotation_column);
-      if (!pose_corrected[static_cast<std::size_t>(k)].empty()) rebuilt_column = pose_corrected[static_cast<std::size_t>(k)];
+      // The offsets where the fills read X̂: this marker's intervals (they come together) and the frames
+      // their borders, border velocities and border search may reach.
+      if (const PoseOffsetModel& model = pose_models[static_cast<std::size_t>(k)]; !model.empty()) {
+        const int margin = options.fill.search_window + 3;
+        int next = 0;  // the first frame not corrected yet (the intervals come in order)
+        for (std::size_t e = i; e < result.intervals.size() && result.intervals[e].marker == iv.marker; ++e) {
+          const int to = std::min(n - 1, result.intervals[e].last + margin);
+          for (int f = std::max(next, result.intervals[e].first - margin); f <= to; ++f) {
+            const RigidTransform* pose = robust.frame(f);
+            rebuilt_column[f] += subject.lab.rotation * pose[main_joint[k]].rotation * model.local_offset(skeleton, pose);
+          }
+          next = std::max(next, to + 1);
+        }
+      }
       current = k;
     }
     fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired,

@@ -16,6 +16,7 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
 #include <nlohmann/json.hpp>
 
 #include "kinrepair/core/marker_take.h"
@@ -149,7 +150,7 @@ struct IntervalFillOptions {
   // corrected by a ridge regression of its offset X - X̂, in its main joint's frame, on the local
   // rotations (matrix entries) of the joints up to pose_offset_reach steps up and down the chain from
   // that joint as the reference poses them, fitted on the frames where the marker was seen and not
-  // marked (correct_rebuilt_by_pose). Skin slides over muscle that bulges as the next joint bends, and a
+  // marked (fit_pose_offset_model, PoseOffsetModel; correct_rebuilt_by_pose). Skin slides over muscle that bulges as the next joint bends, and a
   // subject's joint centres a little off leave the solve a pose-dependent compromise: the rigid skinning
   // cannot follow either, the blend only meets them at the borders. On the suite it took Δpos from
   // 1.504 / 2.158 / 0.928 to 1.417 / 1.991 / 0.803 cm (135_02 / HDM05 / 01_01; docs/repair.md).
@@ -217,6 +218,26 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
                    const std::vector<std::uint8_t>& bad_column, RepairInterval& interval,
                    const IntervalFillOptions& options, double rate, MarkerTake& out,
                    const std::vector<Eigen::Matrix3d>* joint_rotation = nullptr);
+
+// One marker's pose-dependent offset (IntervalFillOptions::pose_offset_ridge): its offset X - X̂ in its
+// main joint's frame as a linear function of the entries of some joints' local rotations.
+struct PoseOffsetModel {
+  std::vector<int> joints;  // whose local rotations are the features, in the order of the weights
+  Eigen::MatrixXd weights;  // (1 + 9 joints) x 3: the intercept's row, then each joint's nine entries
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();  // the mean offset over the training frames
+  double cap = 0.0;         // the largest deviation from it seen there
+  bool empty() const { return weights.size() == 0; }
+  // The offset for one pose (the global transforms of every joint, as JointTrajectory::frame), its
+  // deviation from the mean capped at `cap`.
+  Eigen::Vector3d local_offset(const Skeleton& skeleton, const RigidTransform* pose) const;
+};
+
+// The fit of correct_rebuilt_by_pose (below), with the same arguments (`rebuilt` is only read): empty
+// with fewer than 60 training frames or no joint to learn from.
+PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
+                                      const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input,
+                                      int column, const std::vector<std::uint8_t>& bad_column,
+                                      const std::vector<Eigen::Vector3d>& rebuilt, double ridge, int reach);
 
 // X̂ of one marker corrected by its pose-dependent offset (IntervalFillOptions::pose_offset_ridge):
 // `rebuilt` (lab, one per frame) += R_j(f) · W φ(f), where R_j = `joint_rotation` (lab
