@@ -150,11 +150,12 @@ struct IntervalFillOptions {
   // corrected by a ridge regression of its offset X - X̂, in its main joint's frame, on the local
   // rotations (matrix entries) of the joints up to pose_offset_reach steps up and down the chain from
   // that joint as the reference poses them, fitted on the frames where the marker was seen and not
-  // marked (fit_pose_offset_model, PoseOffsetModel; correct_rebuilt_by_pose). Skin slides over muscle that bulges as the next joint bends, and a
-  // subject's joint centres a little off leave the solve a pose-dependent compromise: the rigid skinning
-  // cannot follow either, the blend only meets them at the borders. On the suite it took Δpos from
-  // 1.504 / 2.158 / 0.928 to 1.417 / 1.991 / 0.803 cm (135_02 / HDM05 / 01_01; docs/repair.md).
-  // pose_offset_ridge: the ridge weight per training frame on the (unit-scale) features; 0 = off.
+  // marked (fit_pose_offset_model). Skin slides over muscle that bulges as the next joint bends, and a
+  // subject's joint centres a little off leave the solve a pose-dependent compromise: the rigid
+  // skinning cannot follow either, and the blend only meets them at the borders. On the suite it took
+  // Δpos from 1.504 / 2.158 / 0.928 to 1.418 / 1.991 / 0.802 cm (135_02 / HDM05 / 01_01;
+  // docs/repair.md). pose_offset_ridge: the ridge weight per training frame on the unit-scale
+  // features; 0 = off.
   double pose_offset_ridge = 1e-4;
   int pose_offset_reach = 2;
 };
