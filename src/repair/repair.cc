@@ -95,6 +95,18 @@ double donor_spread(const MarkerTake& take, const std::vector<int>& donors, int 
   return spread;
 }
 
+// The pose offsets' features of one pose: 1 (the intercept), then the nine entries of each of `joints`'
+// local rotations (all of unit scale), into `row` (1 + 9 joints long).
+template <typename Row>
+void pose_features(const Skeleton& skeleton, const std::vector<int>& joints, const RigidTransform* pose, Row&& row) {
+  row(0) = 1.0;
+  for (std::size_t q = 0; q < joints.size(); ++q) {
+    const int j = joints[q];
+    const Eigen::Matrix3d local = pose[skeleton.joint(j).parent].rotation.transpose() * pose[j].rotation;
+    for (int e = 0; e < 9; ++e) row(1 + 9 * static_cast<int>(q) + e) = local(e % 3, e / 3);
+  }
+}
+
 }  // namespace
 
 const char* interval_reason_name(IntervalReason r) {
@@ -255,12 +267,9 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
 }
 
 Eigen::Vector3d PoseOffsetModel::local_offset(const Skeleton& skeleton, const RigidTransform* pose) const {
-  Eigen::Vector3d deviation = weights.row(0).transpose() - mean;  // the intercept
-  for (std::size_t q = 0; q < joints.size(); ++q) {
-    const int j = joints[q];
-    const Eigen::Matrix3d local = pose[skeleton.joint(j).parent].rotation.transpose() * pose[j].rotation;
-    for (int e = 0; e < 9; ++e) deviation += local(e % 3, e / 3) * weights.row(1 + 9 * static_cast<int>(q) + e).transpose();
-  }
+  Eigen::RowVectorXd phi(weights.rows());
+  pose_features(skeleton, joints, pose, phi);
+  Eigen::Vector3d deviation = (phi * weights).transpose() - mean;
   if (const double norm = deviation.norm(); norm > cap) deviation *= cap / norm;
   return mean + deviation;
 }
@@ -299,18 +308,11 @@ PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTraje
     level = std::move(next);
   }
   if (joints.empty()) return model;
-  // Features: 1 (the intercept) and the nine entries of each local rotation, all of unit scale.
   const int p = 1 + 9 * static_cast<int>(joints.size());
   Eigen::MatrixXd a(t, p), b(t, 3);
   for (int i = 0; i < t; ++i) {
     const int f = train[static_cast<std::size_t>(i)];
-    const RigidTransform* g = reference.frame(f);
-    a(i, 0) = 1.0;
-    for (std::size_t q = 0; q < joints.size(); ++q) {
-      const int jq = joints[q];
-      const Eigen::Matrix3d local = g[skeleton.joint(jq).parent].rotation.transpose() * g[jq].rotation;
-      for (int e = 0; e < 9; ++e) a(i, 1 + 9 * static_cast<int>(q) + e) = local(e % 3, e / 3);
-    }
+    pose_features(skeleton, joints, reference.frame(f), a.row(i));
     b.row(i) = (joint_rotation[f].transpose() * (input.position(f, column) - rebuilt[f])).transpose();
   }
   Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(p, p);

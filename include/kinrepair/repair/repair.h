@@ -241,13 +241,14 @@ PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTraje
                                       const std::vector<Eigen::Vector3d>& rebuilt, double ridge, int reach);
 
 // X̂ of one marker corrected by its pose-dependent offset (IntervalFillOptions::pose_offset_ridge):
-// `rebuilt` (lab, one per frame) += R_j(f) · W φ(f), where R_j = `joint_rotation` (lab
-// axes, one per frame) is the rotation of the marker's main joint `joint`, φ(f) the entries of the local
-// rotations in `reference` of that joint (unless it is the root) and of the non-root joints up to `reach`
-// steps above and below it, and W the ridge regression (weight `ridge` per training frame, intercept
-// free) of R_jᵀ (X - X̂) on φ over the frames where marker `column` of `input` is valid and not
-// `bad_column`. A correction's deviation from the mean offset is capped at the largest deviation
-// seen in training (no extrapolation beyond it). Returns false, leaving `rebuilt` as it was, with fewer than 60 such frames.
+// `rebuilt` (lab, one per frame) += R_j(f) · W φ(f), where R_j = `joint_rotation` (lab axes, one per
+// frame) is the rotation of the marker's main joint `joint`, φ(f) the entries of the local rotations
+// in `reference` of that joint (unless it is the root) and of the non-root joints up to `reach` steps
+// above and below it, and W the ridge regression (weight `ridge` per training frame, intercept free)
+// of R_jᵀ (X - X̂) on φ over the frames where marker `column` of `input` is valid and not
+// `bad_column` (at most 2000 of them, evenly thinned). A correction's deviation from the mean offset
+// is capped at the largest deviation seen in training (no extrapolation beyond it). Returns false,
+// leaving `rebuilt` as it was, with fewer than 60 such frames.
 bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
                              const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input, int column,
                              const std::vector<std::uint8_t>& bad_column, double ridge, int reach,
