@@ -63,7 +63,7 @@ const Fixture& fixture() {
 // range(2): 0 = the robust solve without its prior for partly observed limbs (what that costs), 1 = the
 // defaults, 2 = the prior for limbs only (without its trunk rule, prior_trunk_min_markers), 3 = the
 // defaults without the hidden markers' fills (hidden_fill_max_s), 4 = the defaults without the
-// pose-dependent offsets (pose_offset_ridge).
+// pose-dependent offsets (pose_offset_ridge), 5 = the defaults without the refill pass (refill_passes).
 void BM_RepairTake(benchmark::State& state) {
   const Fixture& fx = fixture();
   if (!fx.ok) {
@@ -76,6 +76,7 @@ void BM_RepairTake(benchmark::State& state) {
   if (state.range(2) == 2) options.robust.prior_trunk_min_markers = 0;
   if (state.range(2) == 3) options.robust.hidden_fill_max_s = 0.0;
   if (state.range(2) == 4) options.fill.pose_offset_ridge = 0.0;
+  if (state.range(2) == 5) options.refill_passes = 0;
   std::unique_ptr<NeuralReference> neural;
   if (state.range(1) == 1) {
     if (!std::filesystem::exists(default_model_path("cmu41"))) {
@@ -94,6 +95,7 @@ void BM_RepairTake(benchmark::State& state) {
     sum.rebuild += r.seconds.rebuild;
     sum.detect += r.seconds.detect;
     sum.fill += r.seconds.fill;
+    sum.refill_solve += r.seconds.refill_solve;
     sum.final_solve += r.seconds.final_solve;
     sum.total += r.seconds.total;
     ++runs;
@@ -105,6 +107,7 @@ void BM_RepairTake(benchmark::State& state) {
   state.counters["rebuild_s"] = sum.rebuild / runs;
   state.counters["detect_s"] = sum.detect / runs;
   state.counters["fill_s"] = sum.fill / runs;
+  state.counters["refill_s"] = sum.refill_solve / runs;
   state.counters["final_s"] = sum.final_solve / runs;
 }
 BENCHMARK(BM_RepairTake)
@@ -117,6 +120,7 @@ BENCHMARK(BM_RepairTake)
     ->Args({2, 0, 2})
     ->Args({2, 0, 3})
     ->Args({2, 0, 4})
+    ->Args({2, 0, 5})
     ->ArgNames({"threads", "neural", "prior"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

@@ -89,9 +89,9 @@ void add_demo_command(CLI::App& app) {
     }
     options.progress = nullptr;
     detail(fmt::format("demo: repair stages: ordinary solve {:.2f} s, reference {:.2f} s, rebuild {:.2f} s, detection "
-                       "{:.2f} s, fill {:.2f} s, final solve {:.2f} s",
+                       "{:.2f} s, fill {:.2f} s, refill solve {:.2f} s, final solve {:.2f} s",
                        r.seconds.ordinary_solve, r.seconds.reference, r.seconds.rebuild, r.seconds.detect,
-                       r.seconds.fill, r.seconds.final_solve));
+                       r.seconds.fill, r.seconds.refill_solve, r.seconds.final_solve));
     c3d::write(dir / "repaired.c3d", c3d::from_marker_take(r.repaired));
     write_bvh(dir / "repaired.bvh", subject.skeleton, r.final->motion);
     nlohmann::json report =

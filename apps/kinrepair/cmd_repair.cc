@@ -216,9 +216,10 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   TakeOutcome o;
   const RepairTimings& ts = r.seconds;
   o.detail = fmt::format("  {}: read {:.2f} s, subject {:.2f} s, ordinary solve {:.2f} s, reference {:.2f} s, "
-                         "rebuild {:.2f} s, detection {:.2f} s, fill {:.2f} s, final solve {:.2f} s, writing {:.2f} s",
+                         "rebuild {:.2f} s, detection {:.2f} s, fill {:.2f} s, refill solve {:.2f} s, final solve {:.2f} s, "
+                         "writing {:.2f} s",
                          path, read_seconds, subject_seconds, ts.ordinary_solve, ts.reference, ts.rebuild, ts.detect,
-                         ts.fill, ts.final_solve, write_seconds);
+                         ts.fill, ts.refill_solve, ts.final_solve, write_seconds);
   o.ok = true;
   o.line = fmt::format("{}: {} frames, {} intervals ({} missing, {} far from reference, {} joint disagreement), "
                        "{} samples filled, {} missing left; solve RMS {:.1f} mm -> {}; {:.2f} s ({:.0f} frames/s) -> {}",
@@ -267,6 +268,11 @@ void add_repair_command(CLI::App& app) {
                   "Metres from the rebuilt marker beyond which an observed marker is marked")
       ->capture_default_str();
   sub->add_option("--padding", a->options.fill.padding_frames, "Frames added to each interval on both sides")
+      ->capture_default_str();
+  sub->add_option("--refill-passes", a->options.refill_passes,
+                  "Times the reference is solved again from the filled markers and the intervals of 30 frames or "
+                  "more filled again from it (0: off, about 10 % faster)")
+      ->check(CLI::NonNegativeNumber)
       ->capture_default_str();
   sub->add_option("--reference", a->reference,
                   "Kinematic reference: robust-solve, neural (the shipped cmu41 model; an error when it does not "

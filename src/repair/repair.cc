@@ -549,6 +549,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factors and "
                 "interval length, the pose offsets' ridge and reach and the donor check's deviation cap, spread bar, validation length and neighbour distance must be >= 0");
   }
+  if (options.refine_passes < 0 || options.refill_passes < 0 || options.refill_min_frames < 0 ||
+      !(options.refill_tolerance >= 0) || !std::isfinite(options.refill_tolerance))
+    throw Error("repair: the refine and refill passes, the refill's shortest interval and its tolerance must be >= 0");
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
   const Skeleton& skeleton = subject.skeleton;
@@ -572,7 +575,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   plain.allow_missing_markers = true;
   // Progress: frames solved over every solve of the repair (RepairOptions::progress).
   ProgressParts progress(options.progress, static_cast<std::int64_t>(n) *
-                                               (2 + std::max(0, options.refine_passes) + (options.final_solve ? 1 : 0)));
+                                               (2 + options.refine_passes + options.refill_passes + (options.final_solve ? 1 : 0)));
   plain.progress = progress.next(n);
   JointTrajectory ordinary;
   {
@@ -611,6 +614,21 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   };
   rebuild();
   result.seconds.rebuild = since(t0);
+  // The reference solved again from `markers` (take columns), each frame from its own pose, with the
+  // reference's solve settings and smoothing (the refinement and refill passes).
+  auto solve_reference_again = [&](const MarkerTake& markers, double tolerance) {
+    SolveOptions so = options.robust.solve;
+    so.num_threads = options.num_threads;
+    so.allow_missing_markers = true;
+    so.step_tolerance = std::max(so.step_tolerance, tolerance);
+    so.cost_tolerance = std::max(so.cost_tolerance, tolerance);
+    so.progress = progress.next(n);
+    SolveResult again = solve_take(subject, markers, so, &robust_channels);
+    robust = joint_trajectory(skeleton, again.motion);
+    smooth_trajectory(robust, options.robust.smoothing_window);
+    robust_channels = std::move(again.motion);
+    rebuild();
+  };
 
   // Detection (Algorithm 1 + missing + far-from-reference).
   t0 = Clock::now();
@@ -747,15 +765,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
         if (bad[i] && reason[i] != static_cast<std::uint8_t>(IntervalReason::kJointDisagreement))
           cleaned.set_valid(f, match.take_column[k], false);
       }
-    SolveOptions so = options.robust.solve;
-    so.num_threads = options.num_threads;
-    so.allow_missing_markers = true;
-    so.progress = progress.next(n);
-    SolveResult again = solve_take(subject, cleaned, so, &robust_channels);
-    robust = joint_trajectory(skeleton, again.motion);
-    smooth_trajectory(robust, options.robust.smoothing_window);
-    robust_channels = std::move(again.motion);
-    rebuild();
+    solve_reference_again(cleaned, 0.0);
     std::fill(bad.begin(), bad.end(), 0);
     std::fill(reason.begin(), reason.end(), 0);
     detect();
@@ -763,9 +773,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   result.intervals = make_intervals(bad, reason, observed, n, match.take_column, options.fill);
   result.seconds.detect = since(t0);
 
-  // Filling (Algorithm 2).
+  // Filling (Algorithm 2), then the refill passes (RepairOptions::refill_passes).
   t0 = Clock::now();
-  result.repaired = *x;
   std::vector<int> layout_of_column(static_cast<std::size_t>(take.num_markers()), -1);
   for (int k = 0; k < m; ++k)
     if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;
@@ -804,59 +813,85 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       if (!rotation_k.empty()) rotation_k[f] = subject.lab.rotation * robust.frame(f)[main_joint[k]].rotation;
     }
   };
-  // The pose-dependent offsets of every marker with an interval, fitted in parallel (the models are
-  // small; each is applied to its marker's X̂ column as the loop below reaches it).
-  std::vector<PoseOffsetModel> pose_models(static_cast<std::size_t>(m));
-  if (pose_offsets) {
-    std::vector<int> with_intervals;
-    for (const auto& iv : result.intervals)
-      if (with_intervals.empty() || with_intervals.back() != layout_of_column[iv.marker])
-        with_intervals.push_back(layout_of_column[iv.marker]);
-    tbb::task_arena arena(options.num_threads > 0 ? options.num_threads : tbb::task_arena::automatic);
-    arena.execute([&] {
-      tbb::parallel_for(0, static_cast<int>(with_intervals.size()), [&](int i) {
-        const int k = with_intervals[static_cast<std::size_t>(i)];
-        std::vector<Eigen::Vector3d> rebuilt_k(static_cast<std::size_t>(n));
-        std::vector<std::uint8_t> bad_k(static_cast<std::size_t>(n));
-        std::vector<Eigen::Matrix3d> rotation_k(static_cast<std::size_t>(n));
-        load_column(k, rebuilt_k, bad_k, rotation_k);
-        pose_models[static_cast<std::size_t>(k)] =
-            fit_pose_offset_model(skeleton, robust, main_joint[k], rotation_k, *x, match.take_column[k], bad_k, rebuilt_k,
-                                  options.fill.pose_offset_ridge, options.fill.pose_offset_reach);
-      });
-    });
-  }
-  int current = -1;
-  for (std::size_t i = 0; i < result.intervals.size(); ++i) {
-    RepairInterval& iv = result.intervals[i];
-    const int k = layout_of_column[iv.marker];
-    if (k != current) {
-      load_column(k, rebuilt_column, bad_column, rotation_column);
-      // The offsets where the fills read X̂: this marker's intervals (they come together) and the frames
-      // their borders, border velocities and border search may reach.
-      if (const PoseOffsetModel& model = pose_models[static_cast<std::size_t>(k)]; !model.empty()) {
-        const int margin = options.fill.search_window + 3;
-        int next = 0;  // the first frame not corrected yet (the intervals come in order)
-        for (std::size_t e = i; e < result.intervals.size() && result.intervals[e].marker == iv.marker; ++e) {
-          const int to = std::min(n - 1, result.intervals[e].last + margin);
-          for (int f = std::max(next, result.intervals[e].first - margin); f <= to; ++f) {
-            const RigidTransform* pose = robust.frame(f);
-            rebuilt_column[f] += subject.lab.rotation * pose[main_joint[k]].rotation * model.local_offset(skeleton, pose);
-          }
-          next = std::max(next, to + 1);
-        }
-      }
-      current = k;
+  // A refill pass fills again only the intervals this long; the others keep the previous pass's fill.
+  auto refilled = [&](const RepairInterval& iv) { return iv.last - iv.first + 1 >= options.refill_min_frames; };
+  const std::vector<RepairInterval> detected = result.intervals;
+  int passes = 1;
+  if (options.fill.blend != BlendKind::kNone && robust_channels.num_frames == n &&
+      robust_channels.num_channels == skeleton.num_channels() && std::any_of(detected.begin(), detected.end(), refilled))
+    passes += options.refill_passes;
+  result.refill_passes = passes - 1;
+  MarkerTake previous;  // the previous pass's output and intervals
+  std::vector<RepairInterval> previous_intervals;
+  for (int pass = 0; pass < passes; ++pass) {
+    if (pass > 0) {
+      const auto t1 = Clock::now();
+      solve_reference_again(result.repaired, options.refill_tolerance);
+      result.seconds.refill_solve += since(t1);
+      previous = std::move(result.repaired);
+      previous_intervals = std::move(result.intervals);
+      result.intervals = detected;
     }
-    fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired,
-                  options.fill.blend_in_joint_frame ? &rotation_column : nullptr);
-    iv.fill = blend_name(options.fill.blend);
-    if (options.fill.donor_check_m > 0 && options.fill.blend != BlendKind::kNone)
-      check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired, &joint_of_column);
-    if (options.fill.limb_check_factor > 0 && options.fill.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
-        iv.fill == blend_name(options.fill.blend))
-      check_unobserved_limb(subject, robust, unmarked, match.take_column, k, iv, options.fill, root_markers,
-                            std::max(1, options.robust.prior_trunk_min_markers), result.repaired);
+    result.repaired = *x;
+    // The pose-dependent offsets of every marker with an interval to fill, fitted in parallel (the models
+    // are small; each is applied to its marker's X̂ column as the loop below reaches it).
+    std::vector<PoseOffsetModel> pose_models(static_cast<std::size_t>(m));
+    if (pose_offsets) {
+      std::vector<int> with_intervals;
+      for (const auto& iv : result.intervals)
+        if ((pass == 0 || refilled(iv)) && (with_intervals.empty() || with_intervals.back() != layout_of_column[iv.marker]))
+          with_intervals.push_back(layout_of_column[iv.marker]);
+      tbb::task_arena arena(options.num_threads > 0 ? options.num_threads : tbb::task_arena::automatic);
+      arena.execute([&] {
+        tbb::parallel_for(0, static_cast<int>(with_intervals.size()), [&](int i) {
+          const int k = with_intervals[static_cast<std::size_t>(i)];
+          std::vector<Eigen::Vector3d> rebuilt_k(static_cast<std::size_t>(n));
+          std::vector<std::uint8_t> bad_k(static_cast<std::size_t>(n));
+          std::vector<Eigen::Matrix3d> rotation_k(static_cast<std::size_t>(n));
+          load_column(k, rebuilt_k, bad_k, rotation_k);
+          pose_models[static_cast<std::size_t>(k)] =
+              fit_pose_offset_model(skeleton, robust, main_joint[k], rotation_k, *x, match.take_column[k], bad_k, rebuilt_k,
+                                    options.fill.pose_offset_ridge, options.fill.pose_offset_reach);
+        });
+      });
+    }
+    int current = -1;
+    for (std::size_t i = 0; i < result.intervals.size(); ++i) {
+      RepairInterval& iv = result.intervals[i];
+      if (pass > 0 && !refilled(iv)) {
+        iv = previous_intervals[i];
+        for (int f = iv.first; f <= iv.last; ++f) result.repaired.set(f, iv.marker, previous.position(f, iv.marker));
+        continue;
+      }
+      const int k = layout_of_column[iv.marker];
+      if (k != current) {
+        load_column(k, rebuilt_column, bad_column, rotation_column);
+        // The offsets where the fills read X̂: this marker's intervals (they come together) and the frames
+        // their borders, border velocities and border search may reach.
+        if (const PoseOffsetModel& model = pose_models[static_cast<std::size_t>(k)]; !model.empty()) {
+          const int margin = options.fill.search_window + 3;
+          int next = 0;  // the first frame not corrected yet (the intervals come in order)
+          for (std::size_t e = i; e < result.intervals.size() && result.intervals[e].marker == iv.marker; ++e) {
+            const int to = std::min(n - 1, result.intervals[e].last + margin);
+            for (int f = std::max(next, result.intervals[e].first - margin); f <= to; ++f) {
+              const RigidTransform* pose = robust.frame(f);
+              rebuilt_column[f] += subject.lab.rotation * pose[main_joint[k]].rotation * model.local_offset(skeleton, pose);
+            }
+            next = std::max(next, to + 1);
+          }
+        }
+        current = k;
+      }
+      fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired,
+                    options.fill.blend_in_joint_frame ? &rotation_column : nullptr);
+      iv.fill = blend_name(options.fill.blend);
+      if (options.fill.donor_check_m > 0 && options.fill.blend != BlendKind::kNone)
+        check_fill_against_donors(unmarked, layout_columns, iv, options.fill, result.repaired, &joint_of_column);
+      if (options.fill.limb_check_factor > 0 && options.fill.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
+          iv.fill == blend_name(options.fill.blend))
+        check_unobserved_limb(subject, robust, unmarked, match.take_column, k, iv, options.fill, root_markers,
+                              std::max(1, options.robust.prior_trunk_min_markers), result.repaired);
+    }
   }
   // Relabelled samples that no fill overwrote: intervals of their own (runs per marker).
   if (!relabelled.empty()) {
@@ -888,7 +923,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   result.changed.assign(static_cast<std::size_t>(n) * take.num_markers(), 0);
   for (const auto& iv : result.intervals)
     for (int f = iv.first; f <= iv.last; ++f) result.changed[static_cast<std::size_t>(f) * take.num_markers() + iv.marker] = 1;
-  result.seconds.fill = since(t0);
+  result.seconds.fill = since(t0) - result.seconds.refill_solve;
 
   // Ȳ.
   if (options.final_solve) {
@@ -946,8 +981,9 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
   if (result.final) s["output_solve_rms_mm"] = result.final->summary.marker_rms * 1000.0;
   s["seconds"] = {{"ordinary_solve", result.seconds.ordinary_solve}, {"reference", result.seconds.reference},
                   {"rebuild", result.seconds.rebuild},               {"detect", result.seconds.detect},
-                  {"fill", result.seconds.fill},                     {"final_solve", result.seconds.final_solve},
-                  {"total", result.seconds.total}};
+                  {"fill", result.seconds.fill},                     {"refill_solve", result.seconds.refill_solve},
+                  {"final_solve", result.seconds.final_solve},       {"total", result.seconds.total}};
+  s["refill_passes"] = result.refill_passes;
   s["frames_per_second"] = result.seconds.total > 0 ? input.num_frames() / result.seconds.total : 0.0;
   j["summary"] = std::move(s);
   const auto& d = options.detect;
@@ -980,6 +1016,9 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"pose_offset_ridge", f.pose_offset_ridge},
                    {"pose_offset_reach", f.pose_offset_reach},
                    {"refine_passes", options.refine_passes},
+                   {"refill_passes", options.refill_passes},
+                   {"refill_min_frames", options.refill_min_frames},
+                   {"refill_tolerance", options.refill_tolerance},
                    {"reference", result.reference_name}};
   // The robust solve's settings, when it was the reference.
   if (result.reference_name == "robust-solve") {

@@ -38,6 +38,8 @@ TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
   const auto report = nlohmann::json::parse(read_file(dir / "out.json"));
   EXPECT_EQ(report["format"], "kinrepair-repair-report");
   ASSERT_GT(report["intervals"].size(), 0u);
+  // RBAC's 30-frame gap is refilled from the reference solved again.
+  EXPECT_EQ(report["summary"]["refill_passes"].get<int>(), 1);
   for (const auto& iv : report["intervals"]) {
     const int m = tb.find_marker(iv["marker"].get<std::string>());
     ASSERT_GE(m, 0);
@@ -101,7 +103,8 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     const auto r = run_cli("repair " + quoted(dir / "walk.c3d") + " --template cmu41 -o " + quoted(dir / "out.c3d") +
                            " --json " + quoted(dir / "out.json") + " --threads 2" + extra);
     EXPECT_EQ(r.exit_code, 0) << r.err;
-    const nlohmann::json settings = nlohmann::json::parse(read_file(dir / "out.json"))["settings"];
+    const nlohmann::json report = nlohmann::json::parse(read_file(dir / "out.json"));
+    const nlohmann::json& settings = report["settings"];
     // The robust solve's own settings are listed only when it was the reference (the library defaults).
     const std::string name = settings["reference"].get<std::string>();
     EXPECT_EQ(settings.contains("robust"), name == "robust-solve") << settings.dump();
@@ -125,6 +128,14 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
     EXPECT_EQ(settings["limb_check_pca_factor"].get<double>(), IntervalFillOptions{}.limb_check_pca_factor);
     EXPECT_EQ(settings["pose_offset_ridge"].get<double>(), IntervalFillOptions{}.pose_offset_ridge);
     EXPECT_EQ(settings["pose_offset_reach"].get<int>(), IntervalFillOptions{}.pose_offset_reach);
+    const bool no_refill = extra.find("--refill-passes 0") != std::string::npos;
+    EXPECT_EQ(settings["refill_passes"].get<int>(), no_refill ? 0 : RepairOptions{}.refill_passes);
+    if (no_refill) EXPECT_EQ(report["summary"]["refill_passes"].get<int>(), 0);
+    EXPECT_EQ(settings["refill_min_frames"].get<int>(), RepairOptions{}.refill_min_frames);
+    EXPECT_EQ(settings["refill_tolerance"].get<double>(), RepairOptions{}.refill_tolerance);
+    // The refill needs the reference's channels, which the network does not give.
+    if (name == "neural") EXPECT_EQ(report["summary"]["refill_passes"].get<int>(), 0);
+    EXPECT_TRUE(report["summary"]["seconds"]["refill_solve"].is_number());
     EXPECT_EQ(settings["donor_check_max_deviation_m"].get<double>(), IntervalFillOptions{}.donor_check_max_deviation_m);
     EXPECT_EQ(settings["blend_in_joint_frame"].get<bool>(), IntervalFillOptions{}.blend_in_joint_frame);
     EXPECT_EQ(settings["donor_check_max_spread_m"].get<double>(), IntervalFillOptions{}.donor_check_max_spread_m);
@@ -135,6 +146,7 @@ TEST(CliRepairSlow, TheReferenceIsChosenWithReferenceAndNamedInTheReport) {
   };
   EXPECT_EQ(reference_of(""), "robust-solve");
   EXPECT_EQ(reference_of(" --reference robust-solve"), "robust-solve");
+  EXPECT_EQ(reference_of(" --refill-passes 0"), "robust-solve");
   // The shipped cmu41 model fits a cmu41 subject.
   EXPECT_EQ(reference_of(" --reference neural"), "neural");
   EXPECT_EQ(reference_of(" --reference auto"), "neural");

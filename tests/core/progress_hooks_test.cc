@@ -89,7 +89,7 @@ TEST(ProgressHooks, RepairTakeCountsTheFramesOfEverySolve) {
   Recorder rec;
   o.progress = rec.hook();
   const RepairResult hooked = repair_take(w.subject, broken.take, o);
-  rec.expect_monotone_to(3 * 300);  // ordinary, reference and final solve
+  rec.expect_monotone_to(4 * 300);  // ordinary, reference, refill and final solve
   EXPECT_GE(rec.calls.size(), 3u);
   EXPECT_EQ(hooked.repaired.positions(), plain.repaired.positions());
   EXPECT_EQ(hooked.repaired.valid_mask(), plain.repaired.valid_mask());
@@ -102,7 +102,7 @@ TEST(ProgressHooks, RepairTakeCountsTheFramesOfEverySolve) {
   o.refine_passes = 1;
   o.final_solve = false;
   repair_take(w.subject, broken.take, o);
-  refined.expect_monotone_to(3 * 300);
+  refined.expect_monotone_to(4 * 300);
 }
 
 // A reference that reports nothing: its part of the count still completes.
@@ -124,7 +124,7 @@ TEST(ProgressHooks, RepairTakeWithAnotherReferenceStillReachesItsTotal) {
   o.progress = rec.hook();
   const SilentReference reference;
   repair_take(w.subject, w.take, o, &reference);
-  rec.expect_monotone_to(3 * 200);
+  rec.expect_monotone_to(4 * 200);
 }
 
 TEST(ProgressHooks, EvaluateCountsSeedsTimesMethods) {

@@ -7,7 +7,9 @@
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
 
+#include "kinrepair/calibrate/from_markers.h"
 #include "kinrepair/calibrate/template.h"
+#include "kinrepair/eval/corrupt.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/repair/repair.h"
@@ -567,6 +569,12 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   expect_refused([](IntervalFillOptions& f) { f.pose_offset_ridge = -1; });
   expect_refused([](IntervalFillOptions& f) { f.pose_offset_reach = -1; });
   expect_refused([](IntervalFillOptions& f) { f.donor_check_short_span_max_distance_m = -0.1; });
+  for (auto spoil : {+[](RepairOptions& o) { o.refill_passes = -1; }, +[](RepairOptions& o) { o.refill_min_frames = -1; },
+                     +[](RepairOptions& o) { o.refill_tolerance = -1e-4; }, +[](RepairOptions& o) { o.refine_passes = -1; }}) {
+    RepairOptions bad;
+    spoil(bad);
+    EXPECT_THROW(repair_take(s.subject, s.clean, bad), Error);
+  }
   Motion wrong(5, s.subject.skeleton.num_channels(), 1.0 / 120);
   EXPECT_THROW(repair_take(s.subject, s.clean, {}, nullptr, &wrong), Error);
 }
@@ -884,6 +892,9 @@ TEST(RepairTake, TheLimbCheckTakesThePcaFillOnlyWhereItValidatesClearlyBetter) {
     o.num_threads = 2;
     o.final_solve = false;
     o.fill.limb_check_pca_factor = factor;
+    // One pass: a refill would solve the reference again through these very fills, and the donor check
+    // then judges the second pass's fill (at 1e9 the upper arm's come out rigid).
+    o.refill_passes = 0;
     const RepairResult r = repair_take(s.subject, broken, o);
     std::vector<std::string> labels;
     for (const RepairInterval& iv : r.intervals)
@@ -1288,6 +1299,40 @@ TEST(RepairSlow, RealGapsOf01_01AreAllFilled) {
     EXPECT_EQ(r.repaired.missing_frames(c), 0) << take.labels[c];
   }
   EXPECT_GT(missing_before, 0);
+}
+
+TEST(RepairSlow, TheRefillPassBringsTheMediumAndLongGapsOfARealTakeCloser) {
+  // 01_01 with 8 % of its samples hidden in gaps (the evaluation's `gaps` profile, seed 1), repaired with
+  // its subject calibrated from its markers (as in the accuracy suite), with and without the refill
+  // pass. Scored here, against the clean take, over the hidden samples of the medium and long gaps (the
+  // ones the refill fills again).
+  KINREPAIR_REQUIRE_DATA();
+  const MarkerTake clean = c3d::to_marker_take(c3d::read(testing::data_file("takes/cmu-01_01/01_01.c3d")));
+  const Subject subject = calibrate_from_markers(clean, load_template("cmu41")).subject;
+  const Corruption broken = corrupt_take(clean, CorruptionProfile::named("gaps"), 1);
+  auto error = [&](int passes) {
+    RepairOptions o;
+    o.num_threads = 2;
+    o.final_solve = false;
+    o.refill_passes = passes;
+    const RepairResult r = repair_take(subject, broken.take, o);
+    EXPECT_EQ(r.refill_passes, passes);
+    double sum = 0.0;
+    long samples = 0;
+    for (const CorruptedInterval& ci : broken.intervals) {
+      if (ci.kind != CorruptionKind::kGap || ci.bucket == GapBucket::kShort) continue;
+      for (int f = ci.first; f <= ci.last; ++f) {
+        EXPECT_TRUE(r.repaired.valid(f, ci.marker));
+        sum += (r.repaired.position(f, ci.marker) - clean.position(f, ci.marker)).norm();
+        ++samples;
+      }
+    }
+    EXPECT_GT(samples, 1000);
+    return sum / std::max(1L, samples);
+  };
+  const double without = error(0), with = error(1);
+  std::printf("medium and long gaps of 01_01: %.2f mm with the refill, %.2f mm without\n", 1e3 * with, 1e3 * without);
+  EXPECT_LT(with, 0.95 * without);
 }
 
 }  // namespace

@@ -168,10 +168,21 @@ struct RepairOptions {
   // Times the reference is solved again without the samples detection found missing, far from it or
   // rejected, starting from its own poses, before detecting again (0 = the single robust solve).
   int refine_passes = 0;
+  // Refill passes (our addition): the reference solved again from the filled markers X̄ (each frame
+  // from the reference's own pose, with its solve settings and the tolerances loosened to
+  // refill_tolerance; smoothed as before), then every interval of at least refill_min_frames frames
+  // filled again from that reference (shorter ones keep the previous pass's fill). Each filled marker
+  // brings what the blend learned at its own borders (a twist, an offset) into the pose of its joint,
+  // which the others of that joint that are missing then share. On the suite it took Δpos from
+  // 1.418 / 1.991 / 0.802 to 1.327 / 1.856 / 0.731 cm (135_02 / HDM05 / 01_01; docs/repair.md).
+  // Needs a reference that returns its channels (the robust solve; the neural one gets no refill).
+  int refill_passes = 1;
+  int refill_min_frames = 30;
+  double refill_tolerance = 1e-4;
   bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
   int num_threads = 0;          // 0: all hardware threads
   // Progress in frames solved over the repair's solves: total = frames x (ordinary + reference +
-  // refine_passes + final when final_solve). A reference other than the default robust solve counts
+  // refine_passes + refill_passes + final when final_solve). A reference other than the default robust solve counts
   // as done when it returns. Replaces the progress hooks of ordinary_solve and robust.solve.
   ProgressCallback progress;
 };
@@ -186,7 +197,9 @@ struct RepairInterval {
 };
 
 struct RepairTimings {
-  double ordinary_solve = 0, reference = 0, rebuild = 0, detect = 0, fill = 0, final_solve = 0, total = 0;
+  // fill: every fill pass; refill_solve: the reference's solves for the refill passes.
+  double ordinary_solve = 0, reference = 0, rebuild = 0, detect = 0, fill = 0, refill_solve = 0, final_solve = 0,
+         total = 0;
 };
 
 struct RepairResult {
@@ -198,6 +211,7 @@ struct RepairResult {
   RepairTimings seconds;
   std::string reference_name;           // KinematicReference::name() of the reference used
   int untouched_markers = 0;            // take markers outside the subject's layout (left as they are)
+  int refill_passes = 0;                // refill passes run (none without the reference's channels)
   std::vector<std::string> missing_layout_markers;  // layout labels the take lacks
 };
 
