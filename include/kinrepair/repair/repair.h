@@ -169,16 +169,17 @@ struct RepairOptions {
   // rejected, starting from its own poses, before detecting again (0 = the single robust solve).
   int refine_passes = 0;
   // Refill passes (our addition): the reference solved again from the filled markers X̄ (each frame
-  // from the reference's own pose, with its solve settings and the tolerances loosened to
-  // refill_tolerance; smoothed as before), then every interval of at least refill_min_frames frames
+  // from the reference's own pose, with its solve settings and the step and cost tolerances loosened to
+  // refill_tolerance: 1e-3 gave the suite's figures within 0.004 cm of 1e-4 in two thirds of the
+  // iterations; smoothed as before), then every interval of at least refill_min_frames frames
   // filled again from that reference (shorter ones keep the previous pass's fill). Each filled marker
   // brings what the blend learned at its own borders (a twist, an offset) into the pose of its joint,
   // which the others of that joint that are missing then share. On the suite it took Δpos from
-  // 1.418 / 1.991 / 0.802 to 1.327 / 1.856 / 0.731 cm (135_02 / HDM05 / 01_01; docs/repair.md).
+  // 1.418 / 1.991 / 0.802 to 1.331 / 1.860 / 0.731 cm (135_02 / HDM05 / 01_01; docs/repair.md).
   // Needs a reference that returns its channels (the robust solve; the neural one gets no refill).
   int refill_passes = 1;
   int refill_min_frames = 30;
-  double refill_tolerance = 1e-4;
+  double refill_tolerance = 1e-3;
   bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
   int num_threads = 0;          // 0: all hardware threads
   // Progress in frames solved over the repair's solves: total = frames x (ordinary + reference +
