@@ -606,6 +606,9 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   JointTrajectory robust =
       reference->solve(subject, take, match, &ordinary, options.num_threads, &rejected, &robust_channels);
   if (robust.num_frames != n || robust.num_joints != j) throw Error("repair: the reference returned the wrong size");
+  // The robust solve gives its joint channels; the solves below start from them (the neural reference
+  // gives none: no refinement, no refill, and a final solve from cold starts).
+  const bool has_channels = robust_channels.num_frames == n && robust_channels.num_channels == skeleton.num_channels();
   result.seconds.reference = since(t0);
   t0 = Clock::now();
   std::vector<Eigen::Vector3d> rebuilt(static_cast<std::size_t>(n) * m);  // frame-major, layout order
@@ -757,7 +760,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   // Refinement: the reference solved again without the samples found missing, far or rejected (from its
   // own pose of each frame), and detection repeated with it. The first robust solve still had to resist
   // every bad marker at once; a marker swapped with a neighbour can pass the distance test and pull it.
-  for (int pass = 0; pass < options.refine_passes && robust_channels.num_frames == n; ++pass) {
+  for (int pass = 0; pass < options.refine_passes && has_channels; ++pass) {
     MarkerTake cleaned = *x;
     for (int f = 0; f < n; ++f)
       for (int k = 0; k < m; ++k) {
@@ -817,8 +820,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   auto refilled = [&](const RepairInterval& iv) { return iv.last - iv.first + 1 >= options.refill_min_frames; };
   const std::vector<RepairInterval> detected = result.intervals;
   int passes = 1;
-  if (options.fill.blend != BlendKind::kNone && robust_channels.num_frames == n &&
-      robust_channels.num_channels == skeleton.num_channels() && std::any_of(detected.begin(), detected.end(), refilled))
+  if (options.fill.blend != BlendKind::kNone && has_channels && std::any_of(detected.begin(), detected.end(), refilled))
     passes += options.refill_passes;
   result.refill_passes = passes - 1;
   MarkerTake previous;  // the previous pass's output and intervals
@@ -930,9 +932,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     t0 = Clock::now();
     // From the robust solve's pose of each frame when the reference has channels: the repaired markers
     // are close to it, so no cold starts (and no wrong minima) and few iterations.
-    const bool from_robust = robust_channels.num_frames == n && robust_channels.num_channels == skeleton.num_channels();
     plain.progress = progress.next(n);
-    result.final = solve_take(subject, result.repaired, plain, from_robust ? &robust_channels : nullptr);
+    result.final = solve_take(subject, result.repaired, plain, has_channels ? &robust_channels : nullptr);
     result.seconds.final_solve = since(t0);
   }
   progress.finish();
