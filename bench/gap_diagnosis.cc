@@ -5,7 +5,8 @@
 // for the default repair, the repair with the oracle reference (the clean take's solve) and the
 // marker's own spline fill, and its share of the default repair's error; with --joints the groups where
 // the joint and its parent were both hidden, split by joint and by how many markers the frame lacked;
-// with --fills each group split by the fill the repair used there (RepairInterval::fill).
+// with --fills each group split by the fill the repair used there (RepairInterval::fill); with --intervals
+// a row for each corrupted interval (seed, marker, joint, frames).
 //   build/bench/gap_diagnosis CLEAN.c3d SUBJECT.json SEEDS [PROFILE [BUCKET [PATTERN_DATA_DIR]]] [--joints] [--fills]
 //   e.g. gap_diagnosis 135_02.c3d 135.json 2 default medium ../shared/data
 // Not a benchmark: a measuring tool, with figures in docs/repair.md.
@@ -35,14 +36,15 @@ struct Sums {
 
 int run(int argc, char** argv) {
   std::vector<std::string> args;
-  bool by_joint = false, by_fill = false;
+  bool by_joint = false, by_fill = false, by_interval = false;
   for (int i = 1; i < argc; ++i) {
     if (std::string(argv[i]) == "--joints") by_joint = true;
     else if (std::string(argv[i]) == "--fills") by_fill = true;
+    else if (std::string(argv[i]) == "--intervals") by_interval = true;
     else args.emplace_back(argv[i]);
   }
   if (args.size() < 3) {
-    std::fprintf(stderr, "usage: %s CLEAN.c3d SUBJECT.json SEEDS [PROFILE [BUCKET [PATTERN_DATA_DIR]]] [--joints] [--fills]\n", argv[0]);
+    std::fprintf(stderr, "usage: %s CLEAN.c3d SUBJECT.json SEEDS [PROFILE [BUCKET [PATTERN_DATA_DIR]]] [--joints] [--fills] [--intervals]\n", argv[0]);
     return 2;
   }
   const MarkerTake clean = read_marker_take(args[0]);
@@ -109,6 +111,10 @@ int run(int argc, char** argv) {
         add(all);
         add(groups[source + view]);
         if (by_fill) add(groups["  " + source + view + ", fill " + fill_at(iv.marker, f)]);
+        if (by_interval)
+          add(groups["  seed " + std::to_string(seed) + " " + c.take.labels[iv.marker] + " (" +
+                     subject.skeleton.joint(joint).name + ") frames " + std::to_string(iv.first) + "-" +
+                     std::to_string(iv.last)]);
         if (by_joint && seen == 0 && parent_seen == 0)
           add(groups["  " + source + subject.skeleton.joint(joint).name + ", " + std::to_string(missing / 5 * 5) + "+ markers missing"]);
       }
