@@ -63,7 +63,8 @@ const Fixture& fixture() {
 // range(2): 0 = the robust solve without its prior for partly observed limbs (what that costs), 1 = the
 // defaults, 2 = the prior for limbs only (without its trunk rule, prior_trunk_min_markers), 3 = the
 // defaults without the hidden markers' fills (hidden_fill_max_s), 4 = the defaults without the
-// pose-dependent offsets (pose_offset_ridge), 5 = the defaults without the refill pass (refill_passes).
+// pose-dependent offsets (pose_offset_ridge), 5 = the defaults without the refill pass (refill_passes),
+// 6 = the defaults without the own-body alignment (body_fit_min_markers).
 void BM_RepairTake(benchmark::State& state) {
   const Fixture& fx = fixture();
   if (!fx.ok) {
@@ -77,6 +78,7 @@ void BM_RepairTake(benchmark::State& state) {
   if (state.range(2) == 3) options.robust.hidden_fill_max_s = 0.0;
   if (state.range(2) == 4) options.fill.pose_offset_ridge = 0.0;
   if (state.range(2) == 5) options.refill_passes = 0;
+  if (state.range(2) == 6) options.fill.body_fit_min_markers = 0;
   std::unique_ptr<NeuralReference> neural;
   if (state.range(1) == 1) {
     if (!std::filesystem::exists(default_model_path("cmu41"))) {
@@ -121,6 +123,7 @@ BENCHMARK(BM_RepairTake)
     ->Args({2, 0, 3})
     ->Args({2, 0, 4})
     ->Args({2, 0, 5})
+    ->Args({2, 0, 6})
     ->ArgNames({"threads", "neural", "prior"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

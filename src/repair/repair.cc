@@ -9,6 +9,7 @@
 #include <numbers>
 
 #include <Eigen/Cholesky>
+#include <Eigen/Geometry>
 #include <fmt/format.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -104,6 +105,39 @@ void pose_features(const Skeleton& skeleton, const std::vector<int>& joints, con
     const int j = joints[q];
     const Eigen::Matrix3d local = pose[skeleton.joint(j).parent].rotation.transpose() * pose[j].rotation;
     for (int e = 0; e < 9; ++e) row(1 + 9 * static_cast<int>(q) + e) = local(e % 3, e / 3);
+  }
+}
+
+// Own-body alignment (IntervalFillOptions::body_fit_min_markers) of one marker's X̂ column over frames
+// [first, last]: `companions` are the other layout markers on its main joint; `rebuilt` and `bad` are
+// frame-major per layout marker, `take_column` maps them to `take`'s columns. Frames where too few
+// companions are seen and unmarked, or where their fit misses the bar, are left as they are.
+void align_to_own_body(const MarkerTake& take, const std::vector<int>& take_column, const std::vector<int>& companions,
+                       const std::vector<Eigen::Vector3d>& rebuilt, const std::vector<std::uint8_t>& bad, int first,
+                       int last, const IntervalFillOptions& o, std::vector<Eigen::Vector3d>& rebuilt_column,
+                       std::vector<Eigen::Matrix3d>& rotation_column) {
+  const int m = static_cast<int>(take_column.size());
+  const auto most = static_cast<Eigen::Index>(companions.size());
+  if (o.body_fit_min_markers <= 0 || most < o.body_fit_min_markers) return;
+  Eigen::Matrix3Xd from(3, most), to(3, most);
+  for (int f = first; f <= last; ++f) {
+    Eigen::Index count = 0;
+    for (int q : companions) {
+      const std::size_t at = static_cast<std::size_t>(f) * m + q;
+      if (bad[at] || !take.valid(f, take_column[q])) continue;
+      from.col(count) = rebuilt[at];
+      to.col(count) = take.position(f, take_column[q]);
+      ++count;
+    }
+    if (count < o.body_fit_min_markers) continue;
+    const Eigen::Matrix4d fit = Eigen::umeyama(from.leftCols(count), to.leftCols(count), false);
+    const Eigen::Matrix3d rotation = fit.topLeftCorner<3, 3>();
+    const Eigen::Vector3d shift = fit.topRightCorner<3, 1>();
+    const double worst =
+        ((rotation * from.leftCols(count)).colwise() + shift - to.leftCols(count)).colwise().norm().maxCoeff();
+    if (worst > o.body_fit_max_residual_m) continue;
+    rebuilt_column[f] = rotation * rebuilt_column[f] + shift;
+    if (!rotation_column.empty()) rotation_column[f] = rotation * rotation_column[f];
   }
 }
 
@@ -545,9 +579,11 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       !(options.fill.donor_check_max_deviation_m >= 0) || !(options.fill.donor_check_max_spread_m >= 0) ||
       options.fill.donor_check_min_validation_frames < 0 || !(options.fill.donor_check_short_span_max_distance_m >= 0) ||
       !(options.fill.limb_check_pca_factor >= 0) || !(options.fill.pose_offset_ridge >= 0) ||
-      options.fill.pose_offset_reach < 0) {
+      options.fill.pose_offset_reach < 0 || options.fill.body_fit_min_markers < 0 ||
+      !(options.fill.body_fit_max_residual_m >= 0)) {
     throw Error("repair: padding, merge gap, search window, velocity clamp, the limb check's search, factors and "
-                "interval length, the pose offsets' ridge and reach and the donor check's deviation cap, spread bar, validation length and neighbour distance must be >= 0");
+                "interval length, the pose offsets' ridge and reach, the donor check's deviation cap, spread bar, validation length and "
+                "neighbour distance and the own-body alignment's markers and residual must be >= 0");
   }
   if (options.refine_passes < 0 || options.refill_passes < 0 || options.refill_min_frames < 0 ||
       !(options.refill_tolerance >= 0) || !std::isfinite(options.refill_tolerance))
@@ -882,6 +918,20 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
             next = std::max(next, to + 1);
           }
         }
+        if (options.fill.blend != BlendKind::kNone && options.fill.body_fit_min_markers > 0) {
+          std::vector<int> companions;
+          for (int q = 0; q < m; ++q)
+            if (q != k && main_joint[q] == main_joint[k] && match.take_column[q] >= 0) companions.push_back(q);
+          const int margin = options.fill.search_window + 3;  // the blend reads the border frames too
+          int next = 0;
+          for (std::size_t e = i; e < result.intervals.size() && result.intervals[e].marker == iv.marker; ++e) {
+            const int from = std::max(next, result.intervals[e].first - margin);
+            const int to = std::min(n - 1, result.intervals[e].last + margin);
+            align_to_own_body(*x, match.take_column, companions, rebuilt, bad, from, to, options.fill, rebuilt_column,
+                              rotation_column);
+            next = std::max(next, to + 1);
+          }
+        }
         current = k;
       }
       fill_interval(*x, rebuilt_column, iv.marker, bad_column, iv, options.fill, take.rate, result.repaired,
@@ -1016,6 +1066,8 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"limb_check_pca_factor", f.limb_check_pca_factor},
                    {"pose_offset_ridge", f.pose_offset_ridge},
                    {"pose_offset_reach", f.pose_offset_reach},
+                   {"body_fit_min_markers", f.body_fit_min_markers},
+                   {"body_fit_max_residual_m", f.body_fit_max_residual_m},
                    {"refine_passes", options.refine_passes},
                    {"refill_passes", options.refill_passes},
                    {"refill_min_frames", options.refill_min_frames},

@@ -447,6 +447,74 @@ TEST(RepairTake, TheFillFollowsAPoseDependentOffsetOfTheMarker) {
   EXPECT_LT(with, 0.25 * without);
 }
 
+// A reference that knows the true motion but holds the head turned a little off through frames
+// [first, last] (a reference pulled by markers elsewhere: 0.06 rad at most, mid-way, none at the ends).
+class HeadTurnedReference : public KinematicReference {
+ public:
+  HeadTurnedReference(const Motion& truth, int first, int last) : truth_(truth), first_(first), last_(last) {}
+  std::string name() const override { return "head-turned"; }
+  JointTrajectory solve(const Subject& subject, const MarkerTake&, const MarkerMatch&, const JointTrajectory*, int,
+                        std::vector<std::uint8_t>*, Motion*) const override {
+    JointTrajectory t = joint_trajectory(subject.skeleton, truth_);
+    const int head = subject.skeleton.find_joint("head");
+    for (int f = first_; f <= last_; ++f) {
+      const double angle = 0.06 * std::sin(std::numbers::pi * (f - first_) / (last_ - first_));
+      Eigen::Matrix3d& r = t.frame(f)[head].rotation;
+      r = Eigen::AngleAxisd(angle, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix() * r;
+    }
+    return t;
+  }
+
+ private:
+  Motion truth_;
+  int first_, last_;
+};
+
+TEST(RepairTake, AMarkerIsPlacedByTheOtherMarkersOfItsBodyWhereTheReferenceTurnedIt) {
+  // RFHD lost for a second while the reference's head turns up to 0.06 rad off the true one. LFHD, LBHD
+  // and RBHD stay in view: the rigid transform that maps their X̂ onto them undoes the turn, and the fill
+  // is exact. Without that alignment the blend meets RFHD at both borders and misses it in between.
+  SyntheticTake s = synthetic_take(600);
+  MarkerTake broken = s.clean;
+  const int rfhd = broken.find_marker("RFHD");
+  for (int f = 240; f < 360; ++f) broken.set_valid(f, rfhd, false);
+  const HeadTurnedReference reference(s.motion, 230, 370);
+  auto fill_error = [&](int min_markers, double* worst) {
+    RepairOptions o;
+    o.num_threads = 2;
+    o.final_solve = false;
+    o.fill.body_fit_min_markers = min_markers;
+    // The pose-dependent offsets off: their training frames beside the gap see the turned head too, and
+    // the test is about the alignment alone.
+    o.fill.pose_offset_ridge = 0;
+    const RepairResult r = repair_take(s.subject, broken, o, &reference);
+    double sum = 0;
+    *worst = 0;
+    for (int f = 240; f < 360; ++f) {
+      const double e = (r.repaired.position(f, rfhd) - s.clean.position(f, rfhd)).norm();
+      sum += e;
+      *worst = std::max(*worst, e);
+    }
+    return sum / 120;
+  };
+  double worst_with = 0, worst_without = 0;
+  const double with = fill_error(IntervalFillOptions{}.body_fit_min_markers, &worst_with);
+  const double without = fill_error(0, &worst_without);
+  std::printf("RFHD's 1 s gap: %.3f mm with the own-body alignment, %.3f mm without\n", 1e3 * with, 1e3 * without);
+  EXPECT_GT(without, 0.002);  // about 0.06 rad at ~0.1 m from the head joint, half of it on average
+  EXPECT_LT(worst_with, 1e-6);
+  // Two companions leave the roll about their axis open: no alignment from them.
+  MarkerTake two_seen = broken;
+  for (int f = 240; f < 360; ++f) two_seen.set_valid(f, two_seen.find_marker("LBHD"), false);
+  RepairOptions o;
+  o.final_solve = false;
+  o.fill.pose_offset_ridge = 0;
+  const RepairResult r = repair_take(s.subject, two_seen, o, &reference);
+  double sum = 0;
+  for (int f = 240; f < 360; ++f) sum += (r.repaired.position(f, rfhd) - s.clean.position(f, rfhd)).norm();
+  EXPECT_GT(sum / 120, 0.5 * without);
+}
+
 TEST(RepairFinalSolve, SolveTakeFromAGivenMotionStartsEachFrameThere) {
   SyntheticTake s = synthetic_take(100);
   SolveOptions o;
@@ -568,6 +636,8 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   expect_refused([](IntervalFillOptions& f) { f.limb_check_pca_factor = -1; });
   expect_refused([](IntervalFillOptions& f) { f.pose_offset_ridge = -1; });
   expect_refused([](IntervalFillOptions& f) { f.pose_offset_reach = -1; });
+  expect_refused([](IntervalFillOptions& f) { f.body_fit_min_markers = -1; });
+  expect_refused([](IntervalFillOptions& f) { f.body_fit_max_residual_m = -1e-3; });
   expect_refused([](IntervalFillOptions& f) { f.donor_check_short_span_max_distance_m = -0.1; });
   for (auto spoil : {+[](RepairOptions& o) { o.refill_passes = -1; }, +[](RepairOptions& o) { o.refill_min_frames = -1; },
                      +[](RepairOptions& o) { o.refill_tolerance = -1e-4; }, +[](RepairOptions& o) { o.refine_passes = -1; }}) {

@@ -158,6 +158,19 @@ struct IntervalFillOptions {
   // features; 0 = off.
   double pose_offset_ridge = 1e-4;
   int pose_offset_reach = 2;
+  // Own-body alignment (our addition): in each frame of an interval (and its border frames) where at
+  // least body_fit_min_markers other markers riding mostly on the marker's main joint are seen and not
+  // marked, X̂ of the marker (and the joint's rotation the blend uses) is moved by the rigid transform
+  // that best maps their X̂ onto where they were seen (Umeyama's least squares, no scaling), when that
+  // transform leaves none of them more than body_fit_max_residual_m off. The reference is one pose for
+  // the whole body: where other markers pull it (a chest out of view, a swapped shoulder) it can sit a
+  // cm or two off a head whose other three markers are in plain view; the markers of that rigid body
+  // still place it. On the suite it took HDM05's single long occlusion (a head marker, 150 frames) from
+  // 0.595 to 0.134 cm and Δpos from 1.860 / 1.331 / 0.731 to 1.837 / 1.329 / 0.728 (HDM05 / 135_02 /
+  // 01_01); two markers leave the roll about their axis open and measured far worse (docs/repair.md).
+  // 0 = off.
+  int body_fit_min_markers = 3;
+  double body_fit_max_residual_m = 0.005;
 };
 
 struct RepairOptions {
