@@ -904,33 +904,29 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       const int k = layout_of_column[iv.marker];
       if (k != current) {
         load_column(k, rebuilt_column, bad_column, rotation_column);
-        // The offsets where the fills read X̂: this marker's intervals (they come together) and the frames
-        // their borders, border velocities and border search may reach.
-        if (const PoseOffsetModel& model = pose_models[static_cast<std::size_t>(k)]; !model.empty()) {
-          const int margin = options.fill.search_window + 3;
-          int next = 0;  // the first frame not corrected yet (the intervals come in order)
-          for (std::size_t e = i; e < result.intervals.size() && result.intervals[e].marker == iv.marker; ++e) {
-            const int to = std::min(n - 1, result.intervals[e].last + margin);
-            for (int f = std::max(next, result.intervals[e].first - margin); f <= to; ++f) {
+        // X̂ corrected where the fills read it: this marker's intervals (they come together) and the frames
+        // their borders, border velocities and border search may reach. First its pose-dependent offset,
+        // then the own-body alignment.
+        const PoseOffsetModel& model = pose_models[static_cast<std::size_t>(k)];
+        const bool align = options.fill.blend != BlendKind::kNone && options.fill.body_fit_min_markers > 0;
+        std::vector<int> companions;  // the other layout markers on its main joint
+        if (align)
+          for (int q = 0; q < m; ++q)
+            if (q != k && main_joint[q] == main_joint[k] && match.take_column[q] >= 0) companions.push_back(q);
+        const int margin = options.fill.search_window + 3;
+        int next = 0;  // the first frame not corrected yet (the intervals come in order)
+        for (std::size_t e = i; e < result.intervals.size() && result.intervals[e].marker == iv.marker; ++e) {
+          const int from = std::max(next, result.intervals[e].first - margin);
+          const int to = std::min(n - 1, result.intervals[e].last + margin);
+          if (!model.empty())
+            for (int f = from; f <= to; ++f) {
               const RigidTransform* pose = robust.frame(f);
               rebuilt_column[f] += subject.lab.rotation * pose[main_joint[k]].rotation * model.local_offset(skeleton, pose);
             }
-            next = std::max(next, to + 1);
-          }
-        }
-        if (options.fill.blend != BlendKind::kNone && options.fill.body_fit_min_markers > 0) {
-          std::vector<int> companions;
-          for (int q = 0; q < m; ++q)
-            if (q != k && main_joint[q] == main_joint[k] && match.take_column[q] >= 0) companions.push_back(q);
-          const int margin = options.fill.search_window + 3;  // the blend reads the border frames too
-          int next = 0;
-          for (std::size_t e = i; e < result.intervals.size() && result.intervals[e].marker == iv.marker; ++e) {
-            const int from = std::max(next, result.intervals[e].first - margin);
-            const int to = std::min(n - 1, result.intervals[e].last + margin);
+          if (align)
             align_to_own_body(*x, match.take_column, companions, rebuilt, bad, from, to, options.fill, rebuilt_column,
                               rotation_column);
-            next = std::max(next, to + 1);
-          }
+          next = std::max(next, to + 1);
         }
         current = k;
       }
