@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "kinrepair/calibrate/auto_subject.h"
 #include "kinrepair/calibrate/from_markers.h"
 #include "kinrepair/calibrate/from_motion.h"
 #include "kinrepair/calibrate/template.h"
@@ -19,7 +20,7 @@ void add_calibrate_command(CLI::App& app) {
     bool no_symmetry = false;
     std::vector<std::string> exclude;
     int frame_offset = 0;
-    bool have_offset = false, skip_never_valid = false, no_blends = false;
+    bool have_offset = false, skip_never_valid = false, no_blends = false, automatic = false;
     double bvh_unit = 0.0;
   };
   auto args = std::make_shared<Args>();
@@ -31,7 +32,12 @@ void add_calibrate_command(CLI::App& app) {
   auto* tmpl = sub->add_option("--template", args->template_name,
                                "Calibrate from the markers alone, starting from this built-in template "
                                "(e.g. cmu41): bone scales, marker offsets");
+  auto* automatic = sub->add_flag("--auto", args->automatic,
+                                  "Build the subject from the markers alone, for any marker set: rigid segments, "
+                                  "functional joint centres, the tree (docs/auto-subject.md)");
   motion->excludes(tmpl);
+  automatic->excludes(motion);
+  automatic->excludes(tmpl);
   sub->add_option("--sample-frames", args->sample_frames, "--template: frames sampled from the take (40)");
   sub->add_option("--rounds", args->rounds, "--template: at most this many rounds (30)");
   sub->add_flag("--no-symmetry", args->no_symmetry, "--template: separate scales for left and right bones");
@@ -54,11 +60,24 @@ void add_calibrate_command(CLI::App& app) {
       "this person from well-covered frames of the take (docs/calibration.md, \"From markers alone\").\n"
       "Examples:\n"
       "  kinrepair calibrate --markers 135_02.c3d --motion 135_02.amc --skeleton 135.asf -o 135.json\n"
-      "  kinrepair calibrate --markers 01_01.c3d --template cmu41 -o 01.json");
+      "  kinrepair calibrate --markers 01_01.c3d --template cmu41 -o 01.json\n"
+      "  kinrepair calibrate --markers Walking_Hybrid_1_1.c3d --auto -o walking.json");
   sub->callback([args, off, tmpl] {
     Diagnostics diag;
     const MarkerTake take = read_marker_take(args->markers, &diag);
     print_warnings(args->markers, diag);
+    if (args->automatic) {
+      if (!args->skeleton.empty()) throw Error("calibrate: --skeleton goes with --motion, not --auto");
+      AutoSubjectOptions options;
+      options.name = !args->name.empty() ? args->name : std::filesystem::path(args->markers).stem().string();
+      const AutoSubject found = build_auto_subject(take, options);
+      std::fputs(found.report.to_text().c_str(), stdout);
+      std::fflush(stdout);
+      write_file_atomically(args->output, subject_to_json(found.subject).dump(2) + "\n", {args->markers});
+      status(fmt::format("wrote {} ({} markers, {} joints)", args->output, found.subject.layout.num_markers(),
+                         found.subject.skeleton.num_joints()));
+      return;
+    }
     if (tmpl->count() > 0) {
       if (!args->skeleton.empty()) throw Error("calibrate: --skeleton goes with --motion, not --template");
       const Subject start = load_template(args->template_name);
@@ -75,7 +94,7 @@ void add_calibrate_command(CLI::App& app) {
                          cal.subject.skeleton.num_joints()));
       return;
     }
-    if (args->motion.empty()) throw Error("calibrate: give --motion (the take's solve) or --template");
+    if (args->motion.empty()) throw Error("calibrate: give --motion (the take's solve), --template or --auto");
     Diagnostics mdiag;
     const SkeletonMotion sm = read_skeleton_motion(args->motion, args->skeleton, args->bvh_unit, &mdiag);
     print_warnings(args->motion, mdiag);
