@@ -64,6 +64,11 @@ set_target_properties(kinrepair-cli PROPERTIES OUTPUT_NAME kinrepair)
 target_link_libraries(kinrepair-cli PRIVATE kinrepair CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(kinrepair-cli PRIVATE -Wall -Wextra)
 
+# Writes the templates derived from cmu41 (templates/README.md); a developer tool, not installed.
+add_executable(kinrepair-make-templates tools/templates/make_templates.cc)
+target_link_libraries(kinrepair-make-templates PRIVATE kinrepair)
+target_compile_options(kinrepair-make-templates PRIVATE -Wall -Wextra)
+
 if(KINREPAIR_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
