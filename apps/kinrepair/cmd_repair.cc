@@ -87,7 +87,7 @@ std::unique_ptr<NeuralReference> reference_for(RepairArgs& a, const Subject& sub
 }
 
 // The subject for a take: the given file, a calibration with the named template, or (neither given)
-// a calibration with the first built-in template whose labels the take has.
+// a calibration with the best-ranked built-in template (rank_templates) that has enough of its labels.
 Subject subject_for(const RepairArgs& a, const MarkerTake& take, const std::string& path, std::string& how) {
   if (!a.subject.empty()) {
     how = "subject " + a.subject;
@@ -97,7 +97,7 @@ Subject subject_for(const RepairArgs& a, const MarkerTake& take, const std::stri
   if (!a.template_name.empty()) {
     names.push_back(a.template_name);
   } else {
-    names = builtin_template_names();
+    for (const auto& fit : rank_templates(take)) names.push_back(fit.name);
   }
   std::string reasons;
   for (const auto& name : names) {
@@ -245,8 +245,8 @@ void add_repair_command(CLI::App& app) {
   sub->add_option("takes", a->takes, "Marker takes (.c3d, .trc); several with --out-dir")->required();
   auto* subj = sub->add_option("--subject", a->subject, "Subject JSON (kinrepair calibrate)");
   auto* tmpl = sub->add_option("--template", a->template_name,
-                               "Calibrate from each take with this built-in template (default: the one whose labels "
-                               "match)");
+                               "Calibrate from each take with this built-in template (default: the one that covers "
+                               "most of the take's markers, docs/calibration.md)");
   subj->excludes(tmpl);
   auto* out = sub->add_option("-o,--output", a->output, "Repaired C3D to write (one take)");
   auto* dir = sub->add_option("--out-dir", a->out_dir, "Folder for DIR/<take>.c3d, .bvh and .json (many takes)");

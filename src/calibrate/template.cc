@@ -1,9 +1,11 @@
 // Built-in templates (see calibrate/template.h).
 #include "kinrepair/calibrate/template.h"
 
+#include <algorithm>
 #include <string>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/subject/marker_layout.h"
 #include "kinrepair/templates/builtin.h"
 
 namespace kinrepair {
@@ -25,5 +27,30 @@ Subject load_template(std::string_view name) {
   }
   return subject_from_json(json, where);
 }
+
+std::vector<TemplateFit> rank_templates(const std::vector<std::string>& take_labels) {
+  std::vector<TemplateFit> fits;
+  MatchOptions options;
+  options.allow_missing = true;
+  for (const auto& name : builtin_template_names()) {
+    const Subject s = load_template(name);
+    const MarkerMatch match = match_markers(s.layout, take_labels, options);
+    TemplateFit fit;
+    fit.name = name;
+    fit.markers = s.layout.num_markers();
+    fit.found = fit.markers - static_cast<int>(match.missing.size());
+    fits.push_back(std::move(fit));
+  }
+  // found * other.markers vs other.found * markers compares the fractions exactly.
+  std::stable_sort(fits.begin(), fits.end(), [](const TemplateFit& a, const TemplateFit& b) {
+    if (a.found != b.found) return a.found > b.found;
+    const long fa = static_cast<long>(a.found) * b.markers, fb = static_cast<long>(b.found) * a.markers;
+    if (fa != fb) return fa > fb;
+    return a.name < b.name;
+  });
+  return fits;
+}
+
+std::vector<TemplateFit> rank_templates(const MarkerTake& take) { return rank_templates(take.labels); }
 
 }  // namespace kinrepair
