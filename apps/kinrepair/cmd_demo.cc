@@ -48,15 +48,8 @@ void add_demo_command(CLI::App& app) {
 
     // 1. The clean take: procedural motion, skinned markers, a little sensor noise (fixed seed).
     const Motion motion = synth::make_template_motion(subject, a->motion);
-    MarkerTake clean = skin_markers(subject, motion);
+    MarkerTake clean = synth::make_template_take(subject, motion, 0.0005, a->motion.seed);  // sigma 0.5 mm
     clean.rate = a->motion.rate;
-    clean.source_units = "mm";
-    std::uint64_t s = a->motion.seed * 0x9E3779B97F4A7C15ULL + 1;
-    for (auto& p : clean.positions())
-      for (int k = 0; k < 3; ++k) {
-        s = s * 6364136223846793005ULL + 1442695040888963407ULL;
-        p[k] += 0.0005 * ((static_cast<double>(s >> 11) / 9007199254740992.0) * 2.0 - 1.0) * 1.7320508;  // sigma 0.5 mm
-      }
     c3d::write(dir / "clean.c3d", c3d::from_marker_take(clean));
     std::printf("made %s: the cmu41 subject walking, %d markers, %d frames at %g Hz\n", (dir / "clean.c3d").c_str(),
                 clean.num_markers(), clean.num_frames(), clean.rate);

@@ -7,6 +7,7 @@
 #include <fmt/format.h>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/subject/skinning.h"
 
 namespace kinrepair::synth {
 
@@ -66,6 +67,62 @@ Motion make_template_motion(const Subject& subject, const TemplateMotionOptions&
     }
   }
   return m;
+}
+
+namespace {
+
+// lfemur + ltibia bone lengths (skeleton units), 0 when the skeleton lacks the joints.
+double leg_length(const Skeleton& sk) {
+  const int tibia = sk.find_joint("ltibia"), foot = sk.find_joint("lfoot");
+  if (tibia < 0 || foot < 0) return 0.0;
+  return sk.joint(tibia).offset.norm() + sk.joint(foot).offset.norm();
+}
+
+}  // namespace
+
+Motion retarget_by_name(const Skeleton& from, const Motion& motion, const Skeleton& to) {
+  if (motion.num_channels != from.num_channels() ||
+      motion.values.size() != static_cast<std::size_t>(motion.num_frames) * static_cast<std::size_t>(motion.num_channels))
+    throw Error(fmt::format("retarget: the motion has {} channels, its skeleton {}", motion.num_channels,
+                            from.num_channels()));
+  // Source channel of each target channel, -1 for none.
+  std::vector<int> source(static_cast<std::size_t>(to.num_channels()), -1);
+  for (int c = 0; c < to.num_channels(); ++c) {
+    const int j = from.find_joint(to.joint(to.channel_joint(c)).name);
+    if (j < 0) continue;
+    const Joint& fj = from.joint(j);
+    for (int k = 0; k < fj.num_channels(); ++k)
+      if (fj.channels[static_cast<std::size_t>(k)] == to.channel_dof(c)) source[static_cast<std::size_t>(c)] = fj.first_channel + k;
+  }
+  const double lf = leg_length(from), lt = leg_length(to);
+  const double stride = lf > 0 && lt > 0 ? lt / lf : 1.0;
+  Motion out(motion.num_frames, to.num_channels(), motion.frame_time);
+  for (int f = 0; f < motion.num_frames; ++f)
+    for (int c = 0; c < to.num_channels(); ++c) {
+      const int sc = source[static_cast<std::size_t>(c)];
+      double v = sc < 0 ? 0.0 : motion.at(f, sc);
+      if (to.channel_joint(c) == 0 && is_translation(to.channel_dof(c))) v *= stride;
+      const ChannelLimit& l = to.channel_limit(c);
+      out.at(f, c) = std::clamp(v, l.lo, l.hi);
+    }
+  return out;
+}
+
+MarkerTake make_template_take(const Subject& subject, const Motion& motion, double noise_sigma, std::uint64_t seed) {
+  if (!(noise_sigma >= 0) || !std::isfinite(noise_sigma))
+    throw Error(fmt::format("template take: the noise must be >= 0 metres, got {}", noise_sigma));
+  MarkerTake take = skin_markers(subject, motion);
+  take.source_units = "mm";
+  if (noise_sigma > 0) {
+    // Uniform on [-sqrt(3) sigma, sqrt(3) sigma] from a 64-bit LCG: the same numbers on every platform.
+    std::uint64_t s = seed * 0x9E3779B97F4A7C15ULL + 1;
+    for (auto& p : take.positions())
+      for (int k = 0; k < 3; ++k) {
+        s = s * 6364136223846793005ULL + 1442695040888963407ULL;
+        p[k] += noise_sigma * ((static_cast<double>(s >> 11) / 9007199254740992.0) * 2.0 - 1.0) * 1.7320508;
+      }
+  }
+  return take;
 }
 
 }  // namespace kinrepair::synth

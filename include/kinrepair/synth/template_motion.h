@@ -8,6 +8,7 @@
 
 #include <cstdint>
 
+#include "kinrepair/core/marker_take.h"
 #include "kinrepair/skeleton/skeleton.h"
 #include "kinrepair/subject/subject.h"
 
@@ -27,5 +28,22 @@ struct TemplateMotionOptions {
 // Joints are recognised by CMU names (lfemur, ltibia, lhumerus, lradius and the r... twins); a
 // skeleton without them still gets the root walk and the drifts. Needs subject.lab.scale > 0.
 Motion make_template_motion(const Subject& subject, const TemplateMotionOptions& options = {});
+
+// A motion of skeleton `from` (e.g. a CMU AMC with its ASF) as a motion of skeleton `to` (e.g. a
+// template's): every channel of `to` takes the value of the channel with the same joint name and
+// degree of freedom in `from`, 0 where `from` has none; root translations are scaled by the ratio of
+// the leg lengths (the lfemur and ltibia bones: the offsets of ltibia and lfoot, both skeletons'
+// own units, so the unit cancels; 1 when either skeleton lacks them), so that a shorter subject
+// takes shorter steps. Values are clamped into `to`'s channel limits. Joint rotations keep their
+// values, not their exact anatomy: skeletons whose bone axes differ (ASF `axis`) turn a little
+// differently, which is fine for ground truth, since the truth is the result on `to`.
+Motion retarget_by_name(const Skeleton& from, const Motion& motion, const Skeleton& to);
+
+// The subject's markers on `motion` (skin_markers: every sample valid) with uniform noise of
+// standard deviation noise_sigma metres per coordinate, drawn from `seed` alone (0: none); rate
+// from the motion, source units mm (C3D written in millimetres). The demo's clean take and
+// `kinrepair synth --template`. Throws kinrepair::Error for noise_sigma < 0 or a motion that does not
+// fit the skeleton.
+MarkerTake make_template_take(const Subject& subject, const Motion& motion, double noise_sigma, std::uint64_t seed);
 
 }  // namespace kinrepair::synth
