@@ -143,5 +143,18 @@ TEST(TemplateChoice, ClusterLowerCalibratesTheQualisysHybridTake) {
   EXPECT_LT(cal.report.rms, 0.0075) << "measured 6.27 mm";
 }
 
+TEST(TemplateChoice, RepairPicksTheTemplateOfTheTake) {
+  KINREPAIR_REQUIRE_DATA();
+  testing::TempDir dir;
+  for (const auto& [take, name] : {std::pair{"c3d/btk/PiG/PiG_Motion-FlatFoot-Full.c3d", "pig-full"},
+                                   std::pair{"c3d/btk/PiG/PiG_Motion3_FF.c3d", "pig-lower"}}) {
+    const auto r = testing::run_cli("repair " + testing::quoted(testing::data_file(take)) + " -o " +
+                                    testing::quoted(dir / "out.c3d") + " --threads 2");
+    ASSERT_EQ(r.exit_code, 0) << take << ": " << r.err;
+    const std::string said = r.out + r.err;
+    EXPECT_NE(said.find(std::string("the built-in template ") + name + " "), std::string::npos) << said;
+  }
+}
+
 }  // namespace
 }  // namespace kinrepair
