@@ -118,6 +118,51 @@ TEST(TemplateChoice, PigFullCalibratesAndSolvesThePlugInGaitTake) {
   const TemplateCalibration cmu = calibrate_from_markers(take, load_template("cmu41"), co);
   EXPECT_EQ(cmu.report.matched, 28);
   EXPECT_EQ(pig.report.matched - cmu.report.matched, 7);
+  // cmu41 fits its 28 a little tighter (4.15 mm, docs/calibration.md); pig-full must stay close.
+  EXPECT_LT(rms_pig, solve_rms(take, cmu.subject) + 0.0015);
+}
+
+// The take with its PSIS pair replaced by one SACR marker midway between them (valid where both are).
+MarkerTake with_sacrum_instead_of_psis(const MarkerTake& take) {
+  int l = -1, r = -1;
+  for (int m = 0; m < take.num_markers(); ++m) {
+    if (take.labels[m] == "LPSI") l = m;
+    if (take.labels[m] == "RPSI") r = m;
+  }
+  EXPECT_GE(l, 0);
+  EXPECT_GE(r, 0);
+  MarkerTake out(take.num_frames(), take.num_markers() + 1);
+  out.rate = take.rate;
+  out.labels = take.labels;
+  out.labels[l] = "xLPSI_hidden";
+  out.labels[r] = "xRPSI_hidden";
+  out.labels.push_back("SACR");
+  const int s = take.num_markers();
+  for (int f = 0; f < take.num_frames(); ++f) {
+    for (int m = 0; m < take.num_markers(); ++m) {
+      out.position(f, m) = take.position(f, m);
+      out.set_valid(f, m, take.valid(f, m));
+    }
+    out.position(f, s) = 0.5 * (take.position(f, l) + take.position(f, r));
+    out.set_valid(f, s, take.valid(f, l) && take.valid(f, r));
+  }
+  return out;
+}
+
+TEST(TemplateChoice, PigFullTakesSacrumInsteadOfThePsisPair) {
+  KINREPAIR_REQUIRE_DATA();
+  const MarkerTake take =
+      with_sacrum_instead_of_psis(read_marker_take(testing::data_file("c3d/btk/PiG/PiG_Motion-FlatFoot-Full.c3d")));
+  const auto fits = rank_templates(take);
+  EXPECT_EQ(fits[0].name, "pig-full");
+  EXPECT_EQ(fits[0].found, 34);
+  MarkerCalibrateOptions co;
+  co.solve.num_threads = 2;
+  const TemplateCalibration pig = calibrate_from_markers(take, load_template("pig-full"), co);
+  EXPECT_EQ(pig.report.matched, 34);
+  EXPECT_NE(std::find(pig.report.missing.begin(), pig.report.missing.end(), "LPSI"), pig.report.missing.end());
+  // One pelvis marker fewer than with the pair (4.94 mm): measured 5.90 mm.
+  EXPECT_LT(solve_rms(take, pig.subject), 0.0065);
 }
 
 TEST(TemplateChoice, PigLowerCalibratesTheLowerBodyTake) {
