@@ -22,7 +22,7 @@ void add_synth_command(CLI::App& app) {
   sub->add_option("-o,--output", a->output, "Output C3D file")->required();
   auto* frames = sub->add_option("--frames", a->walker.frames, "Number of frames (--motion: at most this many)")
                      ->capture_default_str();
-  sub->add_option("--rate", a->walker.rate, "Frames per second (not with --motion: its own)")->capture_default_str();
+  auto* rate = sub->add_option("--rate", a->walker.rate, "Frames per second (not with --motion: its own)")->capture_default_str();
   auto* gaps = sub->add_option("--gaps", a->walker.gap_fraction, "Walker: fraction of samples removed as occlusion gaps")
                    ->capture_default_str();
   auto* max_gap = sub->add_option("--max-gap", a->walker.max_gap_frames, "Walker: longest gap, frames")
@@ -48,7 +48,7 @@ void add_synth_command(CLI::App& app) {
       "  kinrepair synth -o walker.c3d --frames 2400 --seed 7 && kinrepair info walker.c3d\n"
       "  kinrepair synth --template pig-full -o pig.c3d --frames 2400\n"
       "  kinrepair synth --template cluster-lower --motion 07_01.amc --skeleton 07.asf -o clusters.c3d");
-  sub->callback([a, frames] {
+  sub->callback([a, frames, rate] {
     if (a->template_name.empty()) {
       const MarkerTake take = synth::make_walker_take(a->walker);
       c3d::write(a->output, c3d::from_marker_take(take));
@@ -57,6 +57,7 @@ void add_synth_command(CLI::App& app) {
       return;
     }
     if (!a->skeleton.empty() && a->motion.empty()) throw Error("synth: --skeleton goes with --motion");
+    if (!a->motion.empty() && rate->count() > 0) throw Error("synth: --rate goes with the procedural walk (--motion has its own)");
     const Subject subject = load_template(a->template_name);
     Motion m;
     std::string what;

@@ -87,13 +87,22 @@ Motion retarget_by_name(const Skeleton& from, const Motion& motion, const Skelet
                             from.num_channels()));
   // Source channel of each target channel, -1 for none.
   std::vector<int> source(static_cast<std::size_t>(to.num_channels()), -1);
+  int matched = 0;
   for (int c = 0; c < to.num_channels(); ++c) {
-    const int j = from.find_joint(to.joint(to.channel_joint(c)).name);
+    // The roots correspond whatever their names ("root", "Hips").
+    const int j = to.channel_joint(c) == 0 ? 0 : from.find_joint(to.joint(to.channel_joint(c)).name);
     if (j < 0) continue;
     const Joint& fj = from.joint(j);
     for (int k = 0; k < fj.num_channels(); ++k)
       if (fj.channels[static_cast<std::size_t>(k)] == to.channel_dof(c)) source[static_cast<std::size_t>(c)] = fj.first_channel + k;
+    matched += source[static_cast<std::size_t>(c)] >= 0 ? 1 : 0;
   }
+  // Other joint names (a BVH's "LeftUpLeg" for an ASF's "lfemur") would give a motionless body.
+  if (2 * matched < to.num_channels())
+    throw Error(fmt::format("retarget: only {} of the {} channels of the target skeleton have a channel of the same "
+                            "joint name and degree of freedom in the motion (joints are matched by name, e.g. "
+                            "'{}')",
+                            matched, to.num_channels(), to.num_joints() > 1 ? to.joint(1).name : to.joint(0).name));
   const double lf = leg_length(from), lt = leg_length(to);
   const double stride = lf > 0 && lt > 0 ? lt / lf : 1.0;
   Motion out(motion.num_frames, to.num_channels(), motion.frame_time);

@@ -106,6 +106,18 @@ TEST(TemplateTake, RetargetCopiesChannelsByJointName) {
   EXPECT_THROW(synth::retarget_by_name(s.skeleton, sm.motion, s.skeleton), Error);
 }
 
+TEST(TemplateTake, RetargetRefusesAMotionWithOtherJointNames) {
+  KINREPAIR_REQUIRE_DATA();
+  // CMU's BVH conversions name the joints "Hips", "LeftUpLeg", ...: nothing but the root would move.
+  const SkeletonMotion sm = read_skeleton_motion(testing::data_file("motions/cmu/bvh/02_01.bvh"), {});
+  try {
+    synth::retarget_by_name(sm.skeleton, sm.motion, load_template("pig-full").skeleton);
+    FAIL() << "a motion with other joint names must be an error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("matched by name"), std::string::npos) << e.what();
+  }
+}
+
 TEST(TemplateTake, CliMakesAClusterTakeFromACmuMotion) {
   KINREPAIR_REQUIRE_DATA();
   testing::TempDir dir;

@@ -36,7 +36,10 @@ Motion make_template_motion(const Subject& subject, const TemplateMotionOptions&
 // own units, so the unit cancels; 1 when either skeleton lacks them), so that a shorter subject
 // takes shorter steps. Values are clamped into `to`'s channel limits. Joint rotations keep their
 // values, not their exact anatomy: skeletons whose bone axes differ (ASF `axis`) turn a little
-// differently, which is fine for ground truth, since the truth is the result on `to`.
+// differently, which is fine for ground truth, since the truth is the result on `to`. The roots
+// correspond whatever their names. Throws kinrepair::Error when the motion does not fit `from`, or
+// when fewer than half of `to`'s channels find a source (other joint names, e.g. a BVH's
+// "LeftUpLeg" for an ASF's "lfemur").
 Motion retarget_by_name(const Skeleton& from, const Motion& motion, const Skeleton& to);
 
 // The subject's markers on `motion` (skin_markers: every sample valid) with uniform noise of
