@@ -72,7 +72,11 @@ void add_synth_command(CLI::App& app) {
       Diagnostics diag;
       const SkeletonMotion sm = read_skeleton_motion(a->motion, a->skeleton, 0.0, &diag);
       print_warnings(a->motion, diag);
-      m = synth::retarget_by_name(sm.skeleton, sm.motion, subject.skeleton);
+      try {
+        m = synth::retarget_by_name(sm.skeleton, sm.motion, subject.skeleton);
+      } catch (const Error& e) {
+        throw Error(fmt::format("{}: template {}: {}", a->motion, a->template_name, e.what()));
+      }
       if (frames->count() > 0 && a->walker.frames < m.num_frames) {
         if (a->walker.frames < 1) throw Error("synth: --frames must be >= 1");
         m.num_frames = a->walker.frames;
