@@ -8,6 +8,7 @@
 
 #include "commands.h"
 #include "kinrepair/calibrate/inputs.h"
+#include "kinrepair/calibrate/subject_for_take.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/eval/corrupt.h"
@@ -53,13 +54,18 @@ void add_eval_command(CLI::App& app) {
     std::string clean, subject, template_name, methods = "all", seeds = "1-5", profile = "default", patterns, json,
         markdown;
     int threads = 0;
+    bool auto_subject = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("eval", "Evaluate repair methods on corrupted copies of a clean take");
   sub->add_option("--clean", args->clean, "Clean labelled take (.c3d, .trc)")->required();
   auto* subj = sub->add_option("--subject", args->subject, "Subject JSON of the take (kinrepair calibrate)");
-  auto* tmpl = sub->add_option("--template", args->template_name, "Built-in template instead, e.g. cmu41");
+  auto* tmpl = sub->add_option("--template", args->template_name, "Built-in template instead, e.g. cmu41 (bare)");
+  auto* autos = sub->add_flag("--auto-subject", args->auto_subject,
+                              "The automatic subject built from the clean take, even when a template fits");
   subj->excludes(tmpl);
+  autos->excludes(subj);
+  autos->excludes(tmpl);
   sub->add_option("--methods", args->methods, "all, or a comma-separated list of methods")->capture_default_str();
   sub->add_option("--seeds", args->seeds, "Seeds of the corrupted takes: 1-5, 7, 1,3,8-9")->capture_default_str();
   sub->add_option("--profile", args->profile, "Corruption profile: default, gaps, swaps, holden")
@@ -74,13 +80,14 @@ void add_eval_command(CLI::App& app) {
       "takes and scores them against the clean take: dpos (cm, over the corrupted marker-frames), drot\n"
       "(degrees, joint rotations of the solve of the repaired markers vs the solve of the clean markers),\n"
       "per gap bucket and corruption kind, and the seconds of each method. See docs/accuracy.md.\n"
+      "Without --subject or --template the clean take's subject is chosen as repair chooses it: the\n"
+      "best-fitting built-in template calibrated to it, else the automatic subject (docs/auto-subject.md).\n"
       "Methods: " + [] {
         std::string names;
         for (const std::string& n : method_names()) names += (names.empty() ? "" : ", ") + n;
         return names;
       }() + "\nExample:\n  kinrepair eval --clean 135_02.c3d --subject 135.json --methods all --seeds 1-5 --json scores.json");
   sub->callback([args] {
-    if (args->subject.empty() && args->template_name.empty()) throw Error("eval: give --subject or --template");
     const auto start = std::chrono::steady_clock::now();
     const std::vector<std::uint64_t> seeds = parse_seeds(args->seeds);
     const CorruptionProfile profile = CorruptionProfile::named(args->profile);
@@ -88,7 +95,23 @@ void add_eval_command(CLI::App& app) {
     Diagnostics diag;
     const MarkerTake clean = read_marker_take(args->clean, &diag);
     print_warnings(args->clean, diag);
-    const Subject subject = !args->subject.empty() ? read_subject(args->subject) : load_template(args->template_name);
+    // No subject or template: the clean take's own, as repair would choose it (a calibrated template or
+    // the automatic subject), built once from the clean take.
+    std::string subject_how = !args->subject.empty() ? args->subject : "template:" + args->template_name;
+    Subject subject;
+    if (!args->subject.empty()) {
+      subject = read_subject(args->subject);
+    } else if (!args->template_name.empty()) {
+      subject = load_template(args->template_name);
+    } else {
+      SubjectChoiceOptions so;
+      so.force_auto = args->auto_subject;
+      so.num_threads = args->threads;
+      SubjectChoice choice = choose_subject(clean, so, args->clean);
+      note(choice.how);
+      subject_how = choice.how;
+      subject = std::move(choice.subject);
+    }
     GapPatternLibrary library;
     if (!args->patterns.empty()) {
       if (!std::filesystem::is_directory(args->patterns))
@@ -136,7 +159,7 @@ void add_eval_command(CLI::App& app) {
     if (!args->json.empty()) {
       nlohmann::json out = report_to_json(report);
       out["take"] = args->clean;
-      out["subject"] = !args->subject.empty() ? args->subject : "template:" + args->template_name;
+      out["subject"] = subject_how;
       out["profile"] = profile.name;
       out["seeds"] = seeds;
       out["frames"] = clean.num_frames();

@@ -15,6 +15,7 @@
 #include "commands.h"
 #include "kinrepair/calibrate/from_markers.h"
 #include "kinrepair/calibrate/inputs.h"
+#include "kinrepair/calibrate/subject_for_take.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/io/bvh.h"
@@ -43,6 +44,7 @@ struct RepairArgs {
   std::string model_error;
   int threads = 0;
   bool allow_truncated = false;
+  bool auto_subject = false;  // --auto-subject
   RepairOptions options;
 };
 
@@ -86,39 +88,17 @@ std::unique_ptr<NeuralReference> reference_for(RepairArgs& a, const Subject& sub
   return nullptr;
 }
 
-// The subject for a take: the given file, a calibration with the named template, or (neither given)
-// a calibration with the best-ranked built-in template (rank_templates) that has enough of its labels.
+// The subject for a take: the given file, a calibration with the named or best-fitting built-in
+// template, or the automatic subject built from the take (calibrate/subject_for_take.h).
 Subject subject_for(const RepairArgs& a, const MarkerTake& take, const std::string& path, std::string& how) {
-  if (!a.subject.empty()) {
-    how = "subject " + a.subject;
-    return read_subject(a.subject);
-  }
-  std::vector<std::string> names;
-  if (!a.template_name.empty()) {
-    names.push_back(a.template_name);
-  } else {
-    for (const auto& fit : rank_templates(take)) names.push_back(fit.name);
-  }
-  std::string reasons;
-  for (const auto& name : names) {
-    const Subject tmpl = load_template(name);
-    MatchOptions mo;
-    mo.allow_missing = true;
-    const MarkerMatch match = match_markers(tmpl.layout, take, mo);
-    const int found = tmpl.layout.num_markers() - static_cast<int>(match.missing.size());
-    MarkerCalibrateOptions co;
-    if (found < co.min_matched_fraction * tmpl.layout.num_markers() && a.template_name.empty()) {
-      reasons += fmt::format(" {}: {} of {} labels;", name, found, tmpl.layout.num_markers());
-      continue;
-    }
-    co.solve.num_threads = a.threads;
-    TemplateCalibration cal = calibrate_from_markers(take, tmpl, co);
-    how = fmt::format("calibrated from the take with the built-in template {} (marker RMS {:.1f} mm over {} frames)",
-                      name, 1e3 * cal.report.rms, cal.report.frames.size());
-    return std::move(cal.subject);
-  }
-  throw Error(fmt::format("{}: no --subject given and no built-in template matches the take's labels ({})", path,
-                          reasons.empty() ? "none" : reasons.substr(1)));
+  SubjectChoiceOptions so;
+  so.subject_path = a.subject;
+  so.template_name = a.template_name;
+  so.force_auto = a.auto_subject;
+  so.num_threads = a.threads;
+  SubjectChoice choice = choose_subject(take, so, path);
+  how = choice.how;
+  return std::move(choice.subject);
 }
 
 struct TakeOutcome {
@@ -229,7 +209,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
                        s["missing_samples_left"].get<std::size_t>(), 1e3 * r.input_solve.marker_rms,
                        r.final ? fmt::format("{:.1f} mm", 1e3 * r.final->summary.marker_rms) : std::string("(not solved)"),
                        r.seconds.total, take.num_frames() / std::max(1e-9, r.seconds.total), out_c3d.string());
-  if (how.rfind("calibrated", 0) == 0) o.line += "\n  " + how;
+  if (how.rfind("calibrated", 0) == 0 || how.rfind("automatic", 0) == 0) o.line += "\n  " + how;
   o.detail += "\n  reference: " + r.reference_name;
   if (!neural && a.reference == "auto") o.detail += " (the neural solver was not used: " + no_neural + ")";
   if (r.untouched_markers > 0) o.line += fmt::format("\n  {} take markers are not in the subject's layout and were left as they are", r.untouched_markers);
@@ -246,8 +226,14 @@ void add_repair_command(CLI::App& app) {
   auto* subj = sub->add_option("--subject", a->subject, "Subject JSON (kinrepair calibrate)");
   auto* tmpl = sub->add_option("--template", a->template_name,
                                "Calibrate from each take with this built-in template (default: the one that covers "
-                               "most of the take's markers, docs/calibration.md)");
+                               "most of the take's markers, docs/calibration.md; with none that fits, the automatic "
+                               "subject built from the take, docs/auto-subject.md)");
+  auto* autos = sub->add_flag("--auto-subject", a->auto_subject,
+                              "Build the subject from each take's markers even when a template fits "
+                              "(docs/auto-subject.md)");
   subj->excludes(tmpl);
+  autos->excludes(subj);
+  autos->excludes(tmpl);
   auto* out = sub->add_option("-o,--output", a->output, "Repaired C3D to write (one take)");
   auto* dir = sub->add_option("--out-dir", a->out_dir, "Folder for DIR/<take>.c3d, .bvh and .json (many takes)");
   out->excludes(dir);
@@ -291,7 +277,8 @@ void add_repair_command(CLI::App& app) {
       "Examples:\n"
       "  kinrepair repair take.c3d --subject subject.json -o repaired.c3d --bvh repaired.bvh --json report.json\n"
       "                         --report report.html\n"
-      "  kinrepair repair session/*.c3d --template cmu41 --out-dir repaired/");
+      "  kinrepair repair session/*.c3d --template cmu41 --out-dir repaired/\n"
+      "  kinrepair repair Walking_Hybrid_1_1.c3d --auto-subject -o repaired.c3d");
   sub->callback([a] {
     a->options.fill.blend = a->blend == "quintic" ? BlendKind::kQuintic : BlendKind::kCubic;
     if (a->output.empty() && a->out_dir.empty()) throw Error("repair: give -o OUT.c3d or --out-dir DIR");

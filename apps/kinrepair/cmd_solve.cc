@@ -1,4 +1,4 @@
-// kinrepair solve TAKE (--subject S.json | --template NAME) -o OUT.bvh [--json STATS] [--threads N]
+// kinrepair solve TAKE [--subject S.json | --template NAME] -o OUT.bvh [--json STATS] [--threads N]
 #include <chrono>
 #include <cstdio>
 
@@ -9,6 +9,7 @@
 #include "commands.h"
 #include "kinrepair/calibrate/from_motion.h"
 #include "kinrepair/calibrate/inputs.h"
+#include "kinrepair/calibrate/subject_for_take.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/io/bvh.h"
@@ -54,19 +55,31 @@ void add_solve_command(CLI::App& app) {
   sub->footer(
       "Per-frame Levenberg-Marquardt solve (plain least squares, the solver's defaults) of the subject's\n"
       "skeleton to the take's markers (labels matched with or without subject prefix).\n"
-      "A template's bone lengths and marker offsets are those of the person it was made from: without a\n"
-      "calibration of this person (kinrepair calibrate from an existing solve; calibration from markers\n"
-      "alone is not there yet) expect larger residuals on other people.\n"
+      "A template's bone lengths and marker offsets are those of the person it was made from: --template\n"
+      "solves with the bare template. With neither --subject nor --template the best-fitting built-in\n"
+      "template is calibrated to the take, or, when none fits its labels, the automatic subject is built\n"
+      "from it (docs/auto-subject.md); a note says which.\n"
       "Example:\n  kinrepair solve 135_02.c3d --template cmu41 -o 135_02.bvh --json stats.json");
   sub->callback([args] {
-    if (args->subject.empty() && args->template_name.empty()) throw Error("solve: give --subject or --template");
     using Clock = std::chrono::steady_clock;
     auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     auto t0 = Clock::now();
     Diagnostics diag;
     const MarkerTake take = read_marker_take(args->take, &diag);
     print_warnings(args->take, diag);
-    const Subject subject = !args->subject.empty() ? read_subject(args->subject) : load_template(args->template_name);
+    // No subject or template: the best-fitting template calibrated to the take, or the automatic subject.
+    Subject subject;
+    if (!args->subject.empty()) {
+      subject = read_subject(args->subject);
+    } else if (!args->template_name.empty()) {
+      subject = load_template(args->template_name);
+    } else {
+      SubjectChoiceOptions so;
+      so.num_threads = args->threads;
+      SubjectChoice choice = choose_subject(take, so, args->take);
+      note(choice.how);
+      subject = std::move(choice.subject);
+    }
 
     SolveOptions options;
     options.num_threads = args->threads;

@@ -362,6 +362,7 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
   if (const char* e = std::getenv("KR_LIM")) options.limit_margin = std::atof(e);
   if (const char* e = std::getenv("KR_WIDTH")) options.min_shape_width = std::atof(e);
   if (const char* e = std::getenv("KR_REACH")) options.reach_penalty = std::atof(e);
+  if (const char* e = std::getenv("KR_JR")) options.max_joint_reach = std::atof(e);
   options.validate();
   const auto t_start = std::chrono::steady_clock::now();
   AutoSubject result;
@@ -375,12 +376,30 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
   for (int s = 0; s < ns; ++s) frames[static_cast<std::size_t>(s)] = static_cast<int>((static_cast<long long>(s) * nf) / ns);
   report.sampled_frames = ns;
 
-  // Markers seen often enough.
+  // Markers seen often enough; of several with one label (subject prefix stripped: the layout's label),
+  // the one seen most (the first on ties).
   std::vector<int> column;  // used marker -> take column
   const int min_seen = std::max(options.min_pair_frames, static_cast<int>(std::ceil(options.min_visible_fraction * ns)));
+  std::vector<int> seen_count(static_cast<std::size_t>(take.num_markers()), 0);
+  for (int m = 0; m < take.num_markers(); ++m)
+    for (int f : frames) seen_count[static_cast<std::size_t>(m)] += take.valid(f, m);
   for (int m = 0; m < take.num_markers(); ++m) {
-    int seen = 0;
-    for (int f : frames) seen += take.valid(f, m);
+    const int seen = seen_count[static_cast<std::size_t>(m)];
+    const std::string_view label = strip_subject_prefix(take.labels[static_cast<std::size_t>(m)]);
+    int better = -1;
+    for (int o = 0; o < take.num_markers() && better < 0; ++o)
+      if (o != m && strip_subject_prefix(take.labels[static_cast<std::size_t>(o)]) == label &&
+          (seen_count[static_cast<std::size_t>(o)] > seen || (seen_count[static_cast<std::size_t>(o)] == seen && o < m)))
+        better = o;
+    if (better >= 0) {
+      report.left_out.push_back(fmt::format("{} (point {}): the label is also point {}, seen more", take.labels[static_cast<std::size_t>(m)],
+                                            m + 1, better + 1));
+      continue;
+    }
+    if (label.empty()) {
+      report.left_out.push_back(fmt::format("point {}: no label", m + 1));
+      continue;
+    }
     if (seen >= min_seen) {
       column.push_back(m);
     } else {
@@ -585,6 +604,19 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
     const Group& c = groups[static_cast<std::size_t>(child)];
     const Group& p = groups[static_cast<std::size_t>(parent)];
     Candidate out;
+    // Neighbours only: a joint links segments whose nearest markers are within max_joint_reach of each
+    // other (median over the frames), so that a foot never hangs from a hand that happened to move alike.
+    {
+      std::vector<double> gap;
+      for (int f = 0; f < ns; ++f) {
+        double d = kInf;
+        for (int i : c.markers)
+          for (int j : p.markers)
+            if (smp.seen(f, i) && smp.seen(f, j)) d = std::min(d, (smp.at(f, i) - smp.at(f, j)).norm());
+        if (d < kInf) gap.push_back(d);
+      }
+      if (gap.empty() || quantile(gap, 0.5) > options.max_joint_reach) return out;
+    }
     const LocalTracks lt = local_tracks(smp, c, p);
     int samples = 0;
     for (const auto& v : lt.per_marker) samples += static_cast<int>(v.size());

@@ -65,7 +65,8 @@ struct AutoSubjectOptions {
   // A joint whose centre fit (RMS of the distance to the centre about its mean) is above this is not
   // made, metres.
   double max_joint_rms = 0.02;
-  // A joint centre farther than this from the nearest marker of either segment is not made, metres.
+  // A joint centre farther than this from the nearest marker of either segment is not made, nor a joint
+  // between groups whose nearest markers are farther apart than this (median over frames), metres.
   double max_joint_reach = 0.5;
   // Attachment cost: the centre fit's RMS plus this times the distance from the centre to the child's
   // nearest marker (metres per metre): of two joints that fit alike, the nearer one is the real one.
