@@ -5,16 +5,38 @@
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/file_info.h"
+#include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
 
 namespace kinrepair {
 
 MarkerTake read_marker_take(const std::filesystem::path& path, Diagnostics* diagnostics) {
+  return read_marker_take(path, TakePoints::kAll, diagnostics);
+}
+
+namespace {
+
+MarkerTake select_roles(const MarkerTake& take, const std::vector<PointRole>& roles, TakePoints points) {
+  if (points == TakePoints::kAll) return take;
+  std::vector<int> columns;
+  for (std::size_t k = 0; k < roles.size(); ++k)
+    if (roles[k] == PointRole::kMarker || (points == TakePoints::kLabelled && roles[k] == PointRole::kNeverValid))
+      columns.push_back(static_cast<int>(k));
+  return select_columns(take, columns);
+}
+
+}  // namespace
+
+MarkerTake read_marker_take(const std::filesystem::path& path, TakePoints points, Diagnostics* diagnostics) {
   switch (detect_format(path)) {
-    case FileFormat::kC3d:
-      return c3d::to_marker_take(c3d::read(path, diagnostics), {}, diagnostics);
-    case FileFormat::kTrc:
-      return trc::read(path, diagnostics).take;
+    case FileFormat::kC3d: {
+      const c3d::C3dFile file = c3d::read(path, diagnostics);
+      return select_roles(c3d::to_marker_take(file, {}, diagnostics), classify_points(file), points);
+    }
+    case FileFormat::kTrc: {
+      MarkerTake take = trc::read(path, diagnostics).take;
+      return select_roles(take, classify_points(take), points);
+    }
     default:
       throw Error(path.string() + ": not a marker file (expected .c3d or .trc)");
   }

@@ -7,6 +7,7 @@
 
 #include "io/c3d_binary.h"
 #include "kinrepair/io/c3d.h"
+#include "kinrepair/io/point_roles.h"
 
 namespace kinrepair::c3d {
 
@@ -99,21 +100,34 @@ MarkerTake to_marker_take(const C3dFile& file, const TakeOptions& options, Diagn
   } else {
     take.gap_rule = "residual < 0";
   }
+  if (options.markers_only) return select_columns(take, marker_points(classify_points(file, options)));
   return take;
 }
 
 void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& options,
                     const std::vector<std::uint8_t>* filled) {
   auto& p = file.points;
-  if (take.num_frames() != p.frames || take.num_markers() != p.points) {
+  const int columns = take.num_markers();
+  const bool subset = !take.source_points.empty();
+  if (take.num_frames() != p.frames || (!subset && columns != p.points)) {
     throw Error(fmt::format("C3D replace_points: take has {} frames x {} markers, the file {} x {}",
-                            take.num_frames(), take.num_markers(), p.frames, p.points));
+                            take.num_frames(), columns, p.frames, p.points));
+  }
+  if (subset && take.source_points.size() != static_cast<std::size_t>(columns)) {
+    throw Error(fmt::format("C3D replace_points: the take has {} source points for {} markers",
+                            take.source_points.size(), columns));
   }
   const auto labels = take_labels(file);
-  for (int m = 0; m < p.points; ++m) {
-    if (static_cast<std::size_t>(m) < take.labels.size() && take.labels[m] != labels[m]) {
-      throw Error(fmt::format("C3D replace_points: marker {} is '{}' in the take but '{}' in the file", m,
-                              take.labels[m], labels[m]));
+  std::vector<char> taken(static_cast<std::size_t>(p.points), 0);
+  for (int m = 0; m < columns; ++m) {
+    const int point = take.source_point(m);
+    if (point < 0 || point >= p.points || taken[static_cast<std::size_t>(point)]++) {
+      throw Error(fmt::format("C3D replace_points: marker {} comes from point {}, which the file's {} points do "
+                              "not hold once", m, point, p.points));
+    }
+    if (static_cast<std::size_t>(m) < take.labels.size() && take.labels[m] != labels[point]) {
+      throw Error(fmt::format("C3D replace_points: marker {} is '{}' in the take but point {} is '{}' in the file", m,
+                              take.labels[m], point, labels[point]));
     }
   }
   std::string unit;
@@ -122,27 +136,29 @@ void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& op
   const bool zero_missing = zero_is_missing(file, options, &zeros);
   const auto& pos = take.positions();
   const auto& valid = take.valid_mask();
-  const std::size_t n = p.residual.size();
+  const std::size_t n = valid.size();
   if (filled != nullptr && filled->size() != n) {
-    throw Error(fmt::format("C3D replace_points: the filled mask has {} entries, the file {} samples", filled->size(), n));
+    throw Error(fmt::format("C3D replace_points: the filled mask has {} entries, the take {} samples", filled->size(), n));
   }
-  if (filled != nullptr && filled->size() != n) {
-    throw Error(fmt::format("C3D replace_points: the filled mask has {} entries, the file {} samples", filled->size(), n));
-  }
-  for (std::size_t i = 0; i < n; ++i) {
-    float* x = &p.xyz[3 * i];
-    const bool was = sample_valid(p, i, zero_missing);
-    if (valid[i]) {
-      for (int k = 0; k < 3; ++k) x[k] = static_cast<float>(pos[i][k] / mpu);
-      if (!was || (filled != nullptr && (*filled)[i])) {
-        // Filled by us: residual 0 = "interpolated" in the C3D convention, no cameras.
-        p.residual[i] = 0.0f;
+  // Only the take's points are written: every other point stays as read, to the bit.
+  for (int f = 0; f < p.frames; ++f) {
+    for (int m = 0; m < columns; ++m) {
+      const std::size_t t = static_cast<std::size_t>(f) * columns + m;
+      const std::size_t i = p.index(f, take.source_point(m));
+      float* x = &p.xyz[3 * i];
+      const bool was = sample_valid(p, i, zero_missing);
+      if (valid[t]) {
+        for (int k = 0; k < 3; ++k) x[k] = static_cast<float>(pos[t][k] / mpu);
+        if (!was || (filled != nullptr && (*filled)[t])) {
+          // Filled by us: residual 0 = "interpolated" in the C3D convention, no cameras.
+          p.residual[i] = 0.0f;
+          p.cameras[i] = 0;
+        }
+      } else {
+        x[0] = x[1] = x[2] = 0.0f;
+        p.residual[i] = -1.0f;
         p.cameras[i] = 0;
       }
-    } else {
-      x[0] = x[1] = x[2] = 0.0f;
-      p.residual[i] = -1.0f;
-      p.cameras[i] = 0;
     }
   }
   file.storage = Storage::kFloat;

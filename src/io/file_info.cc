@@ -10,6 +10,7 @@
 #include "kinrepair/io/asf_amc.h"
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
+#include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
 
 namespace kinrepair {
@@ -39,6 +40,20 @@ void fill_from_take(FileInfo& info, const MarkerTake& take) {
   info.markers = describe_markers(take);
 }
 
+void set_roles(FileInfo& info, const std::vector<PointRole>& roles) {
+  for (std::size_t k = 0; k < info.markers.size() && k < roles.size(); ++k)
+    info.markers[k].role = std::string(point_role_name(roles[k]));
+}
+
+// Points per role, every role present (0 when none).
+std::vector<std::pair<std::string, int>> role_counts(const FileInfo& info) {
+  std::vector<std::pair<std::string, int>> counts;
+  for (int r = 0; r < kNumPointRoles; ++r) counts.emplace_back(point_role_name(static_cast<PointRole>(r)), 0);
+  for (const auto& m : info.markers)
+    for (auto& [name, n] : counts) n += name == m.role;
+  return counts;
+}
+
 FileInfo describe_c3d(const std::filesystem::path& path) {
   Diagnostics diag;
   const c3d::C3dFile file = c3d::read(path, &diag);
@@ -51,6 +66,7 @@ FileInfo describe_c3d(const std::filesystem::path& path) {
   info.format_detail = fmt::format("{}, {} storage", processor,
                                    file.storage == c3d::Storage::kFloat ? "float" : "integer");
   fill_from_take(info, take);
+  set_roles(info, classify_points(file));
   info.units = file.point_units;
   info.analog_channels = file.analog_channels();
   info.analog_rate = file.analog_rate;
@@ -66,6 +82,7 @@ FileInfo describe_trc(const std::filesystem::path& path) {
   info.format = FileFormat::kTrc;
   info.format_detail = "PathFileType " + file.path_file_type;
   fill_from_take(info, file.take);
+  set_roles(info, classify_points(file.take));
   info.units = file.units;
   info.warnings = warning_lines(diag);
   return info;
@@ -194,10 +211,13 @@ nlohmann::json to_json(const FileInfo& info) {
     j["markers"] = nlohmann::json::array();
     for (const auto& m : info.markers) {
       j["markers"].push_back({{"label", m.label},
+                              {"role", m.role},
                               {"missing_frames", m.missing_frames},
                               {"gaps", m.gaps},
                               {"longest_gap", m.longest_gap}});
     }
+    j["roles"] = nlohmann::json::object();
+    for (const auto& [name, n] : role_counts(info)) j["roles"][name] = n;
   } else {
     j["joints"] = info.joints;
     j["channels"] = info.channels;
@@ -223,6 +243,10 @@ std::string to_text(const FileInfo& info) {
     const double total = static_cast<double>(info.frames) * info.markers.size();
     row("markers", fmt::format("{}, {:.1f} % of samples missing ({})", info.markers.size(),
                                total > 0 ? 100.0 * missing / total : 0.0, info.gap_rule));
+    std::string roles;
+    for (const auto& [name, n] : role_counts(info))
+      if (n > 0) roles += fmt::format("{}{} {}", roles.empty() ? "" : ", ", n, name);
+    if (!roles.empty()) row("roles", roles);
     row("analog", info.analog_channels ? fmt::format("{} channels at {:g} Hz", info.analog_channels, info.analog_rate)
                                        : std::string("none"));
   } else {
@@ -241,9 +265,10 @@ std::string to_text(const FileInfo& info) {
   if (!skeleton && !info.markers.empty()) {
     std::size_t width = 6;
     for (const auto& m : info.markers) width = std::max(width, m.label.size() + 2);
-    out += fmt::format("\n{:<{}}{:>9}{:>7}{:>9}\n", "marker", width, "missing", "gaps", "longest");
+    out += fmt::format("\n{:<{}}{:<14}{:>9}{:>7}{:>9}\n", "marker", width, "role", "missing", "gaps", "longest");
     for (const auto& m : info.markers) {
-      out += fmt::format("{:<{}}{:>9}{:>7}{:>9}\n", m.label, width, m.missing_frames, m.gaps, m.longest_gap);
+      out += fmt::format("{:<{}}{:<14}{:>9}{:>7}{:>9}\n", m.label, width, m.role, m.missing_frames, m.gaps,
+                         m.longest_gap);
     }
   } else if (skeleton) {
     out += "\njoints: ";

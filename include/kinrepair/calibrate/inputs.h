@@ -13,6 +13,15 @@ namespace kinrepair {
 // files and kinrepair::Error for other formats; warnings of the read go to `diagnostics`.
 MarkerTake read_marker_take(const std::filesystem::path& path, Diagnostics* diagnostics = nullptr);
 
+// Which points a take read for the algorithms holds.
+enum class TakePoints {
+  kAll,      // every point of the file, in file order
+  kMarkers,  // the markers only (io/point_roles.h), MarkerTake::source_points naming each column's point
+  kLabelled, // the markers and the never-valid points (calibration names never-seen markers itself)
+};
+// As above, with every point or the markers only.
+MarkerTake read_marker_take(const std::filesystem::path& path, TakePoints points, Diagnostics* diagnostics = nullptr);
+
 struct SkeletonMotion {
   Skeleton skeleton;
   Motion motion;

@@ -218,6 +218,9 @@ enum class ZeroGaps {
 };
 struct TakeOptions {
   ZeroGaps zero_gaps = ZeroGaps::kAuto;
+  // to_marker_take gives the markers only (classify_points in io/point_roles.h: no model outputs,
+  // unlabelled or never-valid points), with MarkerTake::source_points naming each column's point.
+  bool markers_only = false;
 };
 
 // Number of samples with residual >= 0 and X = Y = Z = 0 exactly (zero-coded gaps).
@@ -228,13 +231,18 @@ std::size_t count_zero_samples(const C3dFile& file);
 // and gap_rule naming the rule used. Units other than mm/cm/m/dm/in/ft: warning, mm assumed.
 MarkerTake to_marker_take(const C3dFile& file, const TakeOptions& options = {}, Diagnostics* diag = nullptr);
 
-// Puts the positions of `take` (same frames, markers and labels as the file; Error otherwise)
-// back into `file`, converting metres to file units. Samples valid in the take and missing in
+// Puts the positions of `take` back into `file`, converting metres to file units. The take holds
+// every point of the file in order (empty source_points) or some of them (source_points, e.g. from
+// TakeOptions::markers_only): then only those points change and every other point keeps its
+// coordinates, residual and camera mask exactly as read (for an Intel float input with integer
+// word 4, as every writer stores it, its bytes in the written file are those of the input).
+// Frames and labels must agree with the file (Error otherwise). Samples valid in the take and missing in
 // the file (by the same rule as to_marker_take) are marked as filled: residual 0 (the spec's
 // "interpolated") and camera mask 0. Samples valid in both keep their residual and mask; those
 // invalid in the take become missing (residual -1, coordinates 0). Analog data, parameters and
 // events are untouched. After this the file writes as float storage. `filled` (optional, frame-major,
-// one per sample) marks further samples as filled although the file had them (e.g. a repaired swap).
+// one per sample of the take) marks further samples as filled although the file had them (e.g. a
+// repaired swap).
 void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& options = {},
                     const std::vector<std::uint8_t>* filled = nullptr);
 

@@ -26,6 +26,7 @@ struct MarkerInfo {
   int missing_frames = 0;
   int gaps = 0;
   int longest_gap = 0;  // frames
+  std::string role = "marker";  // point_role_name (io/point_roles.h): marker, model-output, unlabelled, never-valid
 };
 
 struct EventInfo {
@@ -47,7 +48,7 @@ struct FileInfo {
   double analog_rate = 0.0;
   std::vector<EventInfo> events;
   std::string gap_rule;       // how missing marker samples were decided
-  std::vector<MarkerInfo> markers;
+  std::vector<MarkerInfo> markers;  // every point of a marker file, whatever its role
   std::vector<std::string> joints;  // skeleton files
   int channels = 0;                 // skeleton files: motion channels per frame
   std::vector<std::string> warnings;
@@ -66,8 +67,9 @@ FileInfo describe_file(const std::filesystem::path& path, const DescribeOptions&
 std::vector<MarkerInfo> describe_markers(const MarkerTake& take);
 
 // The summary as JSON: format, frames, first_frame, rate, units, analog_channels, analog_rate,
-// events [{label, context, time}], markers [{label, missing_frames, gaps, longest_gap}] (marker
-// files), joints [names] (skeleton files), gap_rule, warnings.
+// events [{label, context, time}], markers [{label, role, missing_frames, gaps, longest_gap}] and
+// roles {marker, model-output, unlabelled, never-valid: count} (marker files), joints [names]
+// (skeleton files), gap_rule, warnings.
 nlohmann::json to_json(const FileInfo& info);
 
 // The summary as a readable text table.
