@@ -75,41 +75,61 @@ std::string MarkerMatch::describe(const MarkerLayout& layout, const std::vector<
     out += fmt::format("; {} extra take markers: {}", extra.size(), list_labels(extra, [&](int c) {
                          return take_labels[static_cast<std::size_t>(c)];
                        }));
+  if (!duplicates.empty())
+    out += fmt::format("; {} unused duplicate{}: {}", duplicates.size(), duplicates.size() == 1 ? "" : "s",
+                       list_labels(duplicates, [&](int c) {
+                         return fmt::format("{} (column {})", take_labels[static_cast<std::size_t>(c)], c);
+                       }));
   return out;
 }
 
 MarkerMatch match_markers(const MarkerLayout& layout, const std::vector<std::string>& take_labels,
                           const MatchOptions& options) {
-  MarkerMatch match;
+  return match_markers(layout, take_labels, {}, options);
+}
+
+MarkerMatch match_markers(const MarkerLayout& layout, const std::vector<std::string>& take_labels,
+                          const std::vector<int>& valid_samples, const MatchOptions& options) {
   const int n = static_cast<int>(take_labels.size());
+  if (!valid_samples.empty() && valid_samples.size() != take_labels.size())
+    throw Error(fmt::format("match_markers: {} valid-sample counts for {} take labels", valid_samples.size(), n));
+  auto valid_of = [&](int c) { return valid_samples.empty() ? 0 : valid_samples[static_cast<std::size_t>(c)]; };
+  const int nm = layout.num_markers();
+  MarkerMatch match;
+  match.take_column.assign(static_cast<std::size_t>(nm), -1);
+  // 0 free, 1 chosen for a marker, 2 an unused duplicate.
   std::vector<char> used(take_labels.size(), 0);
-  for (int m = 0; m < layout.num_markers(); ++m) {
-    const std::string& label = layout.markers[static_cast<std::size_t>(m)].label;
-    // An exact match wins; otherwise exactly one take label may match without its prefix.
-    int column = -1, loose = -1, loose_count = 0;
-    for (int c = 0; c < n; ++c) {
-      const std::string& t = take_labels[static_cast<std::size_t>(c)];
-      if (t == label) {
-        column = c;
-        break;
+  // Rank by rank over all layout markers, so that an exact match is never taken by another
+  // marker's looser one.
+  for (int rank = 3; rank >= 1; --rank) {
+    for (int m = 0; m < nm; ++m) {
+      if (match.take_column[static_cast<std::size_t>(m)] >= 0) continue;
+      const std::string& label = layout.markers[static_cast<std::size_t>(m)].label;
+      std::vector<int> candidates;
+      for (int c = 0; c < n; ++c)
+        if (!used[static_cast<std::size_t>(c)] && label_match_rank(take_labels[static_cast<std::size_t>(c)], label) == rank)
+          candidates.push_back(c);
+      if (candidates.empty()) continue;
+      const std::string first_prefix = normalise_label(subject_prefix(take_labels[candidates[0]]));
+      for (const int c : candidates) {
+        if (normalise_label(subject_prefix(take_labels[static_cast<std::size_t>(c)])) != first_prefix)
+          throw Error(fmt::format("marker '{}' matches {} take labels ('{}' and '{}'); the take holds several subjects",
+                                  label, candidates.size(), take_labels[candidates[0]],
+                                  take_labels[static_cast<std::size_t>(c)]));
       }
-      if (strip_subject_prefix(t) == strip_subject_prefix(label)) {
-        if (loose_count++ == 0) loose = c;
-      }
-    }
-    if (column < 0 && loose_count > 1)
-      throw Error(fmt::format("marker '{}' matches {} take labels ('{}' and others); the take holds several "
-                              "subjects", label, loose_count, take_labels[static_cast<std::size_t>(loose)]));
-    if (column < 0) column = loose;
-    match.take_column.push_back(column);
-    if (column < 0) {
-      match.missing.push_back(m);
-    } else {
-      used[static_cast<std::size_t>(column)] = 1;
+      int best = candidates[0];
+      for (const int c : candidates)
+        if (valid_of(c) > valid_of(best)) best = c;
+      match.take_column[static_cast<std::size_t>(m)] = best;
+      for (const int c : candidates) used[static_cast<std::size_t>(c)] = c == best ? 1 : 2;
     }
   }
-  for (int c = 0; c < n; ++c)
-    if (!used[static_cast<std::size_t>(c)]) match.extra.push_back(c);
+  for (int m = 0; m < nm; ++m)
+    if (match.take_column[static_cast<std::size_t>(m)] < 0) match.missing.push_back(m);
+  for (int c = 0; c < n; ++c) {
+    if (used[static_cast<std::size_t>(c)] == 0) match.extra.push_back(c);
+    if (used[static_cast<std::size_t>(c)] == 2) match.duplicates.push_back(c);
+  }
   if (!match.missing.empty() && !options.allow_missing)
     throw Error("the take's markers do not match the subject's layout: " + match.describe(layout, take_labels));
   return match;
@@ -120,7 +140,9 @@ MarkerMatch match_markers(const MarkerLayout& layout, const MarkerTake& take, co
   if (take.labels.size() != static_cast<std::size_t>(take.num_markers())) {
     throw Error(fmt::format("the take has {} labels for {} markers", take.labels.size(), take.num_markers()));
   }
-  return match_markers(layout, take.labels, options);
+  std::vector<int> valid(static_cast<std::size_t>(take.num_markers()));
+  for (int c = 0; c < take.num_markers(); ++c) valid[static_cast<std::size_t>(c)] = take.valid_frames(c);
+  return match_markers(layout, take.labels, valid, options);
 }
 
 }  // namespace kinrepair

@@ -52,7 +52,11 @@ struct MarkerMatch {
   std::vector<int> take_column;
   std::vector<int> missing;  // layout indices without a take column
   std::vector<int> extra;    // take columns that no layout marker uses (allowed, reported)
-  // One line: "41 of 41 layout markers found; 2 extra take markers: C7x, T10x".
+  // Take columns that matched a layout marker as well as its chosen column but were not chosen
+  // (fewer valid samples, or later on a tie): unused, like `extra`, and listed apart from it.
+  std::vector<int> duplicates;
+  // One line: "41 of 41 layout markers found; 2 extra take markers: C7x, T10x; 1 unused duplicate:
+  // LFHD (column 7)".
   std::string describe(const MarkerLayout& layout, const std::vector<std::string>& take_labels) const;
 };
 
@@ -62,13 +66,22 @@ struct MatchOptions {
   bool allow_missing = false;
 };
 
-// Finds each layout marker's column among `take_labels`. A label matches exactly or, failing that,
-// with the subject prefix ("male:LFHD") stripped from either side. Throws kinrepair::Error when two
-// take labels match the same layout marker equally well (e.g. two subjects' "a:LFHD", "b:LFHD"), or
-// when layout markers are missing and not allowed; the message lists the missing labels and the
-// take labels that are not in the layout.
+// Finds each layout marker's column among `take_labels` by label_match_rank (core/marker_take.h),
+// the best rank first: the exact label (3), then the label with the subject prefix stripped from
+// either side ("male:LFHD" = "LFHD", 2), then the normalised label (case, spaces, underscores and
+// hyphens ignored: "R_ASIS" = "r asis" = "RASIS", 1). A column chosen for one layout marker is not
+// offered to a later rank of another. Several columns of the best rank are duplicates of one
+// marker (Qualisys exports hold a set more than once): the one with the most valid samples is
+// used (ties: the first) and the others go to MarkerMatch::duplicates, except when their subject
+// prefixes differ (compared normalised: "a:LFHD", "b:LFHD" are two subjects), which throws
+// kinrepair::Error. Also throws when layout markers are missing and not allowed; the message
+// lists the missing labels and the take labels that are not in the layout. `valid_samples`
+// (one per take label, or empty: all equal) decides between duplicates.
 MarkerMatch match_markers(const MarkerLayout& layout, const std::vector<std::string>& take_labels,
                           const MatchOptions& options = {});
+MarkerMatch match_markers(const MarkerLayout& layout, const std::vector<std::string>& take_labels,
+                          const std::vector<int>& valid_samples, const MatchOptions& options);
+// The take's labels, duplicates decided by each column's valid samples.
 MarkerMatch match_markers(const MarkerLayout& layout, const MarkerTake& take, const MatchOptions& options = {});
 
 }  // namespace kinrepair
