@@ -57,7 +57,8 @@ void add_calibrate_command(CLI::App& app) {
       "  kinrepair calibrate --markers 01_01.c3d --template cmu41 -o 01.json");
   sub->callback([args, off, tmpl] {
     Diagnostics diag;
-    const MarkerTake take = read_marker_take(args->markers, &diag);
+    // Model outputs and unlabelled points never calibrate; never-valid markers are named by the calibration.
+    const MarkerTake take = read_marker_take(args->markers, TakePoints::kLabelled, &diag);
     print_warnings(args->markers, diag);
     if (tmpl->count() > 0) {
       if (!args->skeleton.empty()) throw Error("calibrate: --skeleton goes with --motion, not --template");

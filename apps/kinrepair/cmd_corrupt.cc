@@ -45,7 +45,10 @@ void add_corrupt_command(CLI::App& app) {
     Diagnostics diag;
     c3d::C3dFile file = c3d::read(args->input, &diag);
     print_warnings(args->input, diag);
-    const MarkerTake clean = c3d::to_marker_take(file);
+    // Only markers are corrupted; every other point is written back as read.
+    c3d::TakeOptions markers_only;
+    markers_only.markers_only = true;
+    const MarkerTake clean = c3d::to_marker_take(file, markers_only);
     GapPatternLibrary library;
     if (!args->patterns.empty()) {
       if (!std::filesystem::is_directory(args->patterns))

@@ -86,7 +86,7 @@ void add_eval_command(CLI::App& app) {
     const CorruptionProfile profile = CorruptionProfile::named(args->profile);
     const std::vector<RepairMethodPtr> methods = make_methods(args->methods);
     Diagnostics diag;
-    const MarkerTake clean = read_marker_take(args->clean, &diag);
+    const MarkerTake clean = read_marker_take(args->clean, TakePoints::kMarkers, &diag);
     print_warnings(args->clean, diag);
     const Subject subject = !args->subject.empty() ? read_subject(args->subject) : load_template(args->template_name);
     GapPatternLibrary library;

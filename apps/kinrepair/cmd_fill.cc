@@ -13,6 +13,7 @@
 #include "kinrepair/fill/fill.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/file_info.h"
+#include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
 
 namespace kinrepair::cli {
@@ -103,12 +104,15 @@ void add_fill_command(CLI::App& app) {
     c3d::C3dFile c3d_file;
     trc::TrcFile trc_file;
     MarkerTake take;
+    // The markers only: model outputs, unlabelled and never-valid points are written back as read.
+    c3d::TakeOptions markers_only;
+    markers_only.markers_only = true;
     if (in_format == FileFormat::kC3d) {
       c3d_file = c3d::read(args->take, &diag);
-      take = c3d::to_marker_take(c3d_file, {}, &diag);
+      take = c3d::to_marker_take(c3d_file, markers_only, &diag);
     } else if (in_format == FileFormat::kTrc) {
       trc_file = trc::read(args->take, &diag);
-      take = trc_file.take;
+      take = marker_columns(trc_file.take);
     } else {
       throw Error("fill: " + args->take + " is not a C3D or TRC file");
     }
@@ -128,19 +132,22 @@ void add_fill_command(CLI::App& app) {
     const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 
     const std::vector<fs::path> inputs = {args->take};
+    // Every point of the input goes out, the filled markers put back where they came from.
+    MarkerTake all = in_format == FileFormat::kC3d ? c3d::to_marker_take(c3d_file) : trc_file.take;
+    put_columns(all, take);
     if (out_ext == ".c3d") {
       if (in_format == FileFormat::kC3d) {
         c3d::replace_points(c3d_file, take);
         c3d::write(args->output, c3d_file, inputs);
       } else {
-        c3d::write(args->output, c3d::from_marker_take(take), inputs);
+        c3d::write(args->output, c3d::from_marker_take(all), inputs);
       }
     } else {
       if (in_format == FileFormat::kTrc) {
-        trc_file.take = take;
+        trc_file.take = std::move(all);
         trc::write(args->output, trc_file, inputs);
       } else {
-        trc::write(args->output, trc::from_marker_take(take), inputs);
+        trc::write(args->output, trc::from_marker_take(all), inputs);
       }
     }
     std::printf("%s\n", summary(report, method).c_str());

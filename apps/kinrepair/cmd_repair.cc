@@ -20,6 +20,7 @@
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/file_info.h"
+#include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
 #include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/repair/repair.h"
@@ -136,12 +137,16 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   Diagnostics diag;
   const bool is_c3d = detect_format(in) == FileFormat::kC3d;
   c3d::C3dFile file;
-  MarkerTake take;
+  MarkerTake all;  // every point of a TRC input, for writing it out whole
+  MarkerTake take;  // the markers only: every other point is written back as read
   if (is_c3d) {
     file = c3d::read(in, &diag);
-    take = c3d::to_marker_take(file, {}, &diag);
+    c3d::TakeOptions markers_only;
+    markers_only.markers_only = true;
+    take = c3d::to_marker_take(file, markers_only, &diag);
   } else {
-    take = read_marker_take(in, &diag);
+    all = read_marker_take(in, &diag);
+    take = marker_columns(all);
   }
   print_warnings(path, diag);
   // A repaired file of a truncated take would silently be shorter than the session it came from.
@@ -192,7 +197,8 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     c3d::replace_points(file, r.repaired, {}, &r.changed);
     c3d::write(out_c3d, file, inputs);
   } else {
-    c3d::write(out_c3d, c3d::from_marker_take(r.repaired), inputs);
+    put_columns(all, r.repaired);
+    c3d::write(out_c3d, c3d::from_marker_take(all), inputs);
   }
   if (!out_bvh.empty() && r.final) write_bvh(out_bvh, subject.skeleton, r.final->motion, {}, inputs);
   nlohmann::json report = repair_report_json(r, take, options, path, out_c3d.string());

@@ -64,7 +64,7 @@ void add_solve_command(CLI::App& app) {
     auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     auto t0 = Clock::now();
     Diagnostics diag;
-    const MarkerTake take = read_marker_take(args->take, &diag);
+    const MarkerTake take = read_marker_take(args->take, TakePoints::kMarkers, &diag);
     print_warnings(args->take, diag);
     const Subject subject = !args->subject.empty() ? read_subject(args->subject) : load_template(args->template_name);
 
