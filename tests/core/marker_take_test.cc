@@ -16,6 +16,32 @@ TEST(MarkerTake, FindsLabelsWithAndWithoutSubjectPrefix) {
   EXPECT_EQ(take.find_marker("C7"), -1);
 }
 
+TEST(MarkerTake, LabelRanks) {
+  EXPECT_EQ(label_match_rank("LFHD", "LFHD"), 3);
+  EXPECT_EQ(label_match_rank("Male:LFHD", "LFHD"), 2);
+  EXPECT_EQ(label_match_rank("LFHD", "Matt:LFHD"), 2);
+  EXPECT_EQ(label_match_rank("r asis", "R_ASIS"), 1);
+  EXPECT_EQ(label_match_rank("Male:R-ASIS", "rasis"), 1);
+  EXPECT_EQ(label_match_rank("RASIS", "LASIS"), 0);
+  EXPECT_EQ(label_match_rank("_", " "), 0);  // nothing left to compare
+  EXPECT_EQ(normalise_label("Matt: R_A-S IS"), "rasis");
+  EXPECT_EQ(subject_prefix("Matt:LFHD"), "Matt");
+  EXPECT_EQ(subject_prefix("LFHD"), "");
+}
+
+TEST(MarkerTake, FindsLabelsAsPeopleWriteThem) {
+  MarkerTake take(3, 4);
+  take.labels = {"r asis", "RASIS", "Male:LFHD", "lfhd"};
+  take.set(0, 0, Eigen::Vector3d::Zero());
+  take.set(1, 0, Eigen::Vector3d::Zero());
+  take.set(0, 3, Eigen::Vector3d::Zero());
+  EXPECT_EQ(take.find_marker("R_ASIS"), 0);  // two normalised matches: the one with more samples
+  EXPECT_EQ(take.find_marker("RASIS"), 1);   // exact
+  EXPECT_EQ(take.find_marker("LFHD"), 2);    // prefix stripped beats normalised, whatever the samples
+  EXPECT_EQ(take.find_marker("Lfhd"), 3);
+  EXPECT_EQ(take.find_marker("RFHD"), -1);
+}
+
 TEST(MarkerTake, GapsAreRunsOfInvalidFrames) {
   MarkerTake take(10, 1);
   for (int f : {0, 1, 4, 5, 6, 8}) take.set(f, 0, Eigen::Vector3d(f, 0, 0));

@@ -253,5 +253,60 @@ TEST(SubjectMatch, TwoSubjectsInOneTakeAreAmbiguous) {
   }
 }
 
+TEST(SubjectMatch, LabelsAsPeopleWriteThem) {
+  const Subject s = make_subject();
+  // Case, spaces, underscores and hyphens are ignored, also behind a prefix.
+  const std::vector<std::string> labels = {"b_a-c k", "Male:head"};
+  const MarkerMatch match = match_markers(s.layout, labels);
+  EXPECT_EQ(match.take_column, (std::vector<int>{1, 0}));
+  EXPECT_TRUE(match.extra.empty());
+  EXPECT_TRUE(match.duplicates.empty());
+  // A better rank wins over a normalised one, and the loser is an extra take marker.
+  const std::vector<std::string> ranked = {"Head", "x:HEAD", "BACK_"};
+  const MarkerMatch r = match_markers(s.layout, ranked);
+  EXPECT_EQ(r.take_column, (std::vector<int>{1, 2}));
+  EXPECT_EQ(r.extra, (std::vector<int>{0}));
+  // Other letters do not match.
+  MatchOptions allow;
+  allow.allow_missing = true;
+  EXPECT_EQ(match_markers(s.layout, std::vector<std::string>{"HEADX", "BAK"}, allow).missing, (std::vector<int>{0, 1}));
+}
+
+TEST(SubjectMatch, DuplicatesKeepTheColumnWithTheMostSamples) {
+  const Subject s = make_subject();
+  const std::vector<std::string> labels = {"HEAD", "BACK", "HEAD", "head"};
+  MarkerMatch m = match_markers(s.layout, labels, {10, 5, 20, 50}, {});
+  // The exact duplicates compete; the normalised "head" is a worse rank, not a duplicate.
+  EXPECT_EQ(m.take_column, (std::vector<int>{2, 1}));
+  EXPECT_EQ(m.duplicates, (std::vector<int>{0}));
+  EXPECT_EQ(m.extra, (std::vector<int>{3}));
+  EXPECT_EQ(m.describe(s.layout, labels),
+            "2 of 2 layout markers found; 1 extra take markers: head; 1 unused duplicate: HEAD (column 0)");
+  // Ties: the first.
+  m = match_markers(s.layout, labels, {10, 5, 10, 0}, {});
+  EXPECT_EQ(m.take_column[0], 0);
+  EXPECT_EQ(m.duplicates, (std::vector<int>{2}));
+  // One subject's set held twice (same prefix, any case), decided by a take's valid samples.
+  MarkerTake take(3, 4);
+  take.labels = {"Q:HEAD", "q:HEAD", "Q:BACK", "Q:BACK"};
+  for (int f = 0; f < 3; ++f) take.set(f, 1, Eigen::Vector3d::Zero()), take.set(f, 2, Eigen::Vector3d::Zero());
+  take.set(0, 3, Eigen::Vector3d::Zero());
+  m = match_markers(s.layout, take);
+  EXPECT_EQ(m.take_column, (std::vector<int>{1, 2}));
+  EXPECT_EQ(m.duplicates, (std::vector<int>{0, 3}));
+  EXPECT_TRUE(m.extra.empty());
+  EXPECT_THROW(match_markers(s.layout, labels, {1, 2}, {}), Error);  // counts for other labels
+}
+
+TEST(SubjectMatch, NormalisedLabelsOfTwoSubjectsAreAmbiguous) {
+  const Subject s = make_subject();
+  try {
+    match_markers(s.layout, std::vector<std::string>{"a:head", "b:Head", "a:back"});
+    FAIL();
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("several subjects"), std::string::npos) << e.what();
+  }
+}
+
 }  // namespace
 }  // namespace kinrepair
