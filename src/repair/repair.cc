@@ -601,7 +601,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
                             match.describe(subject.layout, take.labels)));
   }
   RepairResult result;
-  result.untouched_markers = static_cast<int>(match.extra.size());
+  // Unused duplicates of a layout marker are left as they are too.
+  result.untouched_markers = static_cast<int>(match.extra.size() + match.duplicates.size());
   for (int k : match.missing) result.missing_layout_markers.push_back(subject.layout.markers[k].label);
 
   // Y: the ordinary solve.

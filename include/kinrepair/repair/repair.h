@@ -224,7 +224,7 @@ struct RepairResult {
   std::optional<SolveResult> final;     // Ȳ, when RepairOptions::final_solve
   RepairTimings seconds;
   std::string reference_name;           // KinematicReference::name() of the reference used
-  int untouched_markers = 0;            // take markers outside the subject's layout (left as they are)
+  int untouched_markers = 0;            // take markers outside the subject's layout or unused duplicates (left as they are)
   int refill_passes = 0;                // refill passes run (none without the reference's channels)
   std::vector<std::string> missing_layout_markers;  // layout labels the take lacks
 };
