@@ -1,5 +1,5 @@
 // Point roles end to end on a Plug-in Gait take: `info` says them, and repair, fill and corrupt
-// change markers only, leaving every other point's stored bytes as they were.
+// change markers only, leaving every other point's stored bytes as they were; the same for TRC.
 #include <gtest/gtest.h>
 
 #include <cstdint>
@@ -11,8 +11,10 @@
 
 #include <nlohmann/json.hpp>
 
+#include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/io/c3d.h"
+#include "kinrepair/io/trc.h"
 #include "test_support.h"
 
 namespace kinrepair {
@@ -139,6 +141,32 @@ TEST(CliRoles, CorruptionNeverTouchesANonMarker) {
     // The truth names markers only.
     const auto truth = nlohmann::json::parse(read_file(tmp / (std::string("truth") + seed + ".json")));
     for (const auto& iv : truth["intervals"]) EXPECT_TRUE(pig_markers().count(iv["label"].get<std::string>())) << iv;
+  }
+}
+
+TEST(CliRoles, FillOfATrcLeavesUnlabelledAndNeverValidColumnsAlone) {
+  TempDir tmp;
+  MarkerTake t(20, 3);
+  t.labels = {"LFHD", "*1", "RFHD"};
+  t.rate = 100;
+  t.source_units = "mm";
+  for (int f = 0; f < 20; ++f)
+    for (int m = 0; m < 2; ++m)
+      if (f < 8 || f > 11) t.set(f, m, Eigen::Vector3d(0.01 * f, 0.1 * m, 1.0));
+  trc::write(tmp / "in.trc", trc::from_marker_take(t));
+  for (const char* ext : {"trc", "c3d"}) {
+    const auto out = tmp / (std::string("out.") + ext);
+    const auto r = run_cli("fill " + quoted(tmp / "in.trc") + " --method linear -o " + quoted(out));
+    ASSERT_EQ(r.exit_code, 0) << r.err;
+    const MarkerTake o = read_marker_take(out);
+    ASSERT_EQ(o.num_markers(), 3) << ext;
+    EXPECT_EQ(o.labels, t.labels) << ext;
+    for (int f = 0; f < 20; ++f) {
+      EXPECT_TRUE(o.valid(f, 0)) << ext << " LFHD filled, frame " << f;
+      EXPECT_EQ(o.valid(f, 1), t.valid(f, 1)) << ext << " *1 as it was, frame " << f;
+      EXPECT_FALSE(o.valid(f, 2)) << ext;
+    }
+    EXPECT_NEAR(o.position(9, 0).x(), 0.09, 1e-6) << ext;
   }
 }
 
