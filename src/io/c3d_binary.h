@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <vector>
 
 #if defined(__linux__)
@@ -120,6 +121,24 @@ void reserve_large(Container& v, std::size_t n) {
     if (last > first) ::madvise(reinterpret_cast<void*>(first), last - first, MADV_HUGEPAGE);  // a hint only
   }
 #endif
+}
+
+// Word 4 of a point: negative = missing; else camera mask (high byte) and residual (low byte).
+inline void decode_word4(std::int32_t w, float abs_scale, float* residual, std::uint8_t* cameras) {
+  if (w < 0) {
+    *residual = -1.0f;
+    *cameras = 0;
+  } else {
+    *cameras = static_cast<std::uint8_t>((w >> 8) & 0xFF);
+    *residual = static_cast<float>(w & 0xFF) * abs_scale;
+  }
+}
+
+// Float word 4 converted to an integer first (rounded; NaN and negative = missing).
+inline std::int32_t float_word4(float w) {
+  if (!(w >= 0.0f)) return -1;
+  if (w >= 2147483520.0f) return std::numeric_limits<std::int32_t>::max();
+  return static_cast<std::int32_t>(w + 0.5f);
 }
 
 }  // namespace kinrepair::c3d::detail

@@ -181,6 +181,7 @@ const Parameter* Group::find(std::string_view parameter_name) const {
 void PointData::resize(int num_frames, int num_points) {
   frames = num_frames;
   points = num_points;
+  std::vector<float>().swap(word4);  // the reader fills it; other sizes would not match the samples
   const std::size_t n = static_cast<std::size_t>(num_frames) * static_cast<std::size_t>(num_points);
   if (xyz.capacity() < 3 * n) {
     std::vector<float>().swap(xyz);

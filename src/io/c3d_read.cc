@@ -668,23 +668,8 @@ void Reader::settle_layout(C3dFile& file) {
   }
 }
 
-// Word 4 of a point: negative = missing; else camera mask (high byte) and residual (low byte).
-inline void decode_word4(std::int32_t w, float abs_scale, float* residual, std::uint8_t* cameras) {
-  if (w < 0) {
-    *residual = -1.0f;
-    *cameras = 0;
-  } else {
-    *cameras = static_cast<std::uint8_t>((w >> 8) & 0xFF);
-    *residual = static_cast<float>(w & 0xFF) * abs_scale;
-  }
-}
-
-// Float word 4 converted to an integer first (rounded; NaN and negative = missing).
-inline std::int32_t float_word4(float w) {
-  if (!(w >= 0.0f)) return -1;
-  if (w >= 2147483520.0f) return std::numeric_limits<std::int32_t>::max();
-  return static_cast<std::int32_t>(w + 0.5f);
-}
+using detail::decode_word4;
+using detail::float_word4;
 
 // The data section, specialised per processor and storage so the inner loop is branch-free.
 template <Processor P, Storage S>
@@ -714,21 +699,25 @@ struct FrameDecoder {
     float* xyz = pts.xyz.data();
     float* res = pts.residual.data();
     std::uint8_t* cam = pts.cameras.data();
+    float* w4 = pts.word4.data();
     const std::size_t channels_words = static_cast<std::size_t>(an.channels) * an.samples_per_frame;
     float* raw = an.raw.data();
     for (std::size_t f = 0; f < frames; ++f) {
       // Points: X, Y, Z, word 4.
-      for (std::size_t p = 0; p < points; ++p, src += 4 * kWord, xyz += 3, ++res, ++cam) {
+      for (std::size_t p = 0; p < points; ++p, src += 4 * kWord, xyz += 3, ++res, ++cam, ++w4) {
         if constexpr (S == Storage::kFloat) {
           xyz[0] = f32(src);
           xyz[1] = f32(src + 4);
           xyz[2] = f32(src + 8);
-          decode_word4(float_word4(f32(src + 12)), abs_scale, res, cam);
+          *w4 = f32(src + 12);
+          decode_word4(float_word4(*w4), abs_scale, res, cam);
         } else {
           xyz[0] = static_cast<float>(static_cast<std::int16_t>(u16(src))) * scale;
           xyz[1] = static_cast<float>(static_cast<std::int16_t>(u16(src + 2))) * scale;
           xyz[2] = static_cast<float>(static_cast<std::int16_t>(u16(src + 4))) * scale;
-          decode_word4(static_cast<std::int16_t>(u16(src + 6)), abs_scale, res, cam);
+          const auto w = static_cast<std::int16_t>(u16(src + 6));
+          *w4 = static_cast<float>(w);
+          decode_word4(w, abs_scale, res, cam);
         }
       }
       // Analog block (skipped when its channel layout is unknown).
@@ -765,6 +754,8 @@ void Reader::read_data(C3dFile& file) {
   const std::size_t frames = static_cast<std::size_t>(pts.frames);
   // Sizes were checked against the file in settle_layout (frames x frame bytes <= available).
   pts.resize(pts.frames, pts.points);
+  detail::reserve_large(pts.word4, pts.residual.size());
+  pts.word4.assign(pts.residual.size(), -1.0f);
   const std::size_t analog_values = frames * static_cast<std::size_t>(an.channels) * an.samples_per_frame;
   detail::reserve_large(an.raw, analog_values);
   an.raw.assign(analog_values, 0.0f);

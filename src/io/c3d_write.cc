@@ -265,6 +265,7 @@ std::string serialize(const C3dFile& input) {
   auto* dst = reinterpret_cast<unsigned char*>(out.data()) + header_end;
   const float abs_scale = std::abs(f.point_scale);
   const auto& pts = input.points;
+  const bool keep_word4 = pts.word4.size() == pts.residual.size();
   const float* raw = input.analog.raw.data();
   for (std::size_t fr = 0; fr < frames; ++fr) {
     for (std::size_t p = 0; p < points; ++p, dst += 16) {
@@ -276,6 +277,13 @@ std::string serialize(const C3dFile& input) {
       if (pts.residual[i] >= 0.0f) {
         const float r = std::clamp(std::round(pts.residual[i] / abs_scale), 0.0f, 255.0f);
         word4 = static_cast<float>(pts.cameras[i]) * 256.0f + r;
+      }
+      if (keep_word4) {
+        // The stored word where it still says what the sample says: untouched points keep their bytes.
+        float res = 0.0f;
+        std::uint8_t cam = 0;
+        detail::decode_word4(detail::float_word4(pts.word4[i]), abs_scale, &res, &cam);
+        if (res == pts.residual[i] && cam == pts.cameras[i]) word4 = pts.word4[i];
       }
       store_f32_le(dst + 12, word4);
     }

@@ -278,5 +278,42 @@ TEST(C3dLongTake, EachLongFrameCountSourceIsReadAlone) {
   }
 }
 
+// Word 4 values the encoding would not reproduce (Vicon's -32748 for a missing sample, a float
+// residual) are written back as stored while the sample is unchanged, and re-encoded once it is.
+TEST(C3dRoundTrip, KeepsTheStoredResidualWordOfUnchangedSamples) {
+  MarkerTake t(3, 2);
+  t.labels = {"A", "B"};
+  t.rate = 100;
+  t.source_units = "mm";
+  for (int f = 0; f < 3; ++f) t.set(f, 0, Eigen::Vector3d(0.1, 0.2, 0.3)), t.set(f, 1, Eigen::Vector3d(0.4, 0.5, 0.6));
+  std::string bytes = serialize(from_marker_take(t));
+  auto word4_at = [&](const std::string& b, int f, int p) {
+    const std::size_t start = (static_cast<unsigned char>(b[16]) | (static_cast<unsigned char>(b[17]) << 8)) - 1;
+    return 512 * start + 16 * (2 * static_cast<std::size_t>(f) + p) + 12;  // no analog: 2 points per frame
+  };
+  const float odd_missing = -32748.0f, odd_residual = 3.6f;
+  std::memcpy(&bytes[word4_at(bytes, 0, 0)], &odd_missing, 4);
+  std::memcpy(&bytes[word4_at(bytes, 1, 1)], &odd_residual, 4);
+  C3dFile file = parse(bytes, "odd.c3d");
+  EXPECT_FALSE(file.points.valid(0, 0));
+  EXPECT_TRUE(file.points.valid(1, 1));
+  const std::string again = serialize(file);
+  float w = 0;
+  std::memcpy(&w, &again[word4_at(again, 0, 0)], 4);
+  EXPECT_EQ(w, odd_missing);
+  std::memcpy(&w, &again[word4_at(again, 1, 1)], 4);
+  EXPECT_EQ(w, odd_residual);
+  // Changed samples get the encoding: a filled one residual 0, a removed one -1.
+  MarkerTake changed = to_marker_take(file);
+  changed.set(0, 0, Eigen::Vector3d(0.1, 0.2, 0.3));
+  changed.set_valid(1, 1, false);
+  replace_points(file, changed);
+  const std::string out = serialize(file);
+  std::memcpy(&w, &out[word4_at(out, 0, 0)], 4);
+  EXPECT_EQ(w, 0.0f);
+  std::memcpy(&w, &out[word4_at(out, 1, 1)], 4);
+  EXPECT_EQ(w, -1.0f);
+}
+
 }  // namespace
 }  // namespace kinrepair::c3d

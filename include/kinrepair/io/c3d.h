@@ -128,6 +128,11 @@ struct PointData {
   std::vector<float> xyz;             // 3 per sample, FILE units (integer files: int16 x scale)
   std::vector<float> residual;        // file units (low byte of word 4 x |scale|); -1 = missing
   std::vector<std::uint8_t> cameras;  // camera mask (high byte of word 4)
+  // Word 4 as stored (float files: the float; integer files: the int16), one per sample, or empty
+  // (resize() empties it). serialize() writes it back for every sample whose residual and camera
+  // mask it still decodes to, so that points nobody changed keep their bytes (word 4 values such
+  // as -32748 or 3.61 that the encoding below would not reproduce).
+  std::vector<float> word4;
 
   std::size_t index(int f, int p) const { return static_cast<std::size_t>(f) * points + p; }
   // The "valid" bit of the file: word 4 non-negative (residual >= 0).
@@ -203,7 +208,8 @@ C3dFile read(const std::filesystem::path& path, Diagnostics* diag = nullptr);
 // Serializes as Intel float C3D: header (decoded fields refreshed, other words kept, label
 // range words 148-149 cleared), groups and parameters in their order (POINT:USED, FRAMES,
 // SCALE, DATA_START, RATE and ANALOG:USED refreshed or added to match the data), points as
-// float with word 4 = camera mask * 256 + round(residual / |scale|) or -1.0 when missing, analog
+// float with word 4 = the stored PointData::word4 where it still decodes to the sample's residual
+// and camera mask, else camera mask * 256 + round(residual / |scale|) or -1.0 when missing, analog
 // raw values as float. Throws kinrepair::Error when the data arrays do not match their sizes.
 std::string serialize(const C3dFile& file);
 // serialize() then write_file_atomically (refuses to overwrite any of `inputs`).
@@ -234,8 +240,8 @@ MarkerTake to_marker_take(const C3dFile& file, const TakeOptions& options = {}, 
 // Puts the positions of `take` back into `file`, converting metres to file units. The take holds
 // every point of the file in order (empty source_points) or some of them (source_points, e.g. from
 // TakeOptions::markers_only): then only those points change and every other point keeps its
-// coordinates, residual and camera mask exactly as read (for an Intel float input with integer
-// word 4, as every writer stores it, its bytes in the written file are those of the input).
+// coordinates, residual, camera mask and stored word 4 exactly as read (for an Intel float input,
+// its bytes in the written file are those of the input).
 // Frames and labels must agree with the file (Error otherwise). Samples valid in the take and missing in
 // the file (by the same rule as to_marker_take) are marked as filled: residual 0 (the spec's
 // "interpolated") and camera mask 0. Samples valid in both keep their residual and mask; those
