@@ -470,6 +470,38 @@ class HeadTurnedReference : public KinematicReference {
   int first_, last_;
 };
 
+TEST(RepairTake, AnUnusedDuplicateColumnIsLeftAsItIs) {
+  // The take holds RFHD twice (an export that repeats a set): the first column is a copy with fewer
+  // samples, 1 m off, which must neither be used nor changed; the real RFHD, the last column, has
+  // its gap filled as without the copy.
+  SyntheticTake s = synthetic_take(240);
+  const int n = s.clean.num_frames(), m = s.clean.num_markers();
+  const int rfhd = s.clean.find_marker("RFHD");
+  MarkerTake broken(n, m + 1);
+  broken.labels = s.clean.labels;
+  broken.labels.push_back("RFHD");
+  broken.rate = s.clean.rate;
+  for (int f = 0; f < n; ++f) {
+    for (int c = 0; c < m; ++c)
+      if (c != rfhd) broken.set(f, c, s.clean.position(f, c));
+    if (f < 60) broken.set(f, rfhd, s.clean.position(f, rfhd) + Eigen::Vector3d(1.0, 0, 0));
+    if (f < 100 || f >= 130) broken.set(f, m, s.clean.position(f, rfhd));
+  }
+  RepairOptions o;
+  o.num_threads = 2;
+  o.final_solve = false;
+  const RepairResult r = repair_take(s.subject, broken, o);
+  EXPECT_EQ(r.untouched_markers, 1);
+  for (int f = 0; f < n; ++f) {
+    ASSERT_EQ(r.repaired.valid(f, rfhd), f < 60) << f;
+    if (f < 60) EXPECT_EQ(r.repaired.position(f, rfhd), broken.position(f, rfhd)) << f;
+  }
+  for (int f = 100; f < 130; ++f) {
+    ASSERT_TRUE(r.repaired.valid(f, m)) << f;
+    EXPECT_LT((r.repaired.position(f, m) - s.clean.position(f, rfhd)).norm(), 0.02) << f;
+  }
+}
+
 TEST(RepairTake, AMarkerIsPlacedByTheOtherMarkersOfItsBodyWhereTheReferenceTurnedIt) {
   // RFHD lost for a second while the reference's head turns up to 0.06 rad off the true one. LFHD, LBHD
   // and RBHD stay in view: the rigid transform that maps their X̂ onto them undoes the turn, and the fill
