@@ -278,7 +278,7 @@ std::string serialize(const C3dFile& input) {
         const float r = std::clamp(std::round(pts.residual[i] / abs_scale), 0.0f, 255.0f);
         word4 = static_cast<float>(pts.cameras[i]) * 256.0f + r;
       }
-      if (keep_word4) {
+      if (keep_word4 && pts.word4[i] != word4) {
         // The stored word where it still says what the sample says: untouched points keep their bytes.
         float res = 0.0f;
         std::uint8_t cam = 0;
