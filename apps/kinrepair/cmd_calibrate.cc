@@ -64,7 +64,8 @@ void add_calibrate_command(CLI::App& app) {
       "  kinrepair calibrate --markers Walking_Hybrid_1_1.c3d --auto -o walking.json");
   sub->callback([args, off, tmpl] {
     Diagnostics diag;
-    const MarkerTake take = read_marker_take(args->markers, &diag);
+    // Model outputs and unlabelled points never calibrate; never-valid markers are named by the calibration.
+    const MarkerTake take = read_marker_take(args->markers, TakePoints::kLabelled, &diag);
     print_warnings(args->markers, diag);
     if (args->automatic) {
       if (!args->skeleton.empty()) throw Error("calibrate: --skeleton goes with --motion, not --auto");

@@ -93,7 +93,7 @@ void add_eval_command(CLI::App& app) {
     const CorruptionProfile profile = CorruptionProfile::named(args->profile);
     const std::vector<RepairMethodPtr> methods = make_methods(args->methods);
     Diagnostics diag;
-    const MarkerTake clean = read_marker_take(args->clean, &diag);
+    const MarkerTake clean = read_marker_take(args->clean, TakePoints::kMarkers, &diag);
     print_warnings(args->clean, diag);
     // No subject or template: the clean take's own, as repair would choose it (a calibrated template or
     // the automatic subject), built once from the clean take.
