@@ -38,33 +38,52 @@ trap 'rm -rf "$WORK"' EXIT
 "$K" calibrate --markers "$T/hdm05-dg/HDM_dg_06-03_03_120.c3d" --motion "$T/hdm05-dg/HDM_dg_06-03_03_120.amc" \
   --skeleton "$T/hdm05-dg/HDM_dg.asf" -o "$WORK/dg.json" >/dev/null 2>&1
 "$K" calibrate --markers "$T/cmu-01_01/01_01.c3d" --template cmu41 -o "$WORK/01.json" >/dev/null 2>&1
+"$K" calibrate --markers "$T/cmu-135_02/135_02.c3d" --template cmu41 -o "$WORK/135-cmu41.json" >/dev/null 2>&1
+# A take of another marker set made by skinning one onto a CMU motion (ground truth without soft tissue).
+"$K" synth -q --template cluster-lower --motion "$DATA/motions/cmu/131/131_02.amc" \
+  --skeleton "$DATA/motions/cmu/131/131.asf" --frames 100000 -o "$WORK/clusters-131_02.c3d"
 
-# name | take | subject | profile | seeds | extra options
+# Every method but the neural ones, whose shipped model knows the cmu41 markers only.
+NOT_NEURAL=original,ordinary-solve,linear,spline,quintic,pattern,rigid,pca,polynomial,reference-robust,kinematic-robust,kinematic-robust-quintic
+Q="$DATA/c3d/c3dorg-sample26"
+# name | take | subject (a file, or "auto": the automatic subject of the clean take) | profile | seeds | extra | methods
 SUITE=(
-  "cmu-135_02|$T/cmu-135_02/135_02.c3d|$WORK/135.json|default|1-2|--patterns $DATA"
-  "hdm05-dg|$T/hdm05-dg/HDM_dg_06-03_03_120.c3d|$WORK/dg.json|default|1-5|--patterns $DATA"
-  "cmu-01_01|$T/cmu-01_01/01_01.c3d|$WORK/01.json|gaps|1-2|"
+  "cmu-135_02|$T/cmu-135_02/135_02.c3d|$WORK/135.json|default|1-2|--patterns $DATA|all"
+  "hdm05-dg|$T/hdm05-dg/HDM_dg_06-03_03_120.c3d|$WORK/dg.json|default|1-5|--patterns $DATA|all"
+  "cmu-01_01|$T/cmu-01_01/01_01.c3d|$WORK/01.json|gaps|1-2||all"
+  "cmu-135_02, cmu41 calibrated from its markers|$T/cmu-135_02/135_02.c3d|$WORK/135-cmu41.json|default|1-2||kinematic-robust"
+  "cmu-135_02, automatic subject|$T/cmu-135_02/135_02.c3d|auto|default|1-2||kinematic-robust"
+  "cmu-01_01, automatic subject|$T/cmu-01_01/01_01.c3d|auto|gaps|1-2||kinematic-robust"
+  "qualisys-walking-1 (Walking_Hybrid_1_1)|$Q/Walking_Hybrid_1_1.c3d|auto|default|1-3||$NOT_NEURAL"
+  "qualisys-walking-2 (Walking_Hybrid_1_2)|$Q/Walking_Hybrid_1_2.c3d|auto|default|1-3||$NOT_NEURAL"
+  "qualisys-walking-3 (Walking_Hybrid_1_3)|$Q/Walking_Hybrid_1_3.c3d|auto|default|1-3||$NOT_NEURAL"
+  "qualisys-standing (Standing_Hybrid_1)|$Q/Standing_Hybrid_1.c3d|auto|default|1-3||$NOT_NEURAL"
+  "plug-in-gait (PiG_Motion-FlatFoot-Full)|$DATA/c3d/btk/PiG/PiG_Motion-FlatFoot-Full.c3d|auto|default|1-3||$NOT_NEURAL"
+  "clusters on CMU 131_02 (made)|$WORK/clusters-131_02.c3d|auto|default|1-3||$NOT_NEURAL"
 )
 
 OUT="$WORK/tables.md"
 : >"$OUT"
 for entry in "${SUITE[@]}"; do
-  IFS='|' read -r name take subject profile seeds extra <<<"$entry"
+  IFS='|' read -r name take subject profile seeds extra methods <<<"$entry"
+  file=$(printf '%s' "$name" | tr -c 'A-Za-z0-9_.-' '_')
+  if [ "$subject" = auto ]; then subject_args=(--auto-subject); else subject_args=(--subject "$subject"); fi
   t0=$(date +%s.%N)
   # shellcheck disable=SC2086
-  "$K" eval --clean "$take" --subject "$subject" --methods all --seeds "$seeds" --profile "$profile" \
-    --threads "$THREADS" $extra --markdown "$WORK/$name.md" --json "$WORK/$name.scores.json" >"$WORK/$name.txt"
+  "$K" eval -q --clean "$take" "${subject_args[@]}" --methods "$methods" --seeds "$seeds" --profile "$profile" \
+    --threads "$THREADS" $extra --markdown "$WORK/$file.md" --json "$WORK/$file.scores.json" >"$WORK/$file.txt"
   t1=$(date +%s.%N)
   printf '%s: %.1f s\n' "$name" "$(echo "$t1 - $t0" | bc)"
-  cat "$WORK/$name.txt"
+  cat "$WORK/$file.txt"
   patterns="parametric gaps only"
   [ -n "$extra" ] && patterns="with real gap patterns"
   {
     echo "### $name — profile \`$profile\`, seeds $seeds, $patterns"
     echo
-    head -n 1 "$WORK/$name.txt" | sed -e "s|^[^:]*: ||" -e 's/^/Take: /'
+    head -n 1 "$WORK/$file.txt" | sed -e "s|^[^:]*: ||" -e "s|$WORK/||" -e 's/^/Take: /'
+    if [ "$subject" = auto ]; then echo; echo 'Subject: the automatic subject of the clean take (`eval --auto-subject`).'; fi
     echo
-    cat "$WORK/$name.md"
+    cat "$WORK/$file.md"
     echo
   } >>"$OUT"
 done

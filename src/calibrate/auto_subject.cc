@@ -8,7 +8,6 @@
 #include <numeric>
 #include <optional>
 #include <cctype>
-#include <cstdlib>
 #include <numbers>
 #include <set>
 
@@ -353,16 +352,7 @@ std::string AutoSubjectReport::to_text() const {
   return out;
 }
 
-AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions& options_in) {
-  AutoSubjectOptions options = options_in;
-  if (const char* e = std::getenv("KR_RIGID")) options.rigid_spread = std::atof(e);
-  if (const char* e = std::getenv("KR_AXIS")) options.min_axis_spread = std::atof(e);
-  if (const char* e = std::getenv("KR_MRMS")) options.max_marker_rms = std::atof(e);
-  if (const char* e = std::getenv("KR_PF")) options.max_pair_spread_factor = std::atof(e);
-  if (const char* e = std::getenv("KR_LIM")) options.limit_margin = std::atof(e);
-  if (const char* e = std::getenv("KR_WIDTH")) options.min_shape_width = std::atof(e);
-  if (const char* e = std::getenv("KR_REACH")) options.reach_penalty = std::atof(e);
-  if (const char* e = std::getenv("KR_JR")) options.max_joint_reach = std::atof(e);
+AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions& options) {
   options.validate();
   const auto t_start = std::chrono::steady_clock::now();
   AutoSubject result;
@@ -438,27 +428,9 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
         for (int s = 0; s < ns; ++s)
           if (smp.seen(s, i) && smp.seen(s, j)) d.push_back((smp.at(s, i) - smp.at(s, j)).norm());
         if (static_cast<int>(d.size()) < options.min_pair_frames) continue;
-        if (const char* e = std::getenv("KR_PAIRS")) {
-          const std::string want = e;
-          if (want.find(labels[i] + "-" + labels[j]) != std::string::npos || want.find(labels[j] + "-" + labels[i]) != std::string::npos) {
-            std::string line = labels[i] + "-" + labels[j] + ":";
-            for (double q : {0.0, 0.01, 0.02, 0.05, 0.1, 0.25, 0.5, 0.75, 0.9, 0.95, 0.98, 0.99, 1.0}) line += fmt::format(" {:.1f}", 1e3 * quantile(d, q));
-            fprintf(stderr, "%s\n", line.c_str());
-          }
-        }
         const double lo = quantile(d, 0.1), hi = quantile(d, 0.9);
         spread(i, j) = spread(j, i) = hi - lo;
       }
-    }
-  }
-  if (std::getenv("KR_AUTO_DEBUG")) {
-    for (int i = 0; i < k; ++i) {
-      std::string line = labels[i] + ":";
-      std::vector<std::pair<double,int>> v;
-      for (int j = 0; j < k; ++j) if (j != i) v.push_back({spread(i, j), j});
-      std::sort(v.begin(), v.end());
-      for (int q = 0; q < 5 && q < (int)v.size(); ++q) line += fmt::format(" {}={:.1f}", labels[v[q].second], 1e3 * v[q].first);
-      fprintf(stderr, "%s\n", line.c_str());
     }
   }
   std::vector<std::vector<int>> clusters;
@@ -526,10 +498,9 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
     if (tr.n < 3) return false;
     std::vector<Vector3d> shape;
     std::vector<Pose> poses;
-    if (!fit_shape(tr, ns, options.pose_max_rms, shape, poses)) { if (std::getenv("KR_AUTO_DEBUG")) fprintf(stderr, "pose %s: no shape\n", labels[g.markers[0]].c_str()); return false; }
+    if (!fit_shape(tr, ns, options.pose_max_rms, shape, poses)) return false;
     int ok = 0;
     for (const auto& p : poses) ok += p.ok;
-    if (std::getenv("KR_AUTO_DEBUG")) fprintf(stderr, "pose %s: line %.1f mm ok %d\n", labels[g.markers[0]].c_str(), 1e3 * distance_from_line(shape), ok);
     // Collinear points leave the rotation about their line unknown.
     if (distance_from_line(shape) < options.min_shape_width) return false;
     if (ok < options.min_pair_frames) return false;
@@ -839,11 +810,6 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
   // not a shank near the markers' centroid). Joints are points of both segments, so flipping the edges
   // on the way swaps each joint's two descriptions.
   {
-    auto depth_of = [&](int g) {
-      int d = 0;
-      for (int q = g; groups[static_cast<std::size_t>(q)].parent >= 0; q = groups[static_cast<std::size_t>(q)].parent) ++d;
-      return d;
-    };
     auto path_to_root = [&](int g) {
       std::vector<int> path;
       for (int q = g; q >= 0; q = groups[static_cast<std::size_t>(q)].parent) path.push_back(q);
@@ -869,7 +835,6 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
       }
       if (sum < best_sum) best_sum = sum, best = c;
     }
-    (void)depth_of;
     if (best != root) {
       const std::vector<int> path = path_to_root(best);  // best = r_n ... r_0 = root
       // Old joint of r_i (to its parent r_{i-1}): centre in the parent's frame and origin in its own.

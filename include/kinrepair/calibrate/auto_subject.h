@@ -70,7 +70,7 @@ struct AutoSubjectOptions {
   double max_joint_reach = 0.5;
   // Attachment cost: the centre fit's RMS plus this times the distance from the centre to the child's
   // nearest marker (metres per metre): of two joints that fit alike, the nearer one is the real one.
-  double reach_penalty = 0.01;
+  double reach_penalty = 0.03;
   // A child's joint centre this close to its parent's own joint centre is not made (the child then
   // turns with the parent's parent), metres.
   double min_bone_length = 0.08;
