@@ -70,9 +70,13 @@ TEST(CliEval, BadArgumentsAreClearErrors) {
   EXPECT_NE(r.err.find("unknown method \"nope\""), std::string::npos) << r.err;
   r = run_cli(base + " --seeds 1 --profile nope");
   EXPECT_EQ(r.exit_code, 1);
+  // No subject: the clean take's own, chosen as repair chooses it, and said in one note.
   r = run_cli("eval --clean " + quoted(clean) + " --methods original --seeds 1");
-  EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("--subject"), std::string::npos) << r.err;
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("calibrated from the take with the built-in template cmu41"), std::string::npos) << r.err;
+  r = run_cli("eval --clean " + quoted(clean) + " --auto-subject --methods original --seeds 1");
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("automatic subject from the take"), std::string::npos) << r.err;
   r = run_cli(base + " --seeds 1 --json " + quoted(clean));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_EQ(read_file(tmp / "clean.c3d").size() > 0, true);

@@ -143,13 +143,21 @@ TEST(CliSolve, MissingMarkersAreListed) {
   EXPECT_TRUE(std::filesystem::exists(tmp / "out.bvh"));
 }
 
-TEST(CliSolve, NeedsASubjectAndNeverWritesOverTheInput) {
+TEST(CliSolve, ChoosesASubjectWhenNoneIsGivenAndNeverWritesOverTheInput) {
   KINREPAIR_REQUIRE_DATA();
   TempDir tmp;
-  const auto take_path = short_take(tmp, "takes/cmu-135_02/135_02.c3d", 5);
+  // Too short to calibrate the template that fits it: a clear error, nothing written.
+  auto take_path = short_take(tmp, "takes/cmu-135_02/135_02.c3d", 5);
   auto r = run_cli("solve " + quoted(take_path) + " -o " + quoted(tmp / "out.bvh"));
   EXPECT_EQ(r.exit_code, 1);
-  EXPECT_NE(r.err.find("--subject or --template"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("frames"), std::string::npos) << r.err;
+  EXPECT_FALSE(std::filesystem::exists(tmp / "out.bvh"));
+  // Long enough: cmu41 calibrated to the take, said in one note.
+  take_path = short_take(tmp, "takes/cmu-135_02/135_02.c3d", 240);
+  r = run_cli("solve " + quoted(take_path) + " -o " + quoted(tmp / "out.bvh"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("calibrated from the take with the built-in template cmu41"), std::string::npos) << r.err;
+  EXPECT_TRUE(std::filesystem::exists(tmp / "out.bvh"));
   const std::string before = read_file(take_path);
   r = run_cli("solve " + quoted(take_path) + " --subject " + quoted(calibrated_subject(tmp)) + " -o " +
               quoted(take_path));
