@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "kinrepair/calibrate/auto_subject.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/eval/corrupt.h"
@@ -22,9 +23,10 @@ namespace kinrepair::cli {
 
 void add_demo_command(CLI::App& app) {
   struct Args {
-    std::string out_dir = "demo", profile = "default";
+    std::string out_dir = "demo", profile = "default", template_name = "cmu41";
     synth::TemplateMotionOptions motion;
     int threads = 0;
+    bool auto_subject = false;
   };
   auto a = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("demo", "Make a take, break it, repair it, and show how well it did");
@@ -33,26 +35,35 @@ void add_demo_command(CLI::App& app) {
   sub->add_option("--seed", a->motion.seed, "Seed of the motion and of the corruption")->capture_default_str();
   sub->add_option("--profile", a->profile, "Corruption profile (default, gaps, swaps, holden)")->capture_default_str();
   sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);
+  sub->add_option("--template", a->template_name,
+                  "Marker set of the made take: a built-in template (cmu41, pig-full, pig-lower, cluster-lower)")
+      ->capture_default_str();
+  sub->add_flag("--auto-subject", a->auto_subject,
+                "Repair with the automatic subject built from the broken take (docs/auto-subject.md) instead of "
+                "the template the take was made from");
   sub->footer(
       "Walks the built-in cmu41 subject procedurally (our own code, no licensed data), skins its 41 markers\n"
       "(0.5 mm sensor noise), corrupts them as real sessions break (occlusion gaps of every length, label\n"
       "swaps, spikes, shifts, noise bursts; the truth is kept), repairs the broken take with `kinrepair\n"
       "repair`'s method, writes clean.c3d, broken.c3d, truth.json, repaired.c3d, repaired.bvh, report.json\n"
       "and report.html, and scores the repair against the truth beside a linear fill and the broken take.\n"
-      "Example:\n  kinrepair demo --out-dir demo && xdg-open demo/report.html");
+      "With --auto-subject the repair knows nothing of the marker set: it builds its subject from the broken\n"
+      "take, as `kinrepair repair` does for a marker set no template fits.\n"
+      "Example:\n  kinrepair demo --out-dir demo && xdg-open demo/report.html\n"
+      "  kinrepair demo --template cluster-lower --auto-subject --out-dir demo-clusters");
   sub->callback([a] {
     namespace fs = std::filesystem;
     const fs::path dir(a->out_dir);
     fs::create_directories(dir);
-    const Subject subject = load_template("cmu41");
+    const Subject subject = load_template(a->template_name);
 
     // 1. The clean take: procedural motion, skinned markers, a little sensor noise (fixed seed).
     const Motion motion = synth::make_template_motion(subject, a->motion);
     MarkerTake clean = synth::make_template_take(subject, motion, 0.0005, a->motion.seed);  // sigma 0.5 mm
     clean.rate = a->motion.rate;
     c3d::write(dir / "clean.c3d", c3d::from_marker_take(clean));
-    std::printf("made %s: the cmu41 subject walking, %d markers, %d frames at %g Hz\n", (dir / "clean.c3d").c_str(),
-                clean.num_markers(), clean.num_frames(), clean.rate);
+    std::printf("made %s: the %s subject walking, %d markers, %d frames at %g Hz\n", (dir / "clean.c3d").c_str(),
+                a->template_name.c_str(), clean.num_markers(), clean.num_frames(), clean.rate);
 
     // 2. Break it.
     const Corruption broken = corrupt_take(clean, CorruptionProfile::named(a->profile), a->motion.seed);
@@ -71,14 +82,23 @@ void add_demo_command(CLI::App& app) {
                 static_cast<unsigned long long>(a->motion.seed), kinds.c_str(), samples, (dir / "broken.c3d").c_str(),
                 (dir / "truth.json").c_str());
 
-    // 3. Repair it.
+    // 3. Repair it: with the template the take was made from, or with a subject found in the broken take.
+    Subject repair_subject = subject;
+    std::string subject_how = fmt::format("built-in template {} (the take was made from it)", a->template_name);
+    if (a->auto_subject) {
+      const AutoSubject found = build_auto_subject(broken.take);
+      repair_subject = found.subject;
+      subject_how = fmt::format("automatic subject from the broken take: {} segments, {} markers",
+                                found.report.segments.size(), found.subject.layout.num_markers());
+      std::printf("%s\n", subject_how.c_str());
+    }
     RepairOptions options;
     options.num_threads = a->threads;
     RepairResult r;
     {
       ProgressDisplay progress("repair", 0, "frames");
       options.progress = progress.callback();
-      r = repair_take(subject, broken.take, options);
+      r = repair_take(repair_subject, broken.take, options);
     }
     options.progress = nullptr;
     detail(fmt::format("demo: repair stages: ordinary solve {:.2f} s, reference {:.2f} s, rebuild {:.2f} s, detection "
@@ -86,16 +106,16 @@ void add_demo_command(CLI::App& app) {
                        r.seconds.ordinary_solve, r.seconds.reference, r.seconds.rebuild, r.seconds.detect,
                        r.seconds.fill, r.seconds.refill_solve, r.seconds.final_solve));
     c3d::write(dir / "repaired.c3d", c3d::from_marker_take(r.repaired));
-    write_bvh(dir / "repaired.bvh", subject.skeleton, r.final->motion);
+    write_bvh(dir / "repaired.bvh", repair_subject.skeleton, r.final->motion);
     nlohmann::json report =
         repair_report_json(r, broken.take, options, (dir / "broken.c3d").string(), (dir / "repaired.c3d").string());
-    report["subject"] = "built-in template cmu41 (the take was made from it)";
+    report["subject"] = subject_how;
     write_file_atomically(dir / "report.json", report.dump(1) + "\n");
     ReportInput ri;
     ri.original = broken.take;
     ri.repaired = r.repaired;
     ri.repair_report = report;
-    ri.skeleton = skeleton_track(subject, r.final->motion);
+    ri.skeleton = skeleton_track(repair_subject, r.final->motion);
     ri.title = "kinrepair demo";
     ri.original_name = (dir / "broken.c3d").string();
     ri.repaired_name = (dir / "repaired.c3d").string();

@@ -168,8 +168,13 @@ bool fit_shape(const PointTracks& tr, int frames, double max_rms, std::vector<Ve
         continue;
       }
       ++posed;
-      for (int i = 0; i < n; ++i)
-        if (pt(f, i)) sum[static_cast<std::size_t>(i)] += pose.to_local(*pt(f, i)), ++count[static_cast<std::size_t>(i)];
+      // A spike or a swapped marker in a frame that still fits must not move the mean shape.
+      for (int i = 0; i < n; ++i) {
+        if (!pt(f, i)) continue;
+        const Vector3d local = pose.to_local(*pt(f, i));
+        if (known[static_cast<std::size_t>(i)] && (local - shape[static_cast<std::size_t>(i)]).norm() > 2.0 * max_rms) continue;
+        sum[static_cast<std::size_t>(i)] += local, ++count[static_cast<std::size_t>(i)];
+      }
     }
     if (posed == 0) return false;
     for (int i = 0; i < n; ++i)
@@ -208,17 +213,27 @@ LocalTracks local_tracks(const Sample& s, const Group& child, const Group& paren
   return lt;
 }
 
-// RMS of local positions about their means (how rigidly the markers ride on the segment).
+// RMS of local positions about their medians without the worst 10 % (how rigidly the markers ride on
+// the segment, blind to the spikes and swaps of a broken take).
 double local_spread(const LocalTracks& lt) {
   double ss = 0.0;
   std::size_t n = 0;
   for (const auto& v : lt.per_marker) {
     if (v.empty()) continue;
-    Vector3d m = Vector3d::Zero();
-    for (const auto& p : v) m += p;
-    m /= static_cast<double>(v.size());
-    for (const auto& p : v) ss += (p - m).squaredNorm();
-    n += v.size();
+    Vector3d m;
+    for (int a = 0; a < 3; ++a) {
+      std::vector<double> c;
+      c.reserve(v.size());
+      for (const auto& p : v) c.push_back(p(a));
+      m(a) = quantile(c, 0.5);
+    }
+    std::vector<double> d;
+    d.reserve(v.size());
+    for (const auto& p : v) d.push_back((p - m).norm());
+    std::vector<double> sorted = d;
+    const double cut = quantile(sorted, 0.9);
+    for (double x : d)
+      if (x <= cut) ss += x * x, ++n;
   }
   return n ? std::sqrt(ss / static_cast<double>(n)) : kInf;
 }
@@ -466,18 +481,26 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
       std::vector<Vector3d> shape;
       std::vector<Pose> poses;
       if (!fit_shape(tr, ns, 4.0 * options.pose_max_rms, shape, poses)) break;
-      std::vector<double> ss(g.markers.size(), 0.0);
-      std::vector<int> n(g.markers.size(), 0);
+      // Per marker, the RMS of its residuals without the worst 10 % (the spikes and swaps of a broken take).
+      std::vector<std::vector<double>> res(g.markers.size());
       for (int f = 0; f < ns; ++f) {
         if (!poses[static_cast<std::size_t>(f)].ok) continue;
         for (std::size_t i = 0; i < g.markers.size(); ++i)
           if (smp.seen(f, g.markers[i]))
-            ss[i] += (poses[static_cast<std::size_t>(f)].to_lab(shape[i]) - smp.at(f, g.markers[i])).squaredNorm(), ++n[i];
+            res[i].push_back((poses[static_cast<std::size_t>(f)].to_lab(shape[i]) - smp.at(f, g.markers[i])).norm());
       }
       std::size_t worst = 0;
       double worst_rms = -1.0;
       for (std::size_t i = 0; i < g.markers.size(); ++i) {
-        const double rms = n[i] ? std::sqrt(ss[i] / n[i]) : 0.0;
+        double ss = 0.0;
+        int n = 0;
+        if (!res[i].empty()) {
+          std::vector<double> sorted = res[i];
+          const double cut = quantile(sorted, 0.9);
+          for (double r : res[i])
+            if (r <= cut) ss += r * r, ++n;
+        }
+        const double rms = n ? std::sqrt(ss / n) : 0.0;
         if (rms > worst_rms) worst_rms = rms, worst = i;
       }
       if (worst_rms <= options.max_marker_rms) break;
