@@ -481,7 +481,8 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
       std::vector<Vector3d> shape;
       std::vector<Pose> poses;
       if (!fit_shape(tr, ns, 4.0 * options.pose_max_rms, shape, poses)) break;
-      // Per marker, the RMS of its residuals without the worst 10 % (the spikes and swaps of a broken take).
+      // Per marker, the RMS of its residuals without the worst 5 % (the spikes and swaps of a broken take;
+      // not more, or a wrist that bends in a tenth of the take would pass as rigid).
       std::vector<std::vector<double>> res(g.markers.size());
       for (int f = 0; f < ns; ++f) {
         if (!poses[static_cast<std::size_t>(f)].ok) continue;
@@ -496,7 +497,7 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
         int n = 0;
         if (!res[i].empty()) {
           std::vector<double> sorted = res[i];
-          const double cut = quantile(sorted, 0.9);
+          const double cut = quantile(sorted, 0.95);
           for (double r : res[i])
             if (r <= cut) ss += r * r, ++n;
         }
@@ -589,6 +590,7 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
   // 3. Prim's tree: attach, one at a time, the unattached group that fits a posed segment best.
   struct Candidate {
     double cost = kInf;
+    double rms = kInf;  // the centre fit's RMS (cost adds the reach penalty)
     bool rigid = false;
     Vector3d centre = Vector3d::Zero();
   };
@@ -651,6 +653,7 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
     if (p.kind != "root" && (fit.centre - p.origin).norm() < options.min_bone_length) return out;
     // A joint far from the child's markers explains its motion by a long lever: prefer the near one.
     out.cost = fit.rms + options.reach_penalty * dc;
+    out.rms = fit.rms;
     out.centre = fit.centre;
     return out;
   };
@@ -740,7 +743,7 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
           g.kind = "rigid";
           continue;
         }
-        attach(bc, bp, cd.centre, cd.cost);
+        attach(bc, bp, cd.centre, cd.rms);
       }
   };
   // A posed group that no segment explains may hang from a swing joint (a thigh with one marker): the
