@@ -115,6 +115,16 @@ int run(int argc, char** argv) {
   add("far 10 cm", [](RepairOptions& o) { o.detect.marker_distance_threshold_m = 0.10; });
   add("cauchy 2 cm", [](RepairOptions& o) { o.robust.solve.loss_scale = 0.02; });
   add("outlier margin 1.5 cm", [](RepairOptions& o) { o.robust.outliers.margin_m = 0.015; });
+  add("no pose offsets", [](RepairOptions& o) { o.fill.pose_offset_ridge = 0; });
+  add("no own-body alignment", [](RepairOptions& o) { o.fill.body_fit_min_markers = 0; });
+  add("blend in lab axes", [](RepairOptions& o) { o.fill.blend_in_joint_frame = false; });
+  add("no refill", [](RepairOptions& o) { o.refill_passes = 0; });
+  add("none of the four", [](RepairOptions& o) {
+    o.fill.pose_offset_ridge = 0;
+    o.fill.body_fit_min_markers = 0;
+    o.fill.blend_in_joint_frame = false;
+    o.refill_passes = 0;
+  });
   EvalOptions eo;
   const EvalReport report = evaluate(clean, &subject, corruptions, rows, eo);
   std::printf("%s\n", report_to_markdown(report, true).c_str());

@@ -316,13 +316,30 @@ Vector3d log_rotation(const Matrix3d& r) {
   return aa.axis() * aa.angle();
 }
 
+// A joint's name from its markers: their common prefix when they share one of 3+ characters (a cluster
+// R_THIGH_1..4 gives "R_THIGH"), else the first two labels ("LFHD_RFHD"); characters other than letters
+// and digits become '_' (BVH names are single words); unique among `used`.
 std::string joint_name_for(const std::vector<std::string>& labels, const Group& g, std::set<std::string>& used) {
-  std::string name;
-  for (std::size_t i = 0; i < g.markers.size() && i < 3; ++i) {
-    std::string l(strip_subject_prefix(labels[static_cast<std::size_t>(g.markers[i])]));
+  std::vector<std::string> ls;
+  for (int m : g.markers) {
+    std::string l(strip_subject_prefix(labels[static_cast<std::size_t>(m)]));
     for (char& ch : l)
       if (!std::isalnum(static_cast<unsigned char>(ch))) ch = '_';
-    name += (i ? "_" : "") + l;
+    ls.push_back(l);
+  }
+  std::string name;
+  if (ls.size() >= 2) {
+    std::size_t n = ls[0].size();
+    for (const auto& l : ls) {
+      std::size_t k = 0;
+      while (k < n && k < l.size() && l[k] == ls[0][k]) ++k;
+      n = k;
+    }
+    name = ls[0].substr(0, n);
+    while (!name.empty() && (name.back() == '_' || std::isdigit(static_cast<unsigned char>(name.back())))) name.pop_back();
+    if (name.size() < 3) name = ls[0] + "_" + ls[1];
+  } else if (!ls.empty()) {
+    name = ls[0];
   }
   if (name.empty()) name = "segment";
   std::string unique = name;
@@ -350,7 +367,9 @@ std::string AutoSubjectReport::to_text() const {
   std::string out = fmt::format("automatic subject: {} segments from {} sampled frames, rigid-model RMS {:.1f} mm, "
                                 "{:.2f} s\n",
                                 segments.size(), sampled_frames, 1e3 * marker_rms, seconds);
-  out += fmt::format("  {:<22} {:<22} {:<6} {:>6} {:>6} {:>14}  markers\n", "segment", "parent", "joint", "fit mm",
+  std::size_t w = 7;
+  for (const auto& s : segments) w = std::max(w, s.joint.size());
+  out += fmt::format("  {:<{}} {:<{}} {:<6} {:>6} {:>6} {:>10}  markers\n", "segment", w, "parent", w, "joint", "fit mm",
                      "posed", "turns deg");
   for (const auto& s : segments) {
     std::string markers;
@@ -359,7 +378,7 @@ std::string AutoSubjectReport::to_text() const {
     const std::string turns = s.rotation_spread[0] > 0 ? fmt::format("{:.0f}/{:.0f}/{:.0f}", d * s.rotation_spread[0],
                                                                      d * s.rotation_spread[1], d * s.rotation_spread[2])
                                                        : "-";
-    out += fmt::format("  {:<22} {:<22} {:<6} {:>6.1f} {:>5.0f}% {:>14}  {}\n", s.joint, s.parent.empty() ? "-" : s.parent,
+    out += fmt::format("  {:<{}} {:<{}} {:<6} {:>6.1f} {:>5.0f}% {:>10}  {}\n", s.joint, w, s.parent.empty() ? "-" : s.parent, w,
                        s.kind, 1e3 * s.joint_rms, 100.0 * s.pose_coverage, turns, markers);
   }
   for (const auto& r : rigid) out += "  rigid: " + r + "\n";
@@ -373,6 +392,10 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
   AutoSubject result;
   AutoSubjectReport& report = result.report;
   if (take.num_frames() == 0 || take.num_markers() == 0) throw Error("automatic subject: the take has no frames or markers");
+  if (take.num_frames() < options.min_pair_frames)
+    throw Error(fmt::format("automatic subject: the take has {} frames; at least {} are needed to see how its markers "
+                            "move together",
+                            take.num_frames(), options.min_pair_frames));
 
   // The sampled frames: evenly spaced, at most sample_frames.
   const int nf = take.num_frames();
@@ -846,8 +869,12 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
     for (int c = 0; c < ng; ++c) {
       const Group& cg = groups[static_cast<std::size_t>(c)];
       if (!cg.attached || !cg.posed || cg.markers.size() < 3 || cg.kind == "free" || cg.kind == "rigid") continue;
-      // Hops from c to every attached group: via their lowest common ancestor.
+      // Hops from c to every attached group: via their lowest common ancestor. A free body has no joint
+      // to its parent, so no root is looked for beyond one.
       const std::vector<int> pc = path_to_root(c);
+      bool through_free = false;
+      for (std::size_t i = 1; i + 1 < pc.size(); ++i) through_free |= groups[static_cast<std::size_t>(pc[i])].kind == "free";
+      if (through_free) continue;
       long sum = 0;
       for (int g = 0; g < ng; ++g) {
         const Group& gg = groups[static_cast<std::size_t>(g)];

@@ -349,11 +349,36 @@ PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTraje
     pose_features(skeleton, joints, reference.frame(f), a.row(i));
     b.row(i) = (joint_rotation[f].transpose() * (input.position(f, column) - rebuilt[f])).transpose();
   }
-  Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(p, p);
-  normal.selfadjointView<Eigen::Lower>().rankUpdate(a.transpose());
-  normal.triangularView<Eigen::StrictlyUpper>() = normal.transpose();
-  normal.diagonal().tail(p - 1).array() += ridge * t;
-  Eigen::MatrixXd w = normal.ldlt().solve(a.transpose() * b);
+  // Ridge least squares on the rows [lo, hi) of the training frames.
+  auto fit = [&](int lo, int hi) {
+    const int rows = hi - lo;
+    Eigen::MatrixXd normal = Eigen::MatrixXd::Zero(p, p);
+    normal.selfadjointView<Eigen::Lower>().rankUpdate(a.middleRows(lo, rows).transpose());
+    normal.triangularView<Eigen::StrictlyUpper>() = normal.transpose();
+    normal.diagonal().tail(p - 1).array() += ridge * rows;
+    return Eigen::MatrixXd(normal.ldlt().solve(a.middleRows(lo, rows).transpose() * b.middleRows(lo, rows)));
+  };
+  // Validation in time, as a long gap asks of it: fitted on each half of the training frames, the model
+  // must predict the other half within 1.5 times the squared error of that half's constant offset (what
+  // the blend's borders give without it; a half has half the poses of the whole fit, hence the slack).
+  // Short takes with many features and few poses (a 670-frame Qualisys take, an automatic subject with
+  // many joints near the marker) overfit: there it made long gaps 3x worse (5.2 against 1.6 cm). With 1
+  // instead of 1.5 HDM05's 202 frames lost too much (1.90 -> 1.96 cm), with 1.5 they keep 1.91.
+  {
+    const int half = t / 2;
+    double model_ss = 0.0, constant_ss = 0.0;
+    for (int part = 0; part < 2; ++part) {
+      const int lo = part == 0 ? 0 : half, hi = part == 0 ? half : t;       // fitted on
+      const int vlo = part == 0 ? half : 0, vhi = part == 0 ? t : half;     // predicted
+      const Eigen::MatrixXd wp = fit(lo, hi);
+      if (!wp.allFinite()) return model;
+      const Eigen::RowVector3d mean_fit = b.middleRows(lo, hi - lo).colwise().mean();
+      model_ss += (b.middleRows(vlo, vhi - vlo) - a.middleRows(vlo, vhi - vlo) * wp).squaredNorm();
+      constant_ss += (b.middleRows(vlo, vhi - vlo).rowwise() - mean_fit).squaredNorm();
+    }
+    if (!(model_ss < 1.5 * constant_ss)) return model;
+  }
+  Eigen::MatrixXd w = fit(0, t);
   if (!w.allFinite()) return model;
   model.joints = std::move(joints);
   model.weights = std::move(w);

@@ -154,8 +154,10 @@ struct IntervalFillOptions {
   // subject's joint centres a little off leave the solve a pose-dependent compromise: the rigid
   // skinning cannot follow either, and the blend only meets them at the borders. On the suite it took
   // Δpos from 1.504 / 2.158 / 0.928 to 1.418 / 1.991 / 0.802 cm (135_02 / HDM05 / 01_01;
-  // docs/repair.md). pose_offset_ridge: the ridge weight per training frame on the unit-scale
-  // features; 0 = off.
+  // docs/repair.md). A marker's model is used only when, fitted on either half of its training frames
+  // in time, it predicts the other half within 1.5x the squared error of a constant offset (short takes
+  // overfit: docs/auto-subject.md). pose_offset_ridge: the ridge weight per training frame on the
+  // unit-scale features; 0 = off.
   double pose_offset_ridge = 1e-4;
   int pose_offset_reach = 2;
   // Own-body alignment (our addition): in each frame of an interval (and its border frames) where at
