@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <limits>
 #include <map>
+#include <random>
 #include <set>
 #include <string>
 #include <vector>
@@ -47,7 +48,8 @@ Joint make_joint(const std::string& name, int parent, const Vector3d& offset, st
 }
 
 // knee_hinge: the knees turn about their x axis only (one channel).
-Truth make_truth(bool knee_hinge = false, int frames = 800) {
+// prop_at: the prop's rest offset from the pelvis.
+Truth make_truth(bool knee_hinge = false, int frames = 800, const Vector3d& prop_at = Vector3d(1.0, 0, 0.2)) {
   Truth t;
   const std::vector<Dof> ball = {Dof::kRx, Dof::kRy, Dof::kRz};
   const std::vector<Dof> knee = knee_hinge ? std::vector<Dof>{Dof::kRx} : ball;
@@ -58,7 +60,7 @@ Truth make_truth(bool knee_hinge = false, int frames = 800) {
       make_joint("lknee", 1, Vector3d(0, 0, -0.4), knee),
       make_joint("rhip", 0, Vector3d(-0.1, 0, -0.05), ball),
       make_joint("rknee", 3, Vector3d(0, 0, -0.4), knee),
-      make_joint("prop", 0, Vector3d(1.0, 0, 0.2), six),
+      make_joint("prop", 0, prop_at, six),
   };
   t.subject.name = "truth";
   t.subject.skeleton = Skeleton(std::move(joints), 1.0);
@@ -137,6 +139,20 @@ Vector3d centre_at(const Subject& s, int joint, const MarkerTake& take, int f) {
   for (std::size_t i = 0; i < local.size(); ++i) a.col(static_cast<Eigen::Index>(i)) = local[i], b.col(static_cast<Eigen::Index>(i)) = lab[i];
   const Eigen::Matrix4d m = Eigen::umeyama(a, b, false);
   return m.topRightCorner<3, 1>();
+}
+
+std::set<std::set<std::string>> groups_of(const AutoSubjectReport& r) {
+  std::set<std::set<std::string>> out;
+  for (const auto& s : r.segments) out.insert(std::set<std::string>(s.markers.begin(), s.markers.end()));
+  return out;
+}
+
+std::set<std::set<std::string>> true_groups(const Truth& t) {
+  std::map<std::string, std::set<std::string>> by_bone;
+  for (const auto& [label, bone] : t.bone_of) by_bone[bone].insert(label);
+  std::set<std::set<std::string>> out;
+  for (const auto& [bone, labels] : by_bone) out.insert(labels);
+  return out;
 }
 
 TEST(AutoSubject, GroupsTheMarkersAsTheTrueBones) {
@@ -265,6 +281,42 @@ TEST(AutoSubject, HingeKneeIsAHingeWithItsCentreOnTheAxis) {
     }
     EXPECT_LT(worst, 0.003) << side;
   }
+}
+
+TEST(AutoSubject, NoiseGapsAndAPropNearTheBody) {
+  // 1 mm noise per coordinate, 10 % of the samples missing at random, the prop 30 cm from the pelvis.
+  Truth t = make_truth(false, 800, Vector3d(0.3, 0.1, 0.1));
+  std::mt19937 rng(5);
+  std::normal_distribution<double> noise(0.0, 0.001);
+  std::uniform_real_distribution<double> u(0.0, 1.0);
+  MarkerTake take = t.take;
+  for (int f = 0; f < take.num_frames(); ++f)
+    for (int m = 0; m < take.num_markers(); ++m) {
+      take.position(f, m) += Vector3d(noise(rng), noise(rng), noise(rng));
+      if (u(rng) < 0.1) take.set_valid(f, m, false);
+    }
+  const AutoSubject a = build_auto_subject(take);
+  EXPECT_EQ(groups_of(a.report), true_groups(t));
+  const AutoSegment* prop = segment_with(a.report, "PROP1");
+  ASSERT_NE(prop, nullptr);
+  EXPECT_EQ(prop->kind, "free");
+  // Joint centres within a centimetre (noise-free positions of the markers, so that only the model's
+  // error counts), the solve near the noise (sqrt(3) mm for 1 mm per coordinate).
+  const std::vector<Vector3d> true_joints = joint_positions(t.subject.skeleton, t.motion);
+  const int nj = t.subject.skeleton.num_joints();
+  for (const auto& seg : a.report.segments) {
+    if (seg.kind == "root" || seg.kind == "free") continue;
+    const int j = a.subject.skeleton.find_joint(seg.joint);
+    const int tj = t.subject.skeleton.find_joint(t.bone_of.at(seg.markers[0]));
+    double worst = 0.0;
+    for (int f = 0; f < t.take.num_frames(); f += 5)
+      worst = std::max(worst, (centre_at(a.subject, j, t.take, f) - true_joints[static_cast<std::size_t>(f * nj + tj)]).norm());
+    EXPECT_LT(worst, 0.01) << seg.joint;
+  }
+  SolveOptions o;
+  o.num_threads = 2;
+  const SolveResult r = solve_take(a.subject, take, o);
+  EXPECT_LT(r.summary.marker_rms, 0.0025) << r.summary.to_string();
 }
 
 TEST(AutoSubject, LeavesOutRareMarkersAndKeepsTheMostSeenOfADuplicateLabel) {
