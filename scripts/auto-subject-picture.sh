@@ -15,13 +15,20 @@ trap 'rm -rf "$work"' EXIT
 
 shot() {  # take name: the segment table, then the repair with the automatic subject and its report
   local take=$1 name=$2
-  "$cli" calibrate --markers "$take" --auto -o "$work/$name.json"
+  "$cli" calibrate --markers "$take" --auto -o "$work/$name.json" | tee "$work/$name.txt"
   "$cli" repair "$take" --auto-subject -o "$work/$name.c3d" --report "$work/$name.html"
+}
+# "7 segments, 25 markers" from the table's first line and the layout.
+counts() {
+  local segments markers
+  segments=$(sed -n '1s/^automatic subject: \([0-9]*\) segments.*/\1/p' "$work/$1.txt")
+  markers=$(grep -c '"label"' "$work/$1.json")
+  echo "$segments segments, $markers markers"
 }
 shot "$data/c3d/c3dorg-sample26/Walking_Hybrid_1_1.c3d" wh
 shot "$data/takes/cmu-01_01/01_01.c3d" cmu
 
 # Mid-walk frames, zoomed in by 6 and 8 wheel steps from the player's start view, not turned.
 node scripts/auto-subject-picture.mjs docs/images/auto-subject.png \
-  "$work/wh.html|336|6|0|Qualisys Walking_Hybrid_1_1: 7 segments, 25 markers" \
-  "$work/cmu.html|1200|8|0|CMU 01_01: 20 segments, 41 markers"
+  "$work/wh.html|336|6|0|Qualisys Walking_Hybrid_1_1: $(counts wh)" \
+  "$work/cmu.html|1200|8|0|CMU 01_01: $(counts cmu)"
