@@ -231,6 +231,7 @@ TEST(AutoSubject, SolvesTheTakeSubMillimetreAndJointsMatchTheTruth) {
   SolveOptions o;
   o.num_threads = 2;
   const SolveResult r = solve_take(s, t.take, o);
+  std::printf("noise-free solve with the found subject: %s\n", r.summary.to_string().c_str());
   EXPECT_LT(r.summary.marker_rms, 1e-3) << r.summary.to_string();
   EXPECT_EQ(r.summary.bridged_frames, 0);
   // The solved joints (FK of the found skeleton) are the true joints.
@@ -326,6 +327,7 @@ TEST(AutoSubject, NoiseGapsAndAPropNearTheBody) {
   SolveOptions o;
   o.num_threads = 2;
   const SolveResult r = solve_take(a.subject, take, o);
+  std::printf("noisy solve with the found subject: %s\n", r.summary.to_string().c_str());
   EXPECT_LT(r.summary.marker_rms, 0.0025) << r.summary.to_string();
 }
 
