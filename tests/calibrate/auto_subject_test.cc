@@ -186,10 +186,8 @@ TEST(AutoSubject, GroupsTheMarkersAsTheTrueBones) {
     // Every axis turns (0.4 rad and more): three channels each.
     EXPECT_EQ(th->kind, "ball") << side;
     EXPECT_EQ(sh->kind, "ball") << side;
-    // The table's "fit" of an exact joint: it includes the attachment's reach penalty (reach_penalty
-    // times the centre's distance to the child's markers: 1.2 mm here, 3.2 mm with a penalty of 0.03),
-    // see DISABLED_ExactJointFitsAreReportedNearZero.
-    EXPECT_LT(th->joint_rms, 0.01);
+    // The table's "fit" of an exact joint (ExactJointFitsAreReportedNearZero checks every joint).
+    EXPECT_LT(th->joint_rms, 0.002);
     EXPECT_GT(th->rotation_spread[2], 0.1);
   }
   const AutoSegment* prop = segment_with(r, "PROP1");
@@ -198,9 +196,9 @@ TEST(AutoSubject, GroupsTheMarkersAsTheTrueBones) {
   EXPECT_EQ(prop->parent, pel->joint);
 }
 
-// AutoSegment::joint_rms is documented as the centre fit's RMS; on exact data that is near 0, but it
-// holds the attachment cost (fit RMS + reach_penalty x reach). Fails today: a reported bug.
-TEST(AutoSubject, DISABLED_ExactJointFitsAreReportedNearZero) {
+// AutoSegment::joint_rms is the centre fit's RMS (not the attachment cost, which adds the reach
+// penalty): near 0 on exact data.
+TEST(AutoSubject, ExactJointFitsAreReportedNearZero) {
   for (const auto& s : found().report.segments)
     if (s.kind == "ball" || s.kind == "hinge" || s.kind == "2-axis") EXPECT_LT(s.joint_rms, 5e-4) << s.joint;
 }
@@ -436,14 +434,11 @@ TEST(AutoSubjectRealSlow, Cmu0101HeadFeetAndTrunk) {
   const double seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   EXPECT_LT(seconds, 2.0);
   std::string all;
-  // Three of the four head markers share a segment; the fourth (RFHD) is on it or on a child of it
-  // (see DISABLED_Cmu0101AllFourHeadMarkersOnOneSegment).
+  // The four head markers share a segment (RFHD swaps in about 5 % of the frames: the trimmed rigidity
+  // figures must keep it).
   const AutoSegment* head = segment_named(a.report, "LFHD", all);
   ASSERT_NE(head, nullptr);
-  for (const char* m : {"LBHD", "RBHD"}) EXPECT_EQ(segment_with(a.report, m), head) << m << "\n" << all;
-  const AutoSegment* rfhd = segment_with(a.report, "RFHD");
-  ASSERT_NE(rfhd, nullptr);
-  EXPECT_TRUE(rfhd == head || rfhd->parent == head->joint) << all;
+  for (const char* m : {"RFHD", "LBHD", "RBHD"}) EXPECT_EQ(segment_with(a.report, m), head) << m << "\n" << all;
   // Each foot (heel, toe, fifth metatarsal) is one segment.
   for (const char* side : {"L", "R"}) {
     const std::string s = side;
@@ -464,15 +459,6 @@ TEST(AutoSubjectRealSlow, Cmu0101HeadFeetAndTrunk) {
   for (const auto& m : root.markers) EXPECT_TRUE(trunk.count(m)) << m << " on the root\n" << all;
   // No free bodies in a body.
   for (const auto& s : a.report.segments) EXPECT_NE(s.kind, "free") << s.joint;
-}
-
-// What the brief asks of CMU 01_01; fails today (RFHD is split off the head as a swing joint).
-TEST(AutoSubjectRealSlow, DISABLED_Cmu0101AllFourHeadMarkersOnOneSegment) {
-  KINREPAIR_REQUIRE_DATA();
-  const AutoSubject a = build_auto_subject(read_marker_take(testing::data_file("takes/cmu-01_01/01_01.c3d")));
-  const AutoSegment* head = segment_with(a.report, "LFHD");
-  ASSERT_NE(head, nullptr);
-  for (const char* m : {"RFHD", "LBHD", "RBHD"}) EXPECT_EQ(segment_with(a.report, m), head) << m;
 }
 
 TEST(AutoSubjectRealSlow, QualisysClustersAreSegmentsAndThePelvisIsTheRoot) {
