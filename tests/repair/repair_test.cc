@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <numbers>
+#include <random>
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
@@ -374,7 +375,8 @@ TEST(RepairFill, APoseDependentOffsetIsLearnedWhereTheMarkerWasSeen) {
   // LKNE hidden for frames 400..519: the correction fitted on the other frames predicts it there to a
   // fraction of a millimetre (the offset is linear in the ankle's rotation entries), where the skinned
   // place is 1-3 cm off. With reach 0 (the shin's own rotation, which swings at another frequency) the
-  // regression has nothing that follows the ankle and gives nothing.
+  // regression has nothing that follows the ankle: its validation in time (each half predicting the
+  // other) finds it no better than a constant offset, and it is not used.
   PoseDependentTake p = pose_dependent_take(1200);
   const int n = p.s.clean.num_frames();
   MarkerTake input = p.pose_truth;
@@ -393,8 +395,9 @@ TEST(RepairFill, APoseDependentOffsetIsLearnedWhereTheMarkerWasSeen) {
   std::vector<Eigen::Vector3d> reach2 = skinned, reach0 = skinned;
   ASSERT_TRUE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, input, p.marker, bad,
                                       1e-6, 2, reach2));
-  ASSERT_TRUE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, input, p.marker, bad,
-                                      1e-6, 0, reach0));
+  EXPECT_FALSE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, input, p.marker, bad,
+                                       1e-6, 0, reach0));
+  EXPECT_EQ(reach0, skinned);
   std::printf("LKNE in its gap: skinned %.2f mm, corrected %.3f mm (reach 2), %.2f mm (reach 0)\n",
               1e3 * worst_in_gap(skinned), 1e3 * worst_in_gap(reach2), 1e3 * worst_in_gap(reach0));
   EXPECT_GT(worst_in_gap(skinned), 0.01);
@@ -422,6 +425,34 @@ TEST(RepairFill, APoseDependentOffsetIsLearnedWhereTheMarkerWasSeen) {
   EXPECT_FALSE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, hardly_seen, p.marker,
                                        bad, 1e-4, 2, untouched));
   EXPECT_EQ(untouched, skinned);
+}
+
+TEST(RepairFill, APoseDependentOffsetThatDoesNotHoldUpInTimeIsNotUsed) {
+  // The marker seen in only 90 frames, its offset from the skinned place pure noise (1 cm, no pose in
+  // it): with 28 features and a tiny ridge the regression fits the noise of those frames, and fitted on
+  // either half it predicts the other half worse than a constant offset does, so it is refused. The
+  // same frames with the true pose-dependent offset pass.
+  PoseDependentTake p = pose_dependent_take(1200);
+  const int n = p.s.clean.num_frames();
+  const JointTrajectory reference = joint_trajectory(p.s.subject.skeleton, p.s.motion);
+  const std::vector<std::uint8_t> bad(static_cast<std::size_t>(n), 0);
+  std::vector<Eigen::Vector3d> skinned;
+  for (int f = 0; f < n; ++f) skinned.push_back(p.s.clean.position(f, p.marker));
+  MarkerTake noisy = p.s.clean, posed = p.pose_truth;
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.01);
+  for (int f = 0; f < n; ++f) {
+    const bool seen = f >= 300 && f < 390;
+    noisy.set_valid(f, p.marker, seen);
+    posed.set_valid(f, p.marker, seen);
+    if (seen) noisy.position(f, p.marker) += Eigen::Vector3d(noise(rng), noise(rng), noise(rng));
+  }
+  std::vector<Eigen::Vector3d> from_noise = skinned, from_pose = skinned;
+  EXPECT_FALSE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, noisy, p.marker, bad,
+                                       1e-6, 2, from_noise));
+  EXPECT_EQ(from_noise, skinned);
+  EXPECT_TRUE(correct_rebuilt_by_pose(p.s.subject.skeleton, reference, p.joint, p.joint_rotation, posed, p.marker, bad,
+                                      1e-6, 2, from_pose));
 }
 
 TEST(RepairTake, TheFillFollowsAPoseDependentOffsetOfTheMarker) {
