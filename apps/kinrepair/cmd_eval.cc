@@ -8,7 +8,6 @@
 
 #include "commands.h"
 #include "kinrepair/calibrate/inputs.h"
-#include "kinrepair/calibrate/subject_for_take.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/eval/corrupt.h"
@@ -97,21 +96,9 @@ void add_eval_command(CLI::App& app) {
     print_warnings(args->clean, diag);
     // No subject or template: the clean take's own, as repair would choose it (a calibrated template or
     // the automatic subject), built once from the clean take.
-    std::string subject_how = !args->subject.empty() ? args->subject : "template:" + args->template_name;
-    Subject subject;
-    if (!args->subject.empty()) {
-      subject = read_subject(args->subject);
-    } else if (!args->template_name.empty()) {
-      subject = load_template(args->template_name);
-    } else {
-      SubjectChoiceOptions so;
-      so.force_auto = args->auto_subject;
-      so.num_threads = args->threads;
-      SubjectChoice choice = choose_subject(clean, so, args->clean);
-      note(choice.how);
-      subject_how = choice.how;
-      subject = std::move(choice.subject);
-    }
+    std::string subject_how;
+    const Subject subject = subject_for_command(args->subject, args->template_name, args->auto_subject, clean,
+                                                args->clean, args->threads, &subject_how);
     GapPatternLibrary library;
     if (!args->patterns.empty()) {
       if (!std::filesystem::is_directory(args->patterns))

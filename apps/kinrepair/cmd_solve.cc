@@ -9,7 +9,6 @@
 #include "commands.h"
 #include "kinrepair/calibrate/from_motion.h"
 #include "kinrepair/calibrate/inputs.h"
-#include "kinrepair/calibrate/subject_for_take.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/io/bvh.h"
@@ -68,18 +67,8 @@ void add_solve_command(CLI::App& app) {
     const MarkerTake take = read_marker_take(args->take, TakePoints::kMarkers, &diag);
     print_warnings(args->take, diag);
     // No subject or template: the best-fitting template calibrated to the take, or the automatic subject.
-    Subject subject;
-    if (!args->subject.empty()) {
-      subject = read_subject(args->subject);
-    } else if (!args->template_name.empty()) {
-      subject = load_template(args->template_name);
-    } else {
-      SubjectChoiceOptions so;
-      so.num_threads = args->threads;
-      SubjectChoice choice = choose_subject(take, so, args->take);
-      note(choice.how);
-      subject = std::move(choice.subject);
-    }
+    const Subject subject =
+        subject_for_command(args->subject, args->template_name, false, take, args->take, args->threads, nullptr);
 
     SolveOptions options;
     options.num_threads = args->threads;

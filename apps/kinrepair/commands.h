@@ -8,7 +8,9 @@
 #include <string>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/core/marker_take.h"
 #include "kinrepair/core/progress.h"
+#include "kinrepair/subject/subject.h"
 
 namespace kinrepair::cli {
 
@@ -44,6 +46,12 @@ void detail(const std::string& message);
 void print_error(const std::string& message);
 // A line of the command's own output on stdout (flushed), above the progress bar while one is shown.
 void output_line(const std::string& line);
+
+// The subject of `solve` and `eval`: the subject file, the bare built-in template (--template), or, with
+// neither, choose_subject's choice for the take (a calibrated template or the automatic subject), said
+// in a note. `how` (optional) gets the file, "template:NAME" or the choice's line.
+Subject subject_for_command(const std::string& subject_path, const std::string& template_name, bool force_auto,
+                            const MarkerTake& take, const std::string& take_path, int threads, std::string* how);
 
 // The progress of a command's long part on stderr: a bar on a terminal, a plain line every 10 s
 // otherwise (nothing at all for shorter runs), nothing with --quiet. While it lives the messages above
