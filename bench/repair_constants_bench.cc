@@ -114,6 +114,8 @@ int run(int argc, char** argv) {
   add("refine 1 pass", [](RepairOptions& o) { o.refine_passes = 1; });
   add("far 10 cm", [](RepairOptions& o) { o.detect.marker_distance_threshold_m = 0.10; });
   add("cauchy 2 cm", [](RepairOptions& o) { o.robust.solve.loss_scale = 0.02; });
+  add("cauchy 3 cm", [](RepairOptions& o) { o.robust.solve.loss_scale = 0.03; });
+  add("cauchy 4 cm", [](RepairOptions& o) { o.robust.solve.loss_scale = 0.04; });
   add("outlier margin 1.5 cm", [](RepairOptions& o) { o.robust.outliers.margin_m = 0.015; });
   add("no pose offsets", [](RepairOptions& o) { o.fill.pose_offset_ridge = 0; });
   add("no own-body alignment", [](RepairOptions& o) { o.fill.body_fit_min_markers = 0; });
