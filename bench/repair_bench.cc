@@ -64,7 +64,8 @@ const Fixture& fixture() {
 // defaults, 2 = the prior for limbs only (without its trunk rule, prior_trunk_min_markers), 3 = the
 // defaults without the hidden markers' fills (hidden_fill_max_s), 4 = the defaults without the
 // pose-dependent offsets (pose_offset_ridge), 5 = the defaults without the refill pass (refill_passes),
-// 6 = the defaults without the own-body alignment (body_fit_min_markers).
+// 6 = the defaults without the own-body alignment (body_fit_min_markers), 7 = the defaults without the
+// path test for label swaps (DetectOptions::path_swap_min_far_fraction).
 void BM_RepairTake(benchmark::State& state) {
   const Fixture& fx = fixture();
   if (!fx.ok) {
@@ -79,6 +80,7 @@ void BM_RepairTake(benchmark::State& state) {
   if (state.range(2) == 4) options.fill.pose_offset_ridge = 0.0;
   if (state.range(2) == 5) options.refill_passes = 0;
   if (state.range(2) == 6) options.fill.body_fit_min_markers = 0;
+  if (state.range(2) == 7) options.detect.path_swap_min_far_fraction = 2.0;
   std::unique_ptr<NeuralReference> neural;
   if (state.range(1) == 1) {
     if (!std::filesystem::exists(default_model_path("cmu41"))) {
@@ -124,6 +126,7 @@ BENCHMARK(BM_RepairTake)
     ->Args({2, 0, 4})
     ->Args({2, 0, 5})
     ->Args({2, 0, 6})
+    ->Args({2, 0, 7})
     ->ArgNames({"threads", "neural", "prior"})
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime();

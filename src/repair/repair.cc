@@ -708,6 +708,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   MarkerTake relabelled_take;
   const MarkerTake* x = &take;  // the input, or the input with swapped samples given back to their labels
   std::vector<std::uint8_t> relabelled;  // frame-major per layout marker: 1 where a swapped sample came back
+  std::vector<std::uint8_t> path_swapped;  // and 1 where the path test gave back a span (both labels)
+  long path_moved = 0;
   auto detect = [&] {
     const MarkerTake& take = *x;
     std::vector<std::uint8_t> joint_bad(static_cast<std::size_t>(n) * j, 0);
@@ -782,15 +784,46 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     std::vector<std::uint8_t> used_from(static_cast<std::size_t>(m)), used_to(static_cast<std::size_t>(m));
     const auto far = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
     const auto missing = static_cast<std::uint8_t>(IntervalReason::kMissing);
+    // First the spans where two labels traded places by their paths and the model found one of them far:
+    // both samples are given back over the whole span (the per-frame test below sees only the far one).
+    path_swapped.assign(static_cast<std::size_t>(n) * m, 0);
+    if (d.path_swap_min_far_fraction <= 1.0) {
+      std::vector<int> layout_of(static_cast<std::size_t>(take.num_markers()), -1);
+      for (int k = 0; k < m; ++k)
+        if (match.take_column[k] >= 0) layout_of[match.take_column[k]] = k;
+      for (const PathSwap& s : find_path_swaps(take, match.take_column, take.rate, d.path_swap)) {
+        const int ka = layout_of[s.a], kb = layout_of[s.b];
+        int far_frames = 0;
+        for (int f = s.first; f <= s.last; ++f) {
+          const std::size_t row = static_cast<std::size_t>(f) * m;
+          far_frames += (bad[row + ka] && reason[row + ka] == far) || (bad[row + kb] && reason[row + kb] == far);
+        }
+        if (far_frames < d.path_swap_min_far_fraction * (s.last - s.first + 1)) continue;
+        for (int f = s.first; f <= s.last; ++f) {
+          const std::size_t row = static_cast<std::size_t>(f) * m;
+          const bool seen_a = take.valid(f, s.a), seen_b = take.valid(f, s.b);
+          if (seen_b) relabelled_take.set(f, s.a, take.position(f, s.b));
+          else relabelled_take.set_valid(f, s.a, false);
+          if (seen_a) relabelled_take.set(f, s.b, take.position(f, s.a));
+          else relabelled_take.set_valid(f, s.b, false);
+          relabelled[row + ka] = seen_b;
+          relabelled[row + kb] = seen_a;
+          path_swapped[row + ka] = path_swapped[row + kb] = 1;
+          moved += seen_a + seen_b;
+          path_moved += seen_a + seen_b;
+        }
+      }
+    }
     for (int f = 0; f < n; ++f) {
       const std::size_t row = static_cast<std::size_t>(f) * m;
       candidates.clear();
       for (int a = 0; a < m; ++a) {
-        if (!bad[row + a] || reason[row + a] != far) continue;
+        if (!bad[row + a] || reason[row + a] != far || path_swapped[row + a]) continue;
         const Eigen::Vector3d& o = take.position(f, match.take_column[a]);
         const double own = (o - rebuilt[row + a]).norm();
         for (int b = 0; b < m; ++b) {
-          if (b == a || match.take_column[b] < 0 || !bad[row + b] || (reason[row + b] != far && reason[row + b] != missing))
+          if (b == a || match.take_column[b] < 0 || path_swapped[row + b] || !bad[row + b] ||
+              (reason[row + b] != far && reason[row + b] != missing))
             continue;
           const double dist = (o - rebuilt[row + b]).norm();
           if (dist < distance_bar[b] && dist < 0.5 * own) candidates.push_back({dist, a, b});
@@ -822,12 +855,89 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   // Refinement: the reference solved again without the samples found missing, far or rejected (from its
   // own pose of each frame), and detection repeated with it. The first robust solve still had to resist
   // every bad marker at once; a marker swapped with a neighbour can pass the distance test and pull it.
+  // The spans the path test gave back: the reference was solved with the swap there, and its distance
+  // test would keep the swapped marker out for good. It is solved again on the frames where a given-back
+  // sample is still found far (with a margin of the smoothing window), each from its own pose, from the
+  // relabelled take without the samples still found bad outside the spans; everywhere else it stays as
+  // it was (a re-solve of the whole take, or of whole spans, loses what the reference did for gaps:
+  // measured in docs/notes/repair-experiments.md).
+  const auto far = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
+  if (path_moved > 0 && has_channels) {
+    const int margin = std::max(3, options.robust.smoothing_window);
+    std::vector<std::uint8_t> in_span(static_cast<std::size_t>(n), 0);
+    std::vector<std::uint8_t> far_in_span(static_cast<std::size_t>(n), 0);  // frames the old reference fails
+    for (int f = 0; f < n; ++f)
+      for (int k = 0; k < m; ++k) {
+        const std::size_t i = static_cast<std::size_t>(f) * m + k;
+        far_in_span[f] = far_in_span[f] || (path_swapped[i] && bad[i] && reason[i] == far);
+      }
+    for (int f = 0; f < n; ++f)
+      if (far_in_span[f])
+        for (int g = std::max(0, f - margin); g <= std::min(n - 1, f + margin); ++g) in_span[g] = 1;
+    // Only the joints the swapped markers hang on, and those below them, take the new solve: the rest of
+    // the body keeps the reference's own handling of its gaps (priors, hidden fills, bridges).
+    std::vector<std::uint8_t> resolved_joint(static_cast<std::size_t>(j), 0);
+    for (int k = 0; k < m; ++k) {
+      bool swapped = false;
+      for (int f = 0; f < n && !swapped; ++f) swapped = path_swapped[static_cast<std::size_t>(f) * m + k];
+      if (swapped)
+        for (const auto& att : subject.layout.markers[k].attachments) resolved_joint[att.joint] = 1;
+    }
+    for (int i = 1; i < j; ++i)
+      if (resolved_joint[skeleton.joint(i).parent]) resolved_joint[i] = 1;
+    SolveOptions so = options.robust.solve;
+    so.num_threads = options.num_threads;
+    so.allow_missing_markers = true;
+    const int nc = skeleton.num_channels();
+    for (int a = 0; a < n;) {
+      if (!in_span[a]) {
+        ++a;
+        continue;
+      }
+      int b = a;
+      while (b + 1 < n && in_span[b + 1]) ++b;
+      const int len = b - a + 1;
+      MarkerTake window(len, x->num_markers());
+      window.labels = x->labels;
+      window.rate = x->rate;
+      Motion start(len, nc, robust_channels.frame_time);
+      for (int f = a; f <= b; ++f) {
+        std::copy(robust_channels.frame(f), robust_channels.frame(f) + nc, start.frame(f - a));
+        for (int c = 0; c < x->num_markers(); ++c)
+          if (x->valid(f, c)) window.set(f - a, c, x->position(f, c));
+        for (int k = 0; k < m; ++k) {
+          const std::size_t i = static_cast<std::size_t>(f) * m + k;
+          if (bad[i] && reason[i] != static_cast<std::uint8_t>(IntervalReason::kJointDisagreement) && !path_swapped[i])
+            window.set_valid(f - a, match.take_column[k], false);
+        }
+      }
+      SolveResult again = solve_take(subject, window, so, &start);
+      JointTrajectory solved = joint_trajectory(skeleton, again.motion);
+      smooth_trajectory(solved, options.robust.smoothing_window);
+      for (int f = a; f <= b; ++f)
+        for (int i = 0; i < j; ++i) {
+          if (!resolved_joint[i]) continue;
+          robust.frame(f)[i] = solved.frame(f - a)[i];
+          const int c0 = skeleton.joint(i).first_channel;
+          std::copy(again.motion.frame(f - a) + c0, again.motion.frame(f - a) + c0 + skeleton.joint(i).num_channels(),
+                    robust_channels.frame(f) + c0);
+        }
+      a = b + 1;
+    }
+    rebuild();
+    std::fill(bad.begin(), bad.end(), 0);
+    std::fill(reason.begin(), reason.end(), 0);
+    detect();
+  }
   for (int pass = 0; pass < options.refine_passes && has_channels; ++pass) {
     MarkerTake cleaned = *x;
     for (int f = 0; f < n; ++f)
       for (int k = 0; k < m; ++k) {
         const std::size_t i = static_cast<std::size_t>(f) * m + k;
-        if (bad[i] && reason[i] != static_cast<std::uint8_t>(IntervalReason::kJointDisagreement))
+        // A span the path test gave back stays in: the reference was solved with the swap and sits wrong
+        // there, so its distance test alone would keep the swapped marker out for good.
+        const bool given_back_span = !path_swapped.empty() && path_swapped[i] && relabelled[i];
+        if (bad[i] && reason[i] != static_cast<std::uint8_t>(IntervalReason::kJointDisagreement) && !given_back_span)
           cleaned.set_valid(f, match.take_column[k], false);
       }
     solve_reference_again(cleaned, 0.0);
@@ -1066,6 +1176,10 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"marker_distance_threshold_m", d.marker_distance_threshold_m},
                    {"marker_distance_factor", d.marker_distance_factor},
                    {"relabel_swaps", d.relabel_swaps},
+                   {"path_swap_min_jump_m", d.path_swap.min_jump_m},
+                   {"path_swap_max_cross_ratio", d.path_swap.max_cross_ratio},
+                   {"path_swap_max_s", d.path_swap.max_span_s},
+                   {"path_swap_min_far_fraction", d.path_swap_min_far_fraction},
                    {"blend", blend_name(f.blend)},
                    {"padding_frames", f.padding_frames},
                    {"merge_gap_frames", f.merge_gap_frames},

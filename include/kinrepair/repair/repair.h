@@ -20,6 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "kinrepair/core/marker_take.h"
+#include "kinrepair/repair/label_swaps.h"
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/solve/solver.h"
 #include "kinrepair/subject/subject.h"
@@ -55,6 +56,11 @@ struct DetectOptions {
   // A far sample that sits on another marked label's rebuilt position (within that label's bar and at
   // less than half its distance to its own) is given back to that label before filling (label swaps).
   bool relabel_swaps = true;
+  // Path swaps (find_path_swaps): spans where two labels traded places by their paths, given back as a
+  // whole when in at least path_swap_min_far_fraction of their frames one of the two was found far
+  // (the model's evidence beside the paths'). With relabel_swaps only; path_swap_min_far_fraction > 1 = off.
+  PathSwapOptions path_swap;
+  double path_swap_min_far_fraction = 0.5;
 };
 
 
