@@ -533,6 +533,31 @@ AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions&
     }
   }
 
+  // A marker on a joint's axis (an elbow's lateral epicondyle) keeps its distances to both bones and
+  // joins the larger group; the bone on the other side may then be left with one marker, which cannot
+  // be posed (a swing joint that predicts nothing while it is hidden), and the larger group hangs from
+  // the joint above it as if the axis did not bend. With share_axis_markers, a lone marker that keeps
+  // its distance to a marker of a group of 4+ (within rigid_spread) takes that marker, the nearest in
+  // spread: three stay to pose the group, and the lone one becomes a pair posed with its joint centre.
+  if (options.share_axis_markers) {
+    for (std::size_t c = 0; c < clusters.size(); ++c) {
+      if (clusters[c].size() != 1) continue;
+      const int lone = clusters[c][0];
+      double best = options.rigid_spread;
+      std::size_t from = clusters.size();
+      int taken = -1;
+      for (std::size_t g = 0; g < clusters.size(); ++g) {
+        if (clusters[g].size() < 4) continue;
+        for (int q : clusters[g])
+          if (spread(lone, q) <= best) best = spread(lone, q), from = g, taken = q;
+      }
+      if (taken < 0) continue;
+      clusters[from].erase(std::find(clusters[from].begin(), clusters[from].end(), taken));
+      clusters[c].push_back(taken);
+      std::sort(clusters[c].begin(), clusters[c].end());
+    }
+  }
+
   // 2. Groups; those of 3+ markers that are not collinear are posed on their own.
   std::vector<Group> groups;
   for (auto& c : clusters) {

@@ -459,6 +459,23 @@ TEST(AutoSubjectRealSlow, Cmu0101HeadFeetAndTrunk) {
   for (const auto& m : root.markers) EXPECT_TRUE(trunk.count(m)) << m << " on the root\n" << all;
   // No free bodies in a body.
   for (const auto& s : a.report.segments) EXPECT_NE(s.kind, "free") << s.joint;
+  // Each arm: the elbow marker (on the elbow's axis, rigid with both bones) poses the upper arm with its
+  // one other marker, and the forearm hangs from it (share_axis_markers).
+  for (const char* side : {"L", "R"}) {
+    const std::string s = side;
+    const AutoSegment* upper = segment_with(a.report, s + "UPA");
+    const AutoSegment* fore = segment_with(a.report, s + "WRA");
+    ASSERT_NE(upper, nullptr);
+    ASSERT_NE(fore, nullptr);
+    EXPECT_EQ(segment_with(a.report, s + "ELB"), upper) << all;
+    EXPECT_EQ(fore->parent, upper->joint) << all;
+  }
+  // Without the rule the right elbow marker rides with the forearm (the right elbow bends little in this
+  // walk), the upper arm keeps one marker and the forearm hangs from the trunk.
+  AutoSubjectOptions no_sharing;
+  no_sharing.share_axis_markers = false;
+  const AutoSubject b = build_auto_subject(take, no_sharing);
+  EXPECT_EQ(segment_with(b.report, "RELB"), segment_with(b.report, "RWRA"));
 }
 
 TEST(AutoSubjectRealSlow, QualisysClustersAreSegmentsAndThePelvisIsTheRoot) {

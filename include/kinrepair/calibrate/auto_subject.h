@@ -57,6 +57,9 @@ struct AutoSubjectOptions {
   // A group of 3+ loses, one at a time, the marker that fits its rigid shape worst while that marker's
   // RMS over the frames is above this, metres (it then attaches on its own).
   double max_marker_rms = 0.004;
+  // A lone marker rigid with one marker of a group of 4+ takes it (a marker on a joint axis, which keeps
+  // its distances to both bones, then poses the bone that has no other: see auto_subject.cc).
+  bool share_axis_markers = true;
   // A segment is posed only from points whose RMS distance from their best-fit line is at least this,
   // metres (nearer, the rotation about the line is unknown).
   double min_shape_width = 0.005;
