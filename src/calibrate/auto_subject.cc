@@ -14,6 +14,7 @@
 #include <Eigen/Dense>
 #include <fmt/format.h>
 
+#include "kinrepair/core/label_swaps.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/skeleton/euler.h"
 
@@ -386,9 +387,31 @@ std::string AutoSubjectReport::to_text() const {
   return out;
 }
 
-AutoSubject build_auto_subject(const MarkerTake& take, const AutoSubjectOptions& options) {
+AutoSubject build_auto_subject(const MarkerTake& input, const AutoSubjectOptions& options) {
   options.validate();
   const auto t_start = std::chrono::steady_clock::now();
+  // Label swaps that the markers' paths show (find_path_swaps) are undone first: the percentiles of
+  // step 1 ignore a swap of a few percent of the frames, but one of a quarter of a short take splits a
+  // cluster in two (a Qualisys thigh, 179 of 672 frames).
+  MarkerTake unswapped;
+  const MarkerTake* source = &input;
+  if (options.undo_path_swaps && input.num_frames() > 2) {
+    std::vector<int> all(static_cast<std::size_t>(input.num_markers()));
+    std::iota(all.begin(), all.end(), 0);
+    const std::vector<PathSwap> spans = find_path_swaps(input, all, input.rate);
+    if (!spans.empty()) {
+      unswapped = input;
+      for (const PathSwap& sw : spans)
+        for (int f = sw.first; f <= sw.last; ++f) {
+          std::swap(unswapped.position(f, sw.a), unswapped.position(f, sw.b));
+          const bool va = unswapped.valid(f, sw.a), vb = unswapped.valid(f, sw.b);
+          unswapped.set_valid(f, sw.a, vb);
+          unswapped.set_valid(f, sw.b, va);
+        }
+      source = &unswapped;
+    }
+  }
+  const MarkerTake& take = *source;
   AutoSubject result;
   AutoSubjectReport& report = result.report;
   if (take.num_frames() == 0 || take.num_markers() == 0) throw Error("automatic subject: the take has no frames or markers");

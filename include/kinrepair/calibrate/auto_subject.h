@@ -60,6 +60,9 @@ struct AutoSubjectOptions {
   // A lone marker rigid with one marker of a group of 4+ takes it (a marker on a joint axis, which keeps
   // its distances to both bones, then poses the bone that has no other: see auto_subject.cc).
   bool share_axis_markers = true;
+  // Label swaps the markers' paths show (find_path_swaps: two labels trade places and back within 2 s)
+  // are undone in the take before any statistics.
+  bool undo_path_swaps = true;
   // A segment is posed only from points whose RMS distance from their best-fit line is at least this,
   // metres (nearer, the rotation about the line is unknown).
   double min_shape_width = 0.005;

@@ -20,7 +20,7 @@
 #include <nlohmann/json.hpp>
 
 #include "kinrepair/core/marker_take.h"
-#include "kinrepair/repair/label_swaps.h"
+#include "kinrepair/core/label_swaps.h"
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/solve/solver.h"
 #include "kinrepair/subject/subject.h"

@@ -1,4 +1,5 @@
-// Label swaps found from the markers' own paths: the repair's path test (our addition to Algorithm 1).
+// Label swaps found from the markers' own paths: the repair's path test (our addition to Algorithm 1),
+// also used by the automatic subject to keep swaps out of its statistics.
 //
 // The model-based tests of the repair see a swap only where the swapped samples are far from the
 // reference. Two markers on one small segment (the first and fifth metatarsal heads with the heel: an

@@ -1,4 +1,4 @@
-#include "kinrepair/repair/label_swaps.h"
+#include "kinrepair/core/label_swaps.h"
 
 #include <algorithm>
 #include <map>
