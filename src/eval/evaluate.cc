@@ -268,7 +268,8 @@ std::string report_to_markdown(const EvalReport& report, bool with_seconds) {
     for (std::size_t b = 0; b < kScoredBuckets.size(); ++b)
       columns.emplace_back(std::string(gap_bucket_name(kScoredBuckets[b])) + " gaps",
                            report.rows.front().buckets[b].samples);
-    out += "\n" + header("method: Δpos (cm) / Δrot (°)", columns);
+    out += '\n';  // not "\n" + header(...): GCC 12 warns -Wrestrict there (a false positive)
+    out += header("method: Δpos (cm) / Δrot (°)", columns);
     for (const MethodScore& s : report.rows) {
       out += "| " + s.method + " |";
       for (const ScoreCell& c : s.buckets) out += cell(c);
@@ -278,7 +279,8 @@ std::string report_to_markdown(const EvalReport& report, bool with_seconds) {
     for (int k = 0; k < kNumCorruptionKinds; ++k)
       columns.emplace_back(std::string(corruption_kind_name(static_cast<CorruptionKind>(k))),
                            report.rows.front().kinds[k].samples);
-    out += "\n" + header("method: Δpos (cm) / Δrot (°)", columns);
+    out += '\n';  // not "\n" + header(...): GCC 12 warns -Wrestrict there (a false positive)
+    out += header("method: Δpos (cm) / Δrot (°)", columns);
     for (const MethodScore& s : report.rows) {
       out += "| " + s.method + " |";
       for (const ScoreCell& c : s.kinds) out += cell(c);
