@@ -4,17 +4,27 @@ project(kinrepair VERSION 0.1.0 LANGUAGES CXX)
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)
-if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+# Built on its own (not through a parent's add_subdirectory): Release by default, tests and benchmarks on.
+if(CMAKE_SOURCE_DIR STREQUAL PROJECT_SOURCE_DIR)
+  set(KINREPAIR_TOP_LEVEL ON)
+else()
+  set(KINREPAIR_TOP_LEVEL OFF)
+endif()
+if(KINREPAIR_TOP_LEVEL AND NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(KINREPAIR_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(KINREPAIR_BUILD_BENCH "Build the Google Benchmark programs" ON)
+# Tests and benchmarks need GoogleTest and Google Benchmark; the quick start turns both off
+# (scripts/quickstart.sh), scripts/test.sh turns both on.
+option(KINREPAIR_BUILD_TESTS "Build the GoogleTest suite" ${KINREPAIR_TOP_LEVEL})
+option(KINREPAIR_BUILD_BENCH "Build the Google Benchmark programs" ${KINREPAIR_TOP_LEVEL})
+option(KINREPAIR_INSTALL "Install the library, its headers, the CLI and the CMake package (cmake --install)"
+       ${KINREPAIR_TOP_LEVEL})
 option(KINREPAIR_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(KINREPAIR_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(KINREPAIR_BUILD_TRAINER "Build the neural trainer kinrepair-train (needs LibTorch; tools/train)" OFF)
 # The one setting through which tests and benchmarks find the shared real data.
-set(KINREPAIR_DATA_DIR "${CMAKE_SOURCE_DIR}/../shared/data" CACHE PATH
+set(KINREPAIR_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
     "Folder with the real mocap data (see ../shared/data/SOURCES.md)")
 
 if(KINREPAIR_SANITIZE)
@@ -25,6 +35,8 @@ if(KINREPAIR_BUILD_FUZZERS)
   add_compile_options(-fsanitize=fuzzer-no-link)
 endif()
 
+include(GNUInstallDirs)
+
 find_package(Eigen3 3.3 REQUIRED NO_MODULE)
 find_package(nlohmann_json 3.2 REQUIRED)
 find_package(CLI11 REQUIRED)
@@ -33,32 +45,36 @@ find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)
 
 # The library: every .cc under src/ (one folder per module, see README "Architecture").
-file(GLOB_RECURSE KINREPAIR_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/src/*.cc)
+file(GLOB_RECURSE KINREPAIR_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cc)
 # Built-in templates: templates/*.json compiled in (re-generated when a template changes).
-file(GLOB KINREPAIR_TEMPLATE_FILES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/templates/*.json)
-set(KINREPAIR_TEMPLATES_CC ${CMAKE_BINARY_DIR}/generated/builtin_templates.cc)
+file(GLOB KINREPAIR_TEMPLATE_FILES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/templates/*.json)
+set(KINREPAIR_TEMPLATES_CC ${PROJECT_BINARY_DIR}/generated/builtin_templates.cc)
 add_custom_command(
   OUTPUT ${KINREPAIR_TEMPLATES_CC}
-  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${CMAKE_SOURCE_DIR} -DOUTPUT=${KINREPAIR_TEMPLATES_CC}
-          -P ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
-  DEPENDS ${KINREPAIR_TEMPLATE_FILES} ${CMAKE_SOURCE_DIR}/cmake/embed_templates.cmake
+  COMMAND ${CMAKE_COMMAND} -DSOURCE_DIR=${PROJECT_SOURCE_DIR} -DOUTPUT=${KINREPAIR_TEMPLATES_CC}
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_templates.cmake
+  DEPENDS ${KINREPAIR_TEMPLATE_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_templates.cmake
   COMMENT "Embedding marker-set templates")
 add_library(kinrepair STATIC ${KINREPAIR_SOURCES} ${KINREPAIR_TEMPLATES_CC})
-target_include_directories(kinrepair PUBLIC ${CMAKE_SOURCE_DIR}/include PRIVATE ${CMAKE_SOURCE_DIR}/src)
+add_library(kinrepair::kinrepair ALIAS kinrepair)  # the same name as the installed package's target
+target_include_directories(kinrepair
+  PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
+  PRIVATE ${PROJECT_SOURCE_DIR}/src)
+target_compile_features(kinrepair PUBLIC cxx_std_20)
 target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads nlohmann_json::nlohmann_json
   PRIVATE TBB::tbb)
 target_compile_options(kinrepair PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(kinrepair PUBLIC KINREPAIR_VERSION="${PROJECT_VERSION}")
 # Where load_default_model finds the shipped neural models (src/neural/model.cc only).
-set_source_files_properties(${CMAKE_SOURCE_DIR}/src/neural/model.cc PROPERTIES
-  COMPILE_DEFINITIONS KINREPAIR_MODEL_DIR="${CMAKE_SOURCE_DIR}/models")
+set_source_files_properties(${PROJECT_SOURCE_DIR}/src/neural/model.cc PROPERTIES
+  COMPILE_DEFINITIONS KINREPAIR_MODEL_DIR="${PROJECT_SOURCE_DIR}/models")
 
 # HTML report page: web/ bundled by npm/esbuild (or the committed web/dist/report.js) compiled in.
 include(cmake/web_bundle.cmake)
 target_sources(kinrepair PRIVATE ${KINREPAIR_WEB_BUNDLE_CC})
 
 # The command-line tool.
-file(GLOB KINREPAIR_APP_SOURCES CONFIGURE_DEPENDS ${CMAKE_SOURCE_DIR}/apps/kinrepair/*.cc)
+file(GLOB KINREPAIR_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/kinrepair/*.cc)
 add_executable(kinrepair-cli ${KINREPAIR_APP_SOURCES})
 set_target_properties(kinrepair-cli PROPERTIES OUTPUT_NAME kinrepair)
 target_link_libraries(kinrepair-cli PRIVATE kinrepair CLI11::CLI11 nlohmann_json::nlohmann_json)
@@ -68,6 +84,10 @@ target_compile_options(kinrepair-cli PRIVATE -Wall -Wextra)
 add_executable(kinrepair-make-templates tools/templates/make_templates.cc)
 target_link_libraries(kinrepair-make-templates PRIVATE kinrepair)
 target_compile_options(kinrepair-make-templates PRIVATE -Wall -Wextra)
+
+if(KINREPAIR_INSTALL)
+  include(cmake/install.cmake)
+endif()
 
 if(KINREPAIR_BUILD_TESTS)
   enable_testing()

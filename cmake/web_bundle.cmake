@@ -2,7 +2,7 @@
 # node and web/node_modules (cd web && npm ci) are present it is rebuilt whenever a web source is
 # newer; otherwise the committed bundle is used as it is, so every machine builds the same report.
 # Defines KINREPAIR_WEB_BUNDLE_CC, the generated C++ source that holds the bundle.
-set(KINREPAIR_WEB_DIR ${CMAKE_SOURCE_DIR}/web)
+set(KINREPAIR_WEB_DIR ${PROJECT_SOURCE_DIR}/web)
 set(KINREPAIR_WEB_BUNDLE ${KINREPAIR_WEB_DIR}/dist/report.js)
 file(GLOB KINREPAIR_WEB_SOURCES CONFIGURE_DEPENDS ${KINREPAIR_WEB_DIR}/src/*.js ${KINREPAIR_WEB_DIR}/src/*.css)
 find_program(KINREPAIR_NODE NAMES node nodejs)
@@ -22,10 +22,10 @@ endif()
 if(NOT EXISTS ${KINREPAIR_WEB_BUNDLE})
   message(FATAL_ERROR "web/dist/report.js is missing: restore it from git or build it (cd web && npm ci && npm run build)")
 endif()
-set(KINREPAIR_WEB_BUNDLE_CC ${CMAKE_BINARY_DIR}/generated/web_bundle.cc)
+set(KINREPAIR_WEB_BUNDLE_CC ${PROJECT_BINARY_DIR}/generated/web_bundle.cc)
 add_custom_command(
   OUTPUT ${KINREPAIR_WEB_BUNDLE_CC}
   COMMAND ${CMAKE_COMMAND} -DINPUT=${KINREPAIR_WEB_BUNDLE} -DOUTPUT=${KINREPAIR_WEB_BUNDLE_CC}
-          -P ${CMAKE_SOURCE_DIR}/cmake/embed_web.cmake
-  DEPENDS ${KINREPAIR_WEB_BUNDLE} ${CMAKE_SOURCE_DIR}/cmake/embed_web.cmake
+          -P ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
+  DEPENDS ${KINREPAIR_WEB_BUNDLE} ${PROJECT_SOURCE_DIR}/cmake/embed_web.cmake
   COMMENT "Embedding the report page script")

@@ -16,6 +16,7 @@ target_compile_definitions(kinrepair_tests PRIVATE
 add_dependencies(kinrepair_tests kinrepair-cli)
 gtest_discover_tests(kinrepair_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
 add_subdirectory(browser)  # the HTML report in headless chromium (skipped without it)
+add_subdirectory(install)  # cmake --install, then examples/repair_take built against the package
 
 # The neural suite alone (its tests are also in kinrepair_tests): a quick target while working on
 # src/neural, not built by default. build/tests/kinrepair_neural_tests --gtest_filter=Neural*
