@@ -16,7 +16,8 @@ quick=0
 if ((quick)); then scripts/install-deps.sh; else scripts/install-deps.sh --fuzz; fi
 
 echo "== 1/3 release build and tests"
-cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
+cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DKINREPAIR_BUILD_TESTS=ON -DKINREPAIR_BUILD_BENCH=ON \
+  -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
 cmake --build build -j"$jobs"
 ctest --test-dir build --output-on-failure -j"$jobs"
 ((quick)) && exit 0
@@ -27,7 +28,7 @@ echo "== 2/3 sanitizer build (ASan + UBSan) and tests"
 CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo \
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
-  -DKINREPAIR_SANITIZE=ON -DKINREPAIR_BUILD_FUZZERS=ON -DKINREPAIR_BUILD_BENCH=OFF \
+  -DKINREPAIR_SANITIZE=ON -DKINREPAIR_BUILD_FUZZERS=ON -DKINREPAIR_BUILD_TESTS=ON -DKINREPAIR_BUILD_BENCH=OFF \
   -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
 cmake --build build-asan -j"$jobs"
 # The whole-take numeric tests (calibration and solves of real 5000-frame takes) run ~30x slower
