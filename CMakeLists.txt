@@ -76,7 +76,10 @@ target_sources(kinrepair PRIVATE ${KINREPAIR_WEB_BUNDLE_CC})
 # The command-line tool.
 file(GLOB KINREPAIR_APP_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/apps/kinrepair/*.cc)
 add_executable(kinrepair-cli ${KINREPAIR_APP_SOURCES})
-set_target_properties(kinrepair-cli PROPERTIES OUTPUT_NAME kinrepair)
+# Unity build in two batches: each cmd_*.cc is light, but each compiled CLI11's header-only code on its
+# own (about 8 s a file at -O3); batched, the CLI compiles in about a fifth of the CPU time (the quick
+# start's build). A name clash between two files' anonymous namespaces shows up here as an error.
+set_target_properties(kinrepair-cli PROPERTIES OUTPUT_NAME kinrepair UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 target_link_libraries(kinrepair-cli PRIVATE kinrepair CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(kinrepair-cli PRIVATE -Wall -Wextra)
 
