@@ -88,6 +88,30 @@ for entry in "${SUITE[@]}"; do
   } >>"$OUT"
 done
 
+# Clean takes: each suite take repaired as it is (profile none), with its subject: what the repair changes
+# where nothing was broken. One line per take (the same take with several subjects once per subject).
+{
+  echo "### Clean takes: what the repair changes where nothing was broken"
+  echo
+  echo "Each take repaired uncorrupted (\`eval --profile none --methods kinematic-robust\`) with the subject of"
+  echo "its row above: the valid samples, and those the repair moved by more than 5 mm."
+  echo
+  echo "| take (subject) | valid samples | moved > 5 mm | their mean move (mm) |"
+  echo "|---|---:|---:|---:|"
+} >>"$OUT"
+for entry in "${SUITE[@]}"; do
+  IFS='|' read -r name take subject profile seeds extra methods <<<"$entry"
+  if [ "$subject" = auto ]; then subject_args=(--auto-subject); else subject_args=(--subject "$subject"); fi
+  "$K" eval -q --clean "$take" "${subject_args[@]}" --methods kinematic-robust --seeds 1 --profile none \
+    --threads "$THREADS" --json "$WORK/clean.json" >/dev/null
+  # From the scores JSON (one row): valid clean samples, percent moved, their mean move.
+  field() { grep -o "\"$1\": *[-0-9.e+]*\|\"$1\": *null" "$WORK/clean.json" | head -n 1 | sed 's/.*: *//'; }
+  samples=$(field clean_samples) moved=$(field clean_moved) pct=$(field clean_moved_pct) mean=$(field clean_moved_mean_mm)
+  if [ "$mean" = null ]; then mean="–"; else mean=$(printf '%.1f' "$mean"); fi
+  printf '| %s | %s | %s (%.3f %%) | %s |\n' "$name" "$samples" "$moved" "$pct" "$mean" >>"$OUT"
+done
+echo >>"$OUT"
+
 # Splice the tables between the markers.
 BEGIN='<!-- accuracy-suite:begin (written by scripts/accuracy-suite.sh; do not edit) -->'
 END='<!-- accuracy-suite:end -->'

@@ -22,7 +22,7 @@ void add_corrupt_command(CLI::App& app) {
   sub->add_option("--truth", args->truth, "truth.json to write: every corrupted marker-interval and its kind")
       ->required();
   sub->add_option("--seed", args->seed, "Seed of every random draw (same seed, same result)")->required();
-  sub->add_option("--profile", args->profile, "Corruption profile: default, gaps, swaps, holden")
+  sub->add_option("--profile", args->profile, "Corruption profile: default, gaps, swaps, holden, none (the clean take as it is)")
       ->capture_default_str();
   sub->add_option("--patterns", args->patterns,
                   "Data folder (../shared/data) whose takes with real gaps give transplanted gap patterns");

@@ -33,7 +33,7 @@ void add_demo_command(CLI::App& app) {
   sub->add_option("--out-dir", a->out_dir, "Folder for the demo's files")->capture_default_str();
   sub->add_option("--frames", a->motion.frames, "Frames of the made take")->capture_default_str();
   sub->add_option("--seed", a->motion.seed, "Seed of the motion and of the corruption")->capture_default_str();
-  sub->add_option("--profile", a->profile, "Corruption profile (default, gaps, swaps, holden)")->capture_default_str();
+  sub->add_option("--profile", a->profile, "Corruption profile (default, gaps, swaps, holden, none)")->capture_default_str();
   sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);
   sub->add_option("--template", a->template_name,
                   "Marker set of the made take: a built-in template (cmu41, pig-full, pig-lower, cluster-lower)")
@@ -134,17 +134,24 @@ void add_demo_command(CLI::App& app) {
     RepairContext ctx;
     ctx.subject = &subject;
     ctx.num_threads = a->threads;
+    MethodScore repair_score;
     auto score = [&](const std::string& name, const MarkerTake& repaired) {
       MethodScore sc;
       sc.method = name;
       score_repair(ref, broken, repaired, eo, sc);
       std::printf("  %-18s dpos %6.2f cm  drot %6.2f deg\n", name.c_str(), sc.all.dpos_cm(), sc.all.drot_deg());
+      return sc;
     };
     std::printf("accuracy over the %ld corrupted samples (mean distance to the truth; joint rotations of the solve):\n",
                 samples);
     score("broken take", broken.take);
     score("linear fill", make_fill_repair_method(FillMethod::kLinear)->repair(broken.take, ctx));
-    score("kinrepair repair", r.repaired);
+    repair_score = score("kinrepair repair", r.repaired);
+    // Damage: what the repair did to the samples that were not broken.
+    const DamageScore& damage = repair_score.damage;
+    std::printf("the repair moved %ld of the %ld samples that were not broken by more than 5 mm (%.2f %%%s)\n",
+                damage.clean_moved, damage.clean_samples, damage.clean_moved_pct(),
+                damage.clean_moved > 0 ? fmt::format(", by {:.1f} mm on average", damage.clean_moved_mean_mm()).c_str() : "");
     detail(fmt::format("demo: scoring {:.2f} s (clean solve {:.2f} s)",
                        std::chrono::duration<double>(std::chrono::steady_clock::now() - score_start).count(),
                        ref.seconds));

@@ -67,7 +67,7 @@ void add_eval_command(CLI::App& app) {
   autos->excludes(tmpl);
   sub->add_option("--methods", args->methods, "all, or a comma-separated list of methods")->capture_default_str();
   sub->add_option("--seeds", args->seeds, "Seeds of the corrupted takes: 1-5, 7, 1,3,8-9")->capture_default_str();
-  sub->add_option("--profile", args->profile, "Corruption profile: default, gaps, swaps, holden")
+  sub->add_option("--profile", args->profile, "Corruption profile: default, gaps, swaps, holden, none (the clean take as it is)")
       ->capture_default_str();
   sub->add_option("--patterns", args->patterns, "Data folder whose takes with real gaps give transplanted gaps");
   sub->add_option("--json", args->json, "Scores JSON to write");

@@ -159,7 +159,7 @@ void CorruptionProfile::validate() const {
   positive(noise_sigma_m, "noise_sigma_m");
 }
 
-std::vector<std::string> CorruptionProfile::names() { return {"default", "gaps", "swaps", "holden"}; }
+std::vector<std::string> CorruptionProfile::names() { return {"default", "gaps", "swaps", "holden", "none"}; }
 
 CorruptionProfile CorruptionProfile::named(std::string_view name) {
   CorruptionProfile p;
@@ -182,8 +182,10 @@ CorruptionProfile CorruptionProfile::named(std::string_view name) {
   } else if (name == "holden") {
     // Holden 2018's training corruption as published: per-frame occlusion and 50 cm shifts.
     p.holden_per_frame = true;
+  } else if (name == "none") {
+    // Nothing: the take as it is, for what a method changes in a clean take (the evaluation's damage).
   } else {
-    throw Error(fmt::format("unknown corruption profile \"{}\" (default, gaps, swaps, holden)", name));
+    throw Error(fmt::format("unknown corruption profile \"{}\" (default, gaps, swaps, holden, none)", name));
   }
   return p;
 }

@@ -45,6 +45,20 @@ double geodesic_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 double ScoreCell::dpos_cm() const { return samples > 0 ? 100.0 * dpos_sum_m / samples : kNaN; }
 double ScoreCell::drot_deg() const { return rotation_pairs > 0 ? drot_sum_rad / rotation_pairs * 180.0 / M_PI : kNaN; }
 double ScoreCell::unrepaired_share() const { return samples > 0 ? static_cast<double>(unrepaired) / samples : kNaN; }
+double DamageScore::clean_moved_pct() const {
+  return clean_samples > 0 ? 100.0 * static_cast<double>(clean_moved) / static_cast<double>(clean_samples) : kNaN;
+}
+double DamageScore::clean_moved_mean_mm() const {
+  return clean_moved > 0 ? 1000.0 * clean_moved_sum_m / static_cast<double>(clean_moved) : kNaN;
+}
+double DamageScore::precision() const {
+  const long changed = corrupted_changed + clean_changed;
+  return changed > 0 ? static_cast<double>(corrupted_changed) / static_cast<double>(changed) : kNaN;
+}
+double MethodScore::recall(int kind) const {
+  const long n = kinds[static_cast<std::size_t>(kind)].samples;
+  return n > 0 ? static_cast<double>(damage.kind_changed[static_cast<std::size_t>(kind)]) / static_cast<double>(n) : kNaN;
+}
 
 CleanReference make_clean_reference(const MarkerTake& clean, const Subject* subject, const EvalOptions& options) {
   CleanReference ref;
@@ -134,10 +148,31 @@ void score_repair(const CleanReference& reference, const Corruption& corruption,
     cell.dpos_sum_m += distance;
     cell.unrepaired += unrepaired ? 1 : 0;
   };
+  // Damage and detection: what the method changed, against the corrupted input it was given.
+  const MarkerTake& input = corruption.take;
+  auto changed = [&](int f, int k) {
+    if (input.valid(f, k) != repaired.valid(f, k)) return true;
+    return input.valid(f, k) && (repaired.position(f, k) - input.position(f, k)).norm() > DamageScore::kChangedBar_m;
+  };
+  {
+    const std::vector<int> corrupted = interval_index_map(corruption.intervals, n, m);
+    DamageScore& d = score.damage;
+    for (int f = 0; f < n; ++f)
+      for (int k = 0; k < m; ++k) {
+        if (corrupted[static_cast<std::size_t>(f) * m + k] != 0 || !input.valid(f, k)) continue;
+        ++d.clean_samples;
+        if (!changed(f, k)) continue;
+        ++d.clean_changed;
+        if (!repaired.valid(f, k)) continue;
+        const double move = (repaired.position(f, k) - input.position(f, k)).norm();
+        if (move > DamageScore::kMovedBar_m) ++d.clean_moved, d.clean_moved_sum_m += move;
+      }
+  }
   for (const CorruptedInterval& iv : corruption.intervals) {
     const int kind = static_cast<int>(iv.kind);
     const int bucket = iv.kind == CorruptionKind::kGap ? static_cast<int>(iv.bucket) - 1 : -1;
     for (int f = iv.first; f <= iv.last; ++f) {
+      if (changed(f, iv.marker)) ++score.damage.corrupted_changed, ++score.damage.kind_changed[static_cast<std::size_t>(kind)];
       const double d = (scored.position(f, iv.marker) - clean.position(f, iv.marker)).norm();
       const bool left = !repaired.valid(f, iv.marker);
       add_sample(score.all, d, left);
@@ -228,14 +263,25 @@ nlohmann::json report_to_json(const EvalReport& report) {
     nlohmann::json buckets = nlohmann::json::object(), kinds = nlohmann::json::object();
     for (std::size_t b = 0; b < kScoredBuckets.size(); ++b)
       buckets[std::string(gap_bucket_name(kScoredBuckets[b]))] = cell_json(s.buckets[b]);
-    for (int k = 0; k < kNumCorruptionKinds; ++k)
-      kinds[std::string(corruption_kind_name(static_cast<CorruptionKind>(k)))] = cell_json(s.kinds[k]);
+    for (int k = 0; k < kNumCorruptionKinds; ++k) {
+      nlohmann::json cell = cell_json(s.kinds[k]);
+      cell["recall"] = number_or_null(s.recall(k));
+      kinds[std::string(corruption_kind_name(static_cast<CorruptionKind>(k)))] = std::move(cell);
+    }
+    const DamageScore& d = s.damage;
     rows.push_back({{"method", s.method},
                     {"dpos_cm", number_or_null(s.all.dpos_cm())},
                     {"drot_deg", number_or_null(s.all.drot_deg())},
                     {"seconds", s.seconds},
                     {"unrepaired", number_or_null(s.all.unrepaired_share())},
                     {"samples", s.all.samples},
+                    {"clean_samples", d.clean_samples},
+                    {"clean_moved", d.clean_moved},
+                    {"clean_moved_pct", number_or_null(d.clean_moved_pct())},
+                    {"clean_moved_mean_mm", number_or_null(d.clean_moved_mean_mm())},
+                    {"clean_changed_pct",
+                     number_or_null(d.clean_samples > 0 ? 100.0 * static_cast<double>(d.clean_changed) / d.clean_samples : kNaN)},
+                    {"precision", number_or_null(d.precision())},
                     {"takes", s.takes},
                     {"buckets", std::move(buckets)},
                     {"kinds", std::move(kinds)}});
@@ -247,11 +293,13 @@ std::string report_to_markdown(const EvalReport& report, bool with_seconds) {
   std::string out;
   const ScoreCell* any = report.rows.empty() ? nullptr : &report.rows.front().all;
   // Main table.
-  out += with_seconds ? "| method | Δpos (cm) | Δrot (°) | unrepaired | seconds |\n|---|---:|---:|---:|---:|\n"
-                      : "| method | Δpos (cm) | Δrot (°) | unrepaired |\n|---|---:|---:|---:|\n";
+  out += "| method | Δpos (cm) | Δrot (°) | unrepaired | clean moved > 5 mm | their mean move (mm) |";
+  out += with_seconds ? " seconds |\n|---|---:|---:|---:|---:|---:|---:|\n" : "\n|---|---:|---:|---:|---:|---:|\n";
   for (const MethodScore& s : report.rows) {
-    out += fmt::format("| {} | {} | {} | {} %", s.method, fixed(s.all.dpos_cm(), 3), fixed(s.all.drot_deg(), 2),
-                       fixed(100.0 * s.all.unrepaired_share(), 1));
+    auto percent = [](double v, int decimals) { return std::isfinite(v) ? fixed(v, decimals) + " %" : std::string("–"); };
+    out += fmt::format("| {} | {} | {} | {} | {} | {}", s.method, fixed(s.all.dpos_cm(), 3), fixed(s.all.drot_deg(), 2),
+                       percent(100.0 * s.all.unrepaired_share(), 1), percent(s.damage.clean_moved_pct(), 3),
+                       fixed(s.damage.clean_moved_mean_mm(), 1));
     out += with_seconds ? fmt::format(" | {:.2f} |\n", s.seconds) : " |\n";
   }
   // Buckets and kinds: "Δpos / Δrot", with the sample counts in the header.
@@ -284,6 +332,19 @@ std::string report_to_markdown(const EvalReport& report, bool with_seconds) {
     for (const MethodScore& s : report.rows) {
       out += "| " + s.method + " |";
       for (const ScoreCell& c : s.kinds) out += cell(c);
+      out += "\n";
+    }
+    // Detection: which corrupted samples each method changed (recall per kind), and how many of the
+    // samples it changed were corrupted (precision).
+    out += "\n| method: samples changed | precision |";
+    std::string rule = "|---|---:|";
+    for (int k = 0; k < kNumCorruptionKinds; ++k)
+      out += fmt::format(" {} recall |", corruption_kind_name(static_cast<CorruptionKind>(k))), rule += "---:|";
+    out += "\n" + rule + "\n";
+    auto pct = [](double v) { return std::isfinite(v) ? fmt::format(" {:.1f} % |", 100.0 * v) : std::string(" – |"); };
+    for (const MethodScore& s : report.rows) {
+      out += "| " + s.method + " |" + pct(s.damage.precision());
+      for (int k = 0; k < kNumCorruptionKinds; ++k) out += pct(s.recall(k));
       out += "\n";
     }
   }

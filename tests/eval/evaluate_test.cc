@@ -153,6 +153,55 @@ TEST(Scoring, OriginalRowByHand) {
   EXPECT_NEAR(j["rows"][0]["kinds"]["spike"]["dpos_cm"].get<double>(), 10.0, 1e-12);
 }
 
+TEST(Scoring, DamageAndDetectionByHand) {
+  // The corruption of OriginalRowByHand; a method that fills the gap, leaves the spike, moves one clean
+  // sample by 1 cm and another by 1 mm, and removes a third.
+  class Edits : public RepairMethod {
+   public:
+    std::string name() const override { return "edits"; }
+    MarkerTake repair(const MarkerTake& broken, const RepairContext&) const override {
+      MarkerTake out = broken;
+      out.set(3, 0, Eigen::Vector3d(0.03, 0, 0));
+      out.set(4, 0, Eigen::Vector3d(0.04, 0, 0));
+      out.position(7, 2) += Eigen::Vector3d(0, 0.01, 0);
+      out.position(8, 2) += Eigen::Vector3d(0, 0, 0.001);
+      out.set_valid(9, 1, false);
+      return out;
+    }
+  };
+  const MarkerTake clean = tiny();
+  Corruption c;
+  c.take = clean;
+  c.take.set_valid(3, 0, false);
+  c.take.set_valid(4, 0, false);
+  c.take.position(5, 1) += Eigen::Vector3d(0.1, 0, 0);
+  c.intervals = {{0, 3, 4, CorruptionKind::kGap, GapBucket::kShort, -1, "parametric"},
+                 {1, 5, 5, CorruptionKind::kSpike, GapBucket::kNone, -1, "parametric"}};
+  const EvalReport r = evaluate(clean, nullptr, {c}, one(std::make_unique<Edits>()));
+  const DamageScore& d = r.rows[0].damage;
+  EXPECT_EQ(d.clean_samples, 27);  // 30 samples, 3 corrupted
+  EXPECT_EQ(d.clean_changed, 3);
+  EXPECT_EQ(d.clean_moved, 1);
+  EXPECT_NEAR(d.clean_moved_mean_mm(), 10.0, 1e-9);
+  EXPECT_NEAR(d.clean_moved_pct(), 100.0 / 27.0, 1e-9);
+  EXPECT_EQ(d.corrupted_changed, 2);
+  EXPECT_NEAR(d.precision(), 2.0 / 5.0, 1e-12);
+  EXPECT_NEAR(r.rows[0].recall(static_cast<int>(CorruptionKind::kGap)), 1.0, 1e-12);
+  EXPECT_NEAR(r.rows[0].recall(static_cast<int>(CorruptionKind::kSpike)), 0.0, 1e-12);
+  EXPECT_TRUE(std::isnan(r.rows[0].recall(static_cast<int>(CorruptionKind::kSwap))));
+  const nlohmann::json j = report_to_json(r)["rows"][0];
+  EXPECT_EQ(j["clean_moved"], 1);
+  EXPECT_NEAR(j["clean_changed_pct"].get<double>(), 300.0 / 27.0, 1e-9);
+  EXPECT_NEAR(j["kinds"]["gap"]["recall"].get<double>(), 1.0, 1e-12);
+  EXPECT_TRUE(j["kinds"]["swap"]["recall"].is_null());
+  // The unchanged input damages nothing and changes nothing.
+  const MethodScore& o = evaluate(clean, nullptr, {c}, one(make_original_method())).rows[0];
+  EXPECT_EQ(o.damage.clean_changed, 0);
+  EXPECT_TRUE(std::isnan(o.damage.precision()));
+  EXPECT_NE(report_to_markdown(r).find("| edits | "), std::string::npos);
+  EXPECT_NE(report_to_markdown(r).find("3.704 %"), std::string::npos);  // 1 of 27 moved
+}
+
 TEST(Scoring, MarkerValidNowhereTakesTheFrameCentroid) {
   const MarkerTake clean = tiny();
   Corruption c;

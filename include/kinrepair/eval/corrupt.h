@@ -118,7 +118,7 @@ struct CorruptionProfile {
 
   // Throws kinrepair::Error naming the first bad setting.
   void validate() const;
-  // The named profiles: "default", "gaps", "swaps", "holden" (docs/accuracy.md). Error for other names.
+  // The named profiles: "default", "gaps", "swaps", "holden", "none" (docs/accuracy.md). Error for other names.
   static CorruptionProfile named(std::string_view name);
   static std::vector<std::string> names();
 };

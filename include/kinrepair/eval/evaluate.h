@@ -64,13 +64,35 @@ struct ScoreCell {
 
 inline constexpr std::array<GapBucket, 3> kScoredBuckets = {GapBucket::kShort, GapBucket::kMedium, GapBucket::kLong};
 
+// What a method did to the samples it should have left alone, and which samples it changed at all.
+// A sample is changed when the method's output differs from the corrupted input there: a position moved
+// by more than kChangedBar_m, a missing sample made valid, or a valid one removed.
+struct DamageScore {
+  static constexpr double kChangedBar_m = 1e-6;
+  static constexpr double kMovedBar_m = 0.005;  // "moved": more than 5 mm
+  long clean_samples = 0;        // valid in the corrupted take and not corrupted
+  long clean_changed = 0;        // of them changed
+  long clean_moved = 0;          // of them moved by more than 5 mm
+  double clean_moved_sum_m = 0;  // the sum of those moves
+  long corrupted_changed = 0;    // corrupted samples changed
+  std::array<long, kNumCorruptionKinds> kind_changed{};  // per corruption kind
+  // Percent of the clean samples moved by more than 5 mm; mean of those moves in mm; the share of the
+  // changed samples that were corrupted (precision); NaN when there is nothing to divide.
+  double clean_moved_pct() const;
+  double clean_moved_mean_mm() const;
+  double precision() const;
+};
+
 struct MethodScore {
   std::string method;
   ScoreCell all;
   std::array<ScoreCell, 3> buckets;                    // short, medium, long (gap samples)
   std::array<ScoreCell, kNumCorruptionKinds> kinds;  // gap, swap, spike, shift, noise
+  DamageScore damage;
   double seconds = 0.0;
   int takes = 0;
+  // Share of kind k's corrupted samples the method changed (detection recall); NaN without any.
+  double recall(int kind) const;
 };
 
 // The clean take's solve, computed once and reused for every method and seed.
@@ -108,7 +130,9 @@ EvalReport evaluate(const MarkerTake& clean, const Subject* subject, const std::
                     const std::vector<RepairMethodPtr>& methods, const EvalOptions& options = {});
 
 // {"rows": [{"method", "dpos_cm", "drot_deg", "seconds", "unrepaired", "samples",
-//            "buckets": {"short": {"dpos_cm", "drot_deg", "samples"}, ...}, "kinds": {"gap": {...}, ...}}],
+//            "clean_samples", "clean_moved", "clean_moved_pct", "clean_moved_mean_mm", "clean_changed_pct", "precision",
+//            "buckets": {"short": {"dpos_cm", "drot_deg", "samples"}, ...},
+//            "kinds": {"gap": {..., "recall"}, ...}}],
 //  "rotations": bool}. NaN means are written as null.
 nlohmann::json report_to_json(const EvalReport& report);
 
