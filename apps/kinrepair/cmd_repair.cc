@@ -1,5 +1,6 @@
 // kinrepair repair TAKE... (--subject S.json | --template NAME | auto) (-o OUT.c3d | --out-dir DIR)
 //   [--bvh OUT.bvh] [--json REPORT.json] [--solve Y.bvh|Y.amc --solve-skeleton Y.asf] [options]
+#include <cmath>
 #include <algorithm>
 #include <atomic>
 #include <chrono>
@@ -46,8 +47,28 @@ struct RepairArgs {
   int threads = 0;
   bool allow_truncated = false;
   bool auto_subject = false;  // --auto-subject
+  std::string max_gap;        // --max-gap: "N" frames or "Ns" seconds
   RepairOptions options;
 };
+
+// --max-gap: "120" (frames) or "0.5s" (seconds) into the repair's limits.
+void parse_max_gap(const std::string& text, RepairOptions& options) {
+  if (text.empty()) return;
+  const bool seconds = text.back() == 's';
+  const std::string number = seconds ? text.substr(0, text.size() - 1) : text;
+  std::size_t used = 0;
+  double v = -1;
+  try {
+    v = std::stod(number, &used);
+  } catch (const std::exception&) {
+    used = 0;
+  }
+  if (used != number.size() || !(v > 0) || !std::isfinite(v) || (!seconds && v != std::floor(v)) || v > 1e9)
+    throw Error("repair: --max-gap takes a number of frames (120) or of seconds (0.5s), greater than 0; got \"" +
+                text + "\"");
+  if (seconds) options.max_gap_s = v;
+  else options.max_gap_frames = static_cast<int>(v);
+}
 
 bool same_file(const fs::path& a, const fs::path& b) {
   std::error_code ec;
@@ -219,6 +240,13 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   o.detail += "\n  reference: " + r.reference_name;
   if (!neural && a.reference == "auto") o.detail += " (the neural solver was not used: " + no_neural + ")";
   if (r.untouched_markers > 0) o.line += fmt::format("\n  {} take markers are not in the subject's layout and were left as they are", r.untouched_markers);
+  if (!r.left_gaps.empty()) {
+    long frames = 0;
+    for (const auto& g : r.left_gaps) frames += g.frames_missing;
+    o.line += fmt::format("\n  {} gaps longer than --max-gap left missing ({} samples; \"gaps_left\" in the JSON)",
+                          r.left_gaps.size(), frames);
+  }
+  if (a.options.gaps_only) o.line += "\n  gaps only: no observed sample was changed";
   return o;
 }
 
@@ -271,6 +299,10 @@ void add_repair_command(CLI::App& app) {
                   "fit the subject), auto (neural when it fits, else robust-solve)")
       ->check(CLI::IsMember({"auto", "neural", "robust-solve"}))
       ->capture_default_str();
+  sub->add_flag("--gaps-only", a->options.gaps_only,
+                "Fill missing samples only: never change an observed one (no swaps, spikes or shifts repaired)");
+  sub->add_option("--max-gap", a->max_gap,
+                  "Leave gaps longer than this missing, for a person: frames (120) or seconds (0.5s)");
   sub->add_flag("--allow-truncated", a->allow_truncated, "Repair the complete frames of a truncated C3D");
   sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);
   sub->footer(
@@ -287,6 +319,7 @@ void add_repair_command(CLI::App& app) {
       "  kinrepair repair Walking_Hybrid_1_1.c3d --auto-subject -o repaired.c3d");
   sub->callback([a] {
     a->options.fill.blend = a->blend == "quintic" ? BlendKind::kQuintic : BlendKind::kCubic;
+    parse_max_gap(a->max_gap, a->options);
     if (a->output.empty() && a->out_dir.empty()) throw Error("repair: give -o OUT.c3d or --out-dir DIR");
     if (a->takes.size() > 1 && a->out_dir.empty()) throw Error("repair: several takes need --out-dir");
     if (!a->out_dir.empty() && (!a->bvh.empty() || !a->json.empty() || !a->report.empty()))

@@ -748,6 +748,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
           reason[i] = static_cast<std::uint8_t>(IntervalReason::kMissing);
           continue;
         }
+        if (options.gaps_only) continue;  // observed samples are never changed
         // A sample given back to its label (a swap) is judged by its distance alone: the reference's outlier
         // test and the ordinary solve's disagreement there came from the swap itself.
         const bool given_back = !relabelled.empty() && relabelled[i];
@@ -772,7 +773,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   // Relabelling: in each frame, an observed sample found far from its own rebuilt marker but close to the
   // rebuilt position of another marker that is itself marked (missing or far) is that marker's sample
   // (a label swap): it is given back, nearest pairs first, and detection runs again on the relabelled take.
-  if (options.detect.relabel_swaps) {
+  if (options.detect.relabel_swaps && !options.gaps_only) {
     relabelled_take = take;
     relabelled.assign(static_cast<std::size_t>(n) * m, 0);
     long moved = 0;
@@ -945,7 +946,25 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     std::fill(reason.begin(), reason.end(), 0);
     detect();
   }
-  result.intervals = make_intervals(bad, reason, observed, n, match.take_column, options.fill);
+  {
+    IntervalFillOptions runs = options.fill;
+    if (options.gaps_only) runs.padding_frames = runs.merge_gap_frames = 0;  // no interval covers a seen frame
+    result.intervals = make_intervals(bad, reason, observed, n, match.take_column, runs);
+  }
+  // Gaps too long to fill (RepairOptions::max_gap_*): left missing, listed apart.
+  {
+    long limit = options.max_gap_frames > 0 ? options.max_gap_frames : 0;
+    if (options.max_gap_s > 0 && take.rate > 0) {
+      const long by_time = std::max(1L, std::lround(options.max_gap_s * take.rate));
+      limit = limit > 0 ? std::min(limit, by_time) : by_time;
+    }
+    if (limit > 0) {
+      std::vector<RepairInterval> kept;
+      for (RepairInterval& iv : result.intervals)
+        (iv.reason == IntervalReason::kMissing && iv.frames_missing > limit ? result.left_gaps : kept).push_back(iv);
+      result.intervals = std::move(kept);
+    }
+  }
   result.seconds.detect = since(t0);
 
   // Filling (Algorithm 2), then the refill passes (RepairOptions::refill_passes).
@@ -1104,6 +1123,10 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
       return a.marker != b.marker ? a.marker < b.marker : a.first < b.first;
     });
   }
+  if (options.gaps_only)  // what was seen stays bit for bit (the fills only wrote missing samples)
+    for (int f = 0; f < n; ++f)
+      for (int c = 0; c < take.num_markers(); ++c)
+        if (take.valid(f, c)) result.repaired.set(f, c, take.position(f, c));
   result.changed.assign(static_cast<std::size_t>(n) * take.num_markers(), 0);
   for (const auto& iv : result.intervals)
     for (int f = iv.first; f <= iv.last; ++f) result.changed[static_cast<std::size_t>(f) * take.num_markers() + iv.marker] = 1;
@@ -1147,6 +1170,12 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
     missing_filled += static_cast<std::size_t>(iv.frames_missing);
   }
   j["intervals"] = std::move(intervals);
+  // Gaps longer than --max-gap: left missing for a person (marker, frames, how many missing).
+  nlohmann::json left = nlohmann::json::array();
+  for (const auto& iv : result.left_gaps)
+    left.push_back({{"marker", input.labels[iv.marker]}, {"first", iv.first}, {"last", iv.last},
+                    {"frames_missing", iv.frames_missing}});
+  j["gaps_left"] = std::move(left);
   nlohmann::json per_reason = {{"missing", 0}, {"far-from-reference", 0}, {"joint-disagreement", 0}, {"relabelled", 0}};
   for (const auto& iv : result.intervals) per_reason[interval_reason_name(iv.reason)] = per_reason[interval_reason_name(iv.reason)].get<int>() + 1;
   std::size_t missing_left = 0;
@@ -1205,6 +1234,9 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"body_fit_min_markers", f.body_fit_min_markers},
                    {"body_fit_max_residual_m", f.body_fit_max_residual_m},
                    {"refine_passes", options.refine_passes},
+                   {"gaps_only", options.gaps_only},
+                   {"max_gap_frames", options.max_gap_frames},
+                   {"max_gap_s", options.max_gap_s},
                    {"refill_passes", options.refill_passes},
                    {"refill_min_frames", options.refill_min_frames},
                    {"refill_tolerance", options.refill_tolerance},

@@ -676,6 +676,55 @@ TEST(RepairTake, ASwapOfTwoDistantMarkersIsGivenBackNotFilled) {
   for (const auto& iv : f.intervals) EXPECT_NE(iv.reason, IntervalReason::kRelabelled);
 }
 
+TEST(RepairTake, GapsOnlyChangesNoObservedSampleAndMaxGapLeavesLongGaps) {
+  // A swap, a spike and two gaps (20 and 150 frames): with gaps_only the swap and the spike stay as they
+  // were, bit for bit, and both gaps are filled; with max_gap_frames 100 the long one stays missing.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  const int head = broken.find_marker("LFHD"), toe = broken.find_marker("RTOE"), knee = broken.find_marker("LKNE");
+  const int wrist = broken.find_marker("RWRA");
+  for (int f = 200; f < 260; ++f) std::swap(broken.position(f, head), broken.position(f, toe));
+  broken.position(300, knee) += Eigen::Vector3d(0.3, 0, 0);
+  for (int f = 100; f < 120; ++f) broken.set_valid(f, wrist, false);
+  for (int f = 300; f < 450; ++f) broken.set_valid(f, head, false);
+  RepairOptions opt;
+  opt.num_threads = 2;
+  opt.final_solve = false;
+  opt.gaps_only = true;
+  const RepairResult r = repair_take(s.subject, broken, opt);
+  for (int f = 0; f < broken.num_frames(); ++f)
+    for (int c = 0; c < broken.num_markers(); ++c) {
+      if (broken.valid(f, c)) {
+        ASSERT_TRUE(r.repaired.valid(f, c));
+        ASSERT_EQ(r.repaired.position(f, c), broken.position(f, c)) << broken.labels[c] << " frame " << f;
+      } else {
+        EXPECT_TRUE(r.repaired.valid(f, c)) << broken.labels[c] << " frame " << f;
+      }
+    }
+  for (const auto& iv : r.intervals) {
+    EXPECT_EQ(iv.reason, IntervalReason::kMissing);
+    EXPECT_EQ(iv.frames_missing, iv.last - iv.first + 1);
+  }
+  EXPECT_LT((r.repaired.position(110, wrist) - s.clean.position(110, wrist)).norm(), 0.02);
+  opt.max_gap_frames = 100;
+  const RepairResult left = repair_take(s.subject, broken, opt);
+  ASSERT_EQ(left.left_gaps.size(), 1u);
+  EXPECT_EQ(left.left_gaps[0].marker, head);
+  EXPECT_EQ(left.left_gaps[0].frames_missing, 150);
+  for (int f = 300; f < 450; ++f) EXPECT_FALSE(left.repaired.valid(f, head));
+  EXPECT_TRUE(left.repaired.valid(110, wrist));
+  // In seconds at the take's 120 Hz: 1 s = 120 frames, the same.
+  opt.max_gap_frames = 0;
+  opt.max_gap_s = 1.0;
+  EXPECT_EQ(repair_take(s.subject, broken, opt).left_gaps.size(), 1u);
+  // Without gaps_only the swap is given back and the spike filled.
+  opt.gaps_only = false;
+  opt.max_gap_s = 0;
+  const RepairResult full = repair_take(s.subject, broken, opt);
+  EXPECT_LT((full.repaired.position(230, head) - s.clean.position(230, head)).norm(), 1e-9);
+  EXPECT_LT((full.repaired.position(300, knee) - s.clean.position(300, knee)).norm(), 0.02);
+}
+
 TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   SyntheticTake s = synthetic_take(20);
   MarkerTake other(20, 2);

@@ -201,6 +201,16 @@ struct RepairOptions {
   int refill_passes = 1;
   int refill_min_frames = 30;
   double refill_tolerance = 1e-3;
+  // Gaps only (the control of the vendors' gap fillers): fill the missing samples and never change an
+  // observed one. Detection then marks missing samples only (no far-from-reference, joint-disagreement
+  // or relabelled intervals), intervals are neither padded nor merged across observed frames, and every
+  // observed sample of the take is written back as it was.
+  bool gaps_only = false;
+  // Gaps longer than this are left missing, for a person to judge: a missing interval with more than
+  // max_gap_frames missing frames, or more than max_gap_s seconds of them (at the take's rate), is not
+  // filled and not reported as repaired (RepairResult::left_gaps counts them). 0 = no limit.
+  int max_gap_frames = 0;
+  double max_gap_s = 0.0;
   bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
   int num_threads = 0;          // 0: all hardware threads
   // Progress in frames solved over the repair's solves: total = frames x (ordinary + reference +
@@ -235,6 +245,7 @@ struct RepairResult {
   int untouched_markers = 0;            // take markers outside the subject's layout or unused duplicates (left as they are)
   int refill_passes = 0;                // refill passes run (none without the reference's channels)
   std::vector<std::string> missing_layout_markers;  // layout labels the take lacks
+  std::vector<RepairInterval> left_gaps;  // gaps longer than RepairOptions::max_gap_*, left missing
 };
 
 // Intervals of marked frames per take column (layout markers only). `bad` is frame-major per layout
