@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/auto_subject.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
@@ -110,7 +111,7 @@ void add_demo_command(CLI::App& app) {
     nlohmann::json report =
         repair_report_json(r, broken.take, options, (dir / "broken.c3d").string(), (dir / "repaired.c3d").string());
     report["subject"] = subject_how;
-    write_file_atomically(dir / "report.json", report.dump(1) + "\n");
+    write_file_atomically(dir / "report.json", dump_json(report, 1) + "\n");
     ReportInput ri;
     ri.original = broken.take;
     ri.repaired = r.repaired;

@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
@@ -157,7 +158,7 @@ void add_eval_command(CLI::App& app) {
       out["clean_solve_seconds"] = report.clean_solve_seconds;
       out["seconds"] = seconds;
       out["version"] = KINREPAIR_VERSION;
-      write_file_atomically(args->json, out.dump(1) + "\n", inputs);
+      write_file_atomically(args->json, dump_json(out, 1) + "\n", inputs);
     }
   });
 }

@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/fill/fill.h"
 #include "kinrepair/io/c3d.h"
@@ -172,7 +173,7 @@ void add_fill_command(CLI::App& app) {
                                   {"unfilled_samples", report.unfilled_samples},
                                   {"seconds", seconds},
                                   {"gaps", std::move(gaps)}};
-      write_file_atomically(args->json, out.dump(1) + "\n", {args->take, args->output});
+      write_file_atomically(args->json, dump_json(out, 1) + "\n", {args->take, args->output});
     }
     status("wrote " + args->output);
   });

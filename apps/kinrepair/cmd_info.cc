@@ -2,6 +2,7 @@
 #include <cstdio>
 
 #include "commands.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/io/file_info.h"
 
 namespace kinrepair::cli {
@@ -22,9 +23,9 @@ void add_info_command(CLI::App& app) {
     options.skeleton = args->skeleton;
     const FileInfo info = describe_file(args->path, options);
     if (args->json) {
-      std::printf("%s\n", to_json(info).dump(2).c_str());
+      std::printf("%s\n", dump_json(to_json(info), 2).c_str());
     } else {
-      std::fputs(to_text(info).c_str(), stdout);
+      std::fputs(printable_terminal(to_text(info)).c_str(), stdout);
     }
   });
 }

@@ -4,6 +4,7 @@
 #include <mutex>
 
 #include "commands.h"
+#include "kinrepair/core/text.h"
 
 namespace kinrepair::cli {
 namespace {
@@ -13,7 +14,9 @@ std::mutex active_mutex;
 Progress* active = nullptr;
 
 // Writes a line to `stream`, above the progress bar when one is shown.
-void write_line(std::FILE* stream, const std::string& text) {
+void write_line(std::FILE* stream, const std::string& raw) {
+  // Labels and paths are the files' bytes: escaped so that they cannot garble the terminal.
+  const std::string text = printable_terminal(raw);
   std::lock_guard lock(active_mutex);
   if (active != nullptr) {
     active->print(stream, text);

@@ -1,4 +1,5 @@
 #include "kinrepair/core/marker_take.h"
+#include "kinrepair/core/text.h"
 
 #include <algorithm>
 #include <cctype>
@@ -39,6 +40,8 @@ std::string normalise_label(std::string_view label) {
 
 int label_match_rank(std::string_view take_label, std::string_view wanted) {
   if (take_label == wanted) return 3;
+  // A subject file can only hold the shown form of a label that is not UTF-8 (JSON is UTF-8).
+  if (!is_utf8(take_label) && printable_utf8(take_label) == wanted) return 3;
   if (strip_subject_prefix(take_label) == strip_subject_prefix(wanted)) return 2;
   const std::string a = normalise_label(take_label);
   return !a.empty() && a == normalise_label(wanted) ? 1 : 0;

@@ -6,6 +6,7 @@
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/eval/corrupt.h"
 #include "kinrepair/io/c3d.h"
 
@@ -166,12 +167,14 @@ Truth read_truth(const std::filesystem::path& path) {
     json = nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw FileError(path.string(), FileLocation::byte(static_cast<std::int64_t>(e.byte)), "not valid JSON");
+  } catch (const nlohmann::json::exception& e) {  // out_of_range: a number too large for a double
+    throw FileError(path.string(), {}, std::string("not valid JSON: ") + e.what());
   }
   return truth_from_json(json, path.string());
 }
 
 void write_truth(const std::filesystem::path& path, const Truth& truth, const std::vector<std::filesystem::path>& inputs) {
-  write_file_atomically(path, truth_to_json(truth).dump(1) + "\n", inputs);
+  write_file_atomically(path, dump_json(truth_to_json(truth), 1) + "\n", inputs);
 }
 
 }  // namespace kinrepair

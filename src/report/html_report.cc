@@ -5,6 +5,7 @@
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/report/encoding.h"
 #include "kinrepair/skeleton/forward_kinematics.h"
 #include "web_bundle.h"
@@ -33,7 +34,7 @@ std::string html_escape(std::string_view s) {
 
 // JSON text that can sit inside <script>: "</" would end the element, "<!--" would confuse it.
 std::string script_safe_json(const json& j) {
-  const std::string text = j.dump(-1, ' ', false, json::error_handler_t::replace);
+  const std::string text = dump_json(j);  // file text not UTF-8: \xNN (core/text.h)
   std::string out;
   out.reserve(text.size());
   for (std::size_t i = 0; i < text.size(); ++i) {
@@ -275,7 +276,7 @@ std::string format_html_report(const ReportInput& input) {
   meta["warnings"] = std::move(warnings);
 
   const std::string_view script = report::web_bundle_js();
-  const std::string title = html_escape(meta["title"].get<std::string>());
+  const std::string title = html_escape(printable_utf8(meta["title"].get<std::string>()));
   std::string html;
   html.reserve(data.size() * 4 / 3 + script.size() + 4096);
   html += "<!DOCTYPE html>\n<html lang=\"en\">\n<head>\n<meta charset=\"utf-8\">\n";

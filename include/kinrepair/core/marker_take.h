@@ -95,7 +95,9 @@ std::string normalise_label(std::string_view label);
 
 // How well a take label matches a wanted label, the one rule of find_marker and match_markers:
 // 3 exactly equal; 2 equal once the subject prefix is stripped from both ("male:LFHD" = "LFHD");
-// 1 equal once both are normalised (normalise_label, non-empty); 0 no match.
+// 1 equal once both are normalised (normalise_label, non-empty); 0 no match. A take label that is not
+// UTF-8 is also equal to its shown form (core/text.h: "M\xE9" for the Latin-1 bytes), the form a
+// subject file made from the take holds.
 int label_match_rank(std::string_view take_label, std::string_view wanted);
 
 // Metres per unit for "mm", "cm", "m" (also "dm", "in", "ft"); 0 when the unit is unknown.

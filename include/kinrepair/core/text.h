@@ -1,0 +1,35 @@
+// Text from files is bytes until it is shown.
+//
+// Labels, parameter strings, descriptions and paths are kept as the file's bytes everywhere in the
+// library and written back unchanged. Only where they are shown (JSON, the HTML report, the
+// terminal) are they made valid UTF-8: well-formed UTF-8 stays as it is and every byte that is not
+// part of a well-formed sequence (a Latin-1 "é" is the single byte 0xE9) becomes the four
+// characters `\xNN` (NN its value in upper-case hex), so the byte can still be told and nothing is
+// lost silently. A backslash already in the text is left as it is.
+#pragma once
+
+#include <string>
+#include <string_view>
+
+#include <nlohmann/json.hpp>
+
+namespace kinrepair {
+
+// Whether `bytes` is well-formed UTF-8 (no overlong forms, surrogates or code points above U+10FFFF).
+bool is_utf8(std::string_view bytes);
+
+// `bytes` with every byte outside a well-formed UTF-8 sequence written as `\xNN` (the rule above).
+std::string printable_utf8(std::string_view bytes);
+
+// For the terminal: printable_utf8, and control characters other than tab and newline as `\xNN`, so a
+// label cannot move the cursor or clear the screen.
+std::string printable_terminal(std::string_view bytes);
+
+// A copy of `value` with printable_utf8 applied to every string and object key in it.
+nlohmann::json printable_json(const nlohmann::json& value);
+
+// printable_json(value).dump(indent): the only way file text should reach a JSON output (nlohmann's
+// dump throws on invalid UTF-8).
+std::string dump_json(const nlohmann::json& value, int indent = -1);
+
+}  // namespace kinrepair
