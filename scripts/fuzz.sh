@@ -22,6 +22,7 @@ seed_pattern() {
     bvh_fuzz) echo '*.bvh' ;;
     asf_fuzz) echo '*.asf' ;;
     amc_fuzz) echo '*.amc' ;;
+    subject_fuzz) echo '*.json' ;;
     *) echo '' ;;
   esac
 }
@@ -36,6 +37,8 @@ for fuzzer in "$build_dir"/fuzz/*_fuzz; do
   if [[ -n "$pattern" && -d "$data_dir" ]]; then
     find "$data_dir" -name "$pattern" -size -400k -print0 | head -z -n 40 | xargs -0 -r cp -t "$corpus" 2>/dev/null || true
   fi
+  # Subject files: the shipped templates too.
+  if [[ $name == subject_fuzz ]]; then cp "$(dirname "$0")"/../templates/*.json "$corpus"/; fi
   echo "-- $name: $(ls "$corpus" | wc -l) seeds, ${seconds} s"
   if ! ASAN_OPTIONS=detect_leaks=1 "$fuzzer" "$corpus" -max_total_time="$seconds" -max_len="$(max_len "$name")" \
         -rss_limit_mb=2048 -timeout=10 -print_final_stats=0 -artifact_prefix="$work/" >"$work/$name.log" 2>&1; then

@@ -4,6 +4,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/auto_subject.h"
 #include "kinrepair/calibrate/from_markers.h"
 #include "kinrepair/calibrate/from_motion.h"
@@ -74,7 +75,9 @@ void add_calibrate_command(CLI::App& app) {
       const AutoSubject found = build_auto_subject(take, options);
       std::fputs(found.report.to_text().c_str(), stdout);
       std::fflush(stdout);
-      write_file_atomically(args->output, subject_to_json(found.subject).dump(2) + "\n", {args->markers});
+      Subject subject = found.subject;
+      subject.calibration_rms_m = found.report.marker_rms;  // the repair's bar for this subject
+      write_file_atomically(args->output, dump_json(subject_to_json(subject), 2) + "\n", {args->markers});
       status(fmt::format("wrote {} ({} markers, {} joints)", args->output, found.subject.layout.num_markers(),
                          found.subject.skeleton.num_joints()));
       return;
@@ -90,7 +93,9 @@ void add_calibrate_command(CLI::App& app) {
       const TemplateCalibration cal = calibrate_from_markers(take, start, options);
       std::fputs(cal.report.to_text().c_str(), stdout);
       std::fflush(stdout);
-      write_file_atomically(args->output, subject_to_json(cal.subject).dump(2) + "\n", {args->markers});
+      Subject subject = cal.subject;
+      subject.calibration_rms_m = cal.report.rms;  // the repair's bar for this subject
+      write_file_atomically(args->output, dump_json(subject_to_json(subject), 2) + "\n", {args->markers});
       status(fmt::format("wrote {} ({} markers, {} joints)", args->output, cal.subject.layout.num_markers(),
                          cal.subject.skeleton.num_joints()));
       return;
@@ -115,7 +120,9 @@ void add_calibrate_command(CLI::App& app) {
 
     std::vector<std::filesystem::path> inputs = {args->markers, args->motion};
     if (!args->skeleton.empty()) inputs.emplace_back(args->skeleton);
-    write_file_atomically(args->output, subject_to_json(cal.subject).dump(2) + "\n", inputs);
+    Subject subject = cal.subject;
+    subject.calibration_rms_m = cal.report.rms;  // the repair's bar for this subject
+    write_file_atomically(args->output, dump_json(subject_to_json(subject), 2) + "\n", inputs);
     status(fmt::format("wrote {} ({} markers, {} joints)", args->output, cal.subject.layout.num_markers(),
                        cal.subject.skeleton.num_joints()));
   });

@@ -21,6 +21,8 @@ nlohmann::json read_json(const std::string& path) {
     return nlohmann::json::parse(text);
   } catch (const nlohmann::json::parse_error& e) {
     throw FileError(path, FileLocation::byte(static_cast<std::int64_t>(e.byte)), "not valid JSON");
+  } catch (const nlohmann::json::exception& e) {  // out_of_range: a number too large for a double
+    throw FileError(path, {}, std::string("not valid JSON: ") + e.what());
   }
 }
 

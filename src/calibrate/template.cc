@@ -24,6 +24,8 @@ Subject load_template(std::string_view name) {
     json = nlohmann::json::parse(*text);
   } catch (const nlohmann::json::parse_error& e) {
     throw FileError(where, FileLocation::byte(static_cast<std::int64_t>(e.byte)), "invalid JSON");
+  } catch (const nlohmann::json::exception& e) {  // out_of_range: a number too large for a double
+    throw FileError(where, {}, std::string("invalid JSON: ") + e.what());
   }
   return subject_from_json(json, where);
 }

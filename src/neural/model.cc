@@ -289,6 +289,8 @@ NeuralModel parse_neural_model(std::string_view bytes, const std::string& path) 
     h = nlohmann::json::parse(header_text);
   } catch (const nlohmann::json::parse_error& e) {
     throw fail(header_pos + (e.byte > 0 ? e.byte - 1 : 0), fmt::format("JSON header: {}", e.what()));
+  } catch (const nlohmann::json::exception& e) {  // out_of_range: a number too large for a double
+    throw fail(header_pos, fmt::format("JSON header: {}", e.what()));
   }
   try {
     if (h.at("format").get<std::string>() != "kinrepair-neural" || h.at("version").get<int>() != 1)

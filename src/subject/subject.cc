@@ -8,6 +8,7 @@
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
+#include "kinrepair/core/text.h"
 
 namespace kinrepair {
 namespace {
@@ -192,6 +193,68 @@ Eigen::Matrix3d y_up_to_z_up() {
   return r;
 }
 
+std::optional<SubjectProblem> find_subject_range_problem(const Subject& subject) {
+  namespace L = subject_limits;
+  const Skeleton& s = subject.skeleton;
+  const double scale = subject.lab.scale;
+  auto problem = [](std::string pointer, std::string rule) { return std::optional<SubjectProblem>({std::move(pointer), std::move(rule)}); };
+  // Scale first: every length below is measured with it.
+  if (!std::isfinite(scale) || scale < L::kMinLabScale || scale > L::kMaxLabScale)
+    return problem("/lab/scale", fmt::format("lab.scale {} must be between {} and {} (metres per skeleton unit)",
+                                             scale, L::kMinLabScale, L::kMaxLabScale));
+  if (!subject.lab.translation.allFinite() || subject.lab.translation.norm() > L::kMaxLabDistanceM)
+    return problem("/lab/translation", fmt::format("|translation| {} m must be <= {} m",
+                                                   subject.lab.translation.norm(), L::kMaxLabDistanceM));
+  const double mpu = s.metres_per_unit();
+  if (!std::isfinite(mpu) || mpu < 0.0 || mpu > L::kMaxMetresPerUnit)
+    return problem("/skeleton/metres_per_unit",
+                   fmt::format("metres_per_unit {} must be between 0 and {}", mpu, L::kMaxMetresPerUnit));
+  for (int k = 0; k < s.num_joints(); ++k) {
+    const Joint& joint = s.joint(k);
+    const std::string w = fmt::format("/skeleton/joints/{}", k);
+    const double bound = joint.parent < 0 ? L::kMaxLabDistanceM : L::kMaxBoneM;
+    const double len = joint.offset.norm() * scale;
+    if (!std::isfinite(len) || len > bound)
+      return problem(w + "/offset", fmt::format("|offset| {} m (offset x lab.scale) must be <= {} m{}", len, bound,
+                                                joint.parent < 0 ? "" : " for a bone"));
+    if (joint.end_site) {
+      const double e = joint.end_site->norm() * scale;
+      if (!std::isfinite(e) || e > L::kMaxBoneM)
+        return problem(w + "/end_site", fmt::format("|end_site| {} m (end_site x lab.scale) must be <= {} m", e, L::kMaxBoneM));
+    }
+    for (std::size_t c = 0; c < joint.limits.size() && c < joint.channels.size(); ++c) {
+      const bool rotation = joint.channels[c] == Dof::kRx || joint.channels[c] == Dof::kRy || joint.channels[c] == Dof::kRz;
+      const double lim_bound = rotation ? L::kMaxAngleLimitRad : L::kMaxLabDistanceM;
+      const double k_scale = rotation ? 1.0 : scale;
+      for (int side = 0; side < 2; ++side) {
+        const double v = side == 0 ? joint.limits[c].lo : joint.limits[c].hi;
+        if (std::isinf(v) || std::abs(v) * k_scale <= lim_bound) continue;  // infinite = no limit
+        return problem(fmt::format("{}/limits/{}/{}", w, c, side),
+                       rotation ? fmt::format("rotation limit {} rad must be within +-{} (4 pi) or null", v, lim_bound)
+                                : fmt::format("translation limit {} m must be within +-{} m or null", v * k_scale, lim_bound));
+      }
+    }
+  }
+  for (int m = 0; m < subject.layout.num_markers(); ++m) {
+    const LayoutMarker& marker = subject.layout.markers[static_cast<std::size_t>(m)];
+    for (std::size_t a = 0; a < marker.attachments.size(); ++a) {
+      const MarkerAttachment& at = marker.attachments[a];
+      const std::string w = fmt::format("/markers/{}/attachments/{}", m, a);
+      if (!std::isfinite(at.weight) || at.weight <= 0.0 || at.weight > 1.0)
+        return problem(w + "/weight", fmt::format("weight {} must be > 0 and <= 1", at.weight));
+      const double len = at.offset.norm() * scale;
+      if (!std::isfinite(len) || len > L::kMaxMarkerOffsetM)
+        return problem(w + "/offset", fmt::format("|offset| {} m (offset x lab.scale) must be <= {} m for a marker",
+                                                  len, L::kMaxMarkerOffsetM));
+    }
+  }
+  if (!std::isfinite(subject.calibration_rms_m) || subject.calibration_rms_m < 0.0 ||
+      subject.calibration_rms_m > L::kMaxCalibrationRmsM)
+    return problem("/calibration/marker_rms_m", fmt::format("marker_rms_m {} must be between 0 and {}",
+                                                            subject.calibration_rms_m, L::kMaxCalibrationRmsM));
+  return std::nullopt;
+}
+
 void Subject::validate() const {
   layout.validate(skeleton);
   if (!std::isfinite(lab.scale) || lab.scale <= 0.0)
@@ -199,6 +262,8 @@ void Subject::validate() const {
   if (!is_rotation_matrix(lab.rotation))
     throw Error(fmt::format("subject '{}': lab rotation is not a rotation matrix", name));
   if (!lab.translation.allFinite()) throw Error(fmt::format("subject '{}': lab translation must be finite", name));
+  if (const auto p = find_subject_range_problem(*this))
+    throw Error(fmt::format("subject '{}': {}: {}", name, p->pointer, p->rule));
 }
 
 json subject_to_json(const Subject& subject) {
@@ -237,6 +302,7 @@ json subject_to_json(const Subject& subject) {
   out["lab"] = {{"scale", subject.lab.scale},
                 {"rotation", mat_to_json(subject.lab.rotation)},
                 {"translation", vec_to_json(subject.lab.translation)}};
+  if (subject.calibration_rms_m > 0.0) out["calibration"] = {{"marker_rms_m", subject.calibration_rms_m}};
   return out;
 }
 
@@ -259,6 +325,13 @@ Subject subject_from_json(const json& j, const std::string& path) {
   if (subject.lab.scale <= 0.0) in.fail("/lab/scale", "scale (metres per skeleton unit) must be > 0");
   subject.lab.rotation = in.rotation(in.member(lab, "/lab", "rotation"), "/lab/rotation");
   subject.lab.translation = in.vec3(in.member(lab, "/lab", "translation"), "/lab/translation");
+  if (const json* cal = in.optional_member(j, "calibration")) {
+    if (!cal->is_object()) in.fail("/calibration", "expected an object");
+    if (const json* rms = in.optional_member(*cal, "marker_rms_m"))
+      subject.calibration_rms_m = in.number(*rms, "/calibration/marker_rms_m");
+  }
+  // Ranges before validate(), so that the message carries the value's JSON pointer.
+  if (const auto p = find_subject_range_problem(subject)) in.fail(p->pointer, p->rule);
   try {
     subject.validate();
   } catch (const Error& e) {
@@ -267,21 +340,24 @@ Subject subject_from_json(const json& j, const std::string& path) {
   return subject;
 }
 
-Subject read_subject(const std::filesystem::path& path) {
-  const std::string text = read_file(path);
+Subject parse_subject(std::string_view text, const std::string& path) {
   json j;
   try {
     j = json::parse(text);
   } catch (const json::parse_error& e) {
-    throw FileError(path.string(), FileLocation::byte(static_cast<std::int64_t>(e.byte)),
-                    fmt::format("invalid JSON: {}", e.what()));
+    throw FileError(path, FileLocation::byte(static_cast<std::int64_t>(e.byte)), fmt::format("invalid JSON: {}", e.what()));
+  } catch (const json::exception& e) {
+    // out_of_range 406: a number too large for a double ("1e400").
+    throw FileError(path, {}, fmt::format("invalid JSON: {}", e.what()));
   }
-  return subject_from_json(j, path.string());
+  return subject_from_json(j, path);
 }
+
+Subject read_subject(const std::filesystem::path& path) { return parse_subject(read_file(path), path.string()); }
 
 void write_subject(const std::filesystem::path& path, const Subject& subject) {
   subject.validate();
-  write_file_atomically(path, subject_to_json(subject).dump(2) + "\n");
+  write_file_atomically(path, dump_json(subject_to_json(subject), 2) + "\n");
 }
 
 }  // namespace kinrepair
