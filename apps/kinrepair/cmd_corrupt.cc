@@ -5,6 +5,8 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "kinrepair/core/file_io.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/eval/corrupt.h"
 #include "kinrepair/io/c3d.h"
 
@@ -59,8 +61,11 @@ void add_corrupt_command(CLI::App& app) {
     const Corruption corruption = corrupt_take(clean, profile, args->seed, library.empty() ? nullptr : &library);
     c3d::replace_points(file, corruption.take);
     const std::vector<std::filesystem::path> inputs = {args->input};
-    c3d::write(args->output, file, inputs);
-    write_truth(args->truth, truth_of(corruption), inputs);
+    // The take and its truth as a set: one without the other is worthless.
+    OutputSet outputs(inputs);
+    outputs.add(args->output, c3d::serialize(file));
+    outputs.add(args->truth, dump_json(truth_to_json(truth_of(corruption)), 1) + "\n");
+    outputs.commit();
     long samples = 0;
     for (const CorruptedInterval& iv : corruption.intervals) samples += iv.length();
     std::printf("%zu corrupted intervals, %ld samples (profile %s, seed %llu)\n", corruption.intervals.size(), samples,

@@ -2,6 +2,7 @@
 #include <chrono>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 
 #include <fmt/format.h>
 
@@ -37,8 +38,12 @@ int main(int argc, char** argv) {
   } catch (const std::bad_alloc&) {
     kinrepair::cli::print_error("out of memory");
     return 1;
+  } catch (const std::filesystem::filesystem_error& e) {
+    // A path the library did not check first: still the path and the system's reason.
+    kinrepair::cli::print_error(fmt::format("{}: {}", e.path1().string(), e.code().message()));
+    return 1;
   } catch (const std::exception& e) {
-    std::fprintf(stderr, "kinrepair: internal error: %s\n", e.what());
+    kinrepair::cli::print_error(std::string("internal error: ") + e.what());
     return 2;
   }
   for (const CLI::App* sub : app.get_subcommands())
