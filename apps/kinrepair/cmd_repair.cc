@@ -18,13 +18,16 @@
 #include "kinrepair/calibrate/subject_for_take.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
 #include "kinrepair/neural/neural_reference.h"
+#include "kinrepair/repair/invented.h"
 #include "kinrepair/repair/repair.h"
+#include "kinrepair/repair/subject_fit.h"
 #include "kinrepair/report/html_report.h"
 #include "kinrepair/templates/builtin.h"
 
@@ -46,6 +49,8 @@ struct RepairArgs {
   int threads = 0;
   bool allow_truncated = false;
   bool auto_subject = false;  // --auto-subject
+  bool force_subject = false;  // --force-subject: repair with a subject that does not fit the take
+  double max_invented = -1.0;  // --max-invented: refuse above this fraction of a track (< 0: no limit)
   RepairOptions options;
 };
 
@@ -169,21 +174,43 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   options.progress = nullptr;
   t0 = Clock::now();
 
+  // A subject file of another body rewrites the take from that body: stop unless told to go on.
+  // (Subjects calibrated here were fitted to this take.)
+  const SubjectFit fit = check_subject_fit(subject, r.input_solve);
+  if (!a.subject.empty() && !fit.fits && !a.force_subject)
+    throw Error(fmt::format("{}: {}: {} (the subject does not fit this take: another person's, or other markers? "
+                            "--force-subject repairs with it anyway)",
+                            path, a.subject, fit.describe()));
+
+  nlohmann::json report = repair_report_json(r, take, options, path, out_c3d.string());
+  report["subject"] = how;
+  report["summary"]["subject_fit"] = {{"marker_distance_q25_mm", 1e3 * fit.marker_distance_q25_m},
+                                      {"bound_mm", 1e3 * fit.bound_m},
+                                      {"from_calibration", fit.from_calibration},
+                                      {"fits", fit.fits}};
+  const InventedSummary invented = find_invented(take, r.changed);
+  if (a.max_invented >= 0.0 && invented.max_fraction > a.max_invented)
+    throw Error(fmt::format("{}: {:.1f} % of marker {}'s track would be invented (no observation near it), above "
+                            "--max-invented {} ({} markers with invented samples); nothing written",
+                            path, 100.0 * invented.max_fraction, take.labels[invented.worst_column], a.max_invented,
+                            invented.markers.size()));
+
   std::vector<fs::path> inputs = {in};
   if (!a.subject.empty()) inputs.emplace_back(a.subject);
   if (!a.solve.empty()) inputs.emplace_back(a.solve);
-  // Outputs: the C3D keeps everything of the input but the repaired points.
+  // Every output is staged in full first and moved into place together (OutputSet): a failure on
+  // any of them leaves none.
+  OutputSet outputs(inputs);
+  // The C3D keeps everything of the input but the repaired points.
   if (is_c3d) {
     c3d::replace_points(file, r.repaired, {}, &r.changed);
-    c3d::write(out_c3d, file, inputs);
+    outputs.add(out_c3d, c3d::serialize(file));
   } else {
     put_columns(all, r.repaired);
-    c3d::write(out_c3d, c3d::from_marker_take(all), inputs);
+    outputs.add(out_c3d, c3d::serialize(c3d::from_marker_take(all)));
   }
-  if (!out_bvh.empty() && r.final) write_bvh(out_bvh, subject.skeleton, r.final->motion, {}, inputs);
-  nlohmann::json report = repair_report_json(r, take, options, path, out_c3d.string());
-  report["subject"] = how;
-  if (!out_json.empty()) write_file_atomically(out_json, report.dump(1) + "\n", inputs);
+  if (!out_bvh.empty() && r.final) outputs.add(out_bvh, format_bvh(subject.skeleton, r.final->motion));
+  if (!out_json.empty()) outputs.add(out_json, dump_json(report, 1) + "\n");
   if (!out_html.empty()) {
     ReportInput ri;
     ri.original = take;
@@ -194,8 +221,9 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     ri.original_name = path;
     ri.repaired_name = out_c3d.string();
     ri.settings = report["settings"];
-    write_html_report(out_html, ri, inputs);
+    outputs.add(out_html, format_html_report(ri));
   }
+  outputs.commit();
 
   const double write_seconds = since(t0);
   const auto& s = report["summary"];
@@ -208,13 +236,25 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
                          ts.fill, ts.refill_solve, ts.final_solve, write_seconds);
   o.ok = true;
   o.line = fmt::format("{}: {} frames, {} intervals ({} missing, {} far from reference, {} joint disagreement), "
-                       "{} samples filled, {} missing left; solve RMS {:.1f} mm -> {}; {:.2f} s ({:.0f} frames/s) -> {}",
+                       "{} samples filled ({} invented), {} missing left; solve RMS {:.1f} mm -> {}; {:.2f} s "
+                       "({:.0f} frames/s) -> {}",
                        path, take.num_frames(), r.intervals.size(), s["intervals_by_reason"]["missing"].get<int>(),
                        s["intervals_by_reason"]["far-from-reference"].get<int>(),
                        s["intervals_by_reason"]["joint-disagreement"].get<int>(), s["filled_samples"].get<std::size_t>(),
-                       s["missing_samples_left"].get<std::size_t>(), 1e3 * r.input_solve.marker_rms,
+                       invented.samples, s["missing_samples_left"].get<std::size_t>(), 1e3 * r.input_solve.marker_rms,
                        r.final ? fmt::format("{:.1f} mm", 1e3 * r.final->summary.marker_rms) : std::string("(not solved)"),
                        r.seconds.total, take.num_frames() / std::max(1e-9, r.seconds.total), out_c3d.string());
+  if (!invented.markers.empty()) {
+    // Worst first: the markers whose tracks are most made up.
+    std::vector<InventedMarker> worst = invented.markers;
+    std::stable_sort(worst.begin(), worst.end(), [](const auto& x, const auto& y) { return x.frames > y.frames; });
+    std::vector<std::string> parts;
+    for (std::size_t k = 0; k < worst.size() && k < 5; ++k)
+      parts.push_back(fmt::format("{} {:.1f} %", take.labels[worst[k].column], 100.0 * worst[k].fraction));
+    o.line += fmt::format("\n  invented (no observation near them): {} samples of {} markers: {}{}", invented.samples,
+                          worst.size(), fmt::join(parts, ", "), worst.size() > 5 ? ", ..." : "");
+  }
+  if (!fit.fits) o.line += "\n  warning: " + fit.describe() + " (--force-subject)";
   if (how.rfind("calibrated", 0) == 0 || how.rfind("automatic", 0) == 0) o.line += "\n  " + how;
   o.detail += "\n  reference: " + r.reference_name;
   if (!neural && a.reference == "auto") o.detail += " (the neural solver was not used: " + no_neural + ")";
@@ -272,6 +312,14 @@ void add_repair_command(CLI::App& app) {
       ->check(CLI::IsMember({"auto", "neural", "robust-solve"}))
       ->capture_default_str();
   sub->add_flag("--allow-truncated", a->allow_truncated, "Repair the complete frames of a truncated C3D");
+  sub->add_flag("--force-subject", a->force_subject,
+                "Repair with the --subject file even when the take's solve shows it does not fit (a quarter of "
+                "the markers further off than 1.5x its calibration's RMS, or 12 mm without one; docs/repair.md)");
+  sub->add_option("--max-invented", a->max_invented,
+                  "Refuse the repair (nothing written) when more than this fraction (0-1) of any marker's track "
+                  "would be invented: filled with no observation of it within 1 s, or in frames with under 3 "
+                  "markers seen (0: no invented sample at all; default: no limit, reported only)")
+      ->check(CLI::Range(0.0, 1.0));
   sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);
   sub->footer(
       "Solves the skeleton twice (plain least squares, and robustly: outlier markers removed by the subject's\n"
@@ -300,7 +348,11 @@ void add_repair_command(CLI::App& app) {
     for (const auto& t : a->takes) {
       Job j{t, a->output, a->bvh, a->json, a->report};
       if (!a->out_dir.empty()) {
-        fs::create_directories(a->out_dir);
+        std::error_code ec;
+        if (fs::exists(a->out_dir, ec) && !fs::is_directory(a->out_dir, ec))
+          throw Error(fmt::format("{}: --out-dir names a file, not a folder", a->out_dir));
+        fs::create_directories(a->out_dir, ec);
+        if (ec) throw Error(fmt::format("{}: cannot create the folder: {}", a->out_dir, ec.message()));
         const fs::path stem = fs::path(t).stem();
         j.c3d = fs::path(a->out_dir) / (stem.string() + ".c3d");
         j.bvh = fs::path(a->out_dir) / (stem.string() + ".bvh");

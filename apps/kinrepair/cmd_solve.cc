@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/from_motion.h"
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/template.h"
@@ -92,7 +93,9 @@ void add_solve_command(CLI::App& app) {
     if (!args->subject.empty()) inputs.emplace_back(args->subject);
     if (!args->compare_motion.empty()) inputs.emplace_back(args->compare_motion);
     if (!args->compare_subject.empty()) inputs.emplace_back(args->compare_subject);
-    write_bvh(args->output, subject.skeleton, result.motion, {}, inputs);
+    // The BVH and the statistics as a set (committed below).
+    OutputSet outputs(inputs);
+    outputs.add(args->output, format_bvh(subject.skeleton, result.motion));
     std::printf("%s\n", result.summary.to_string().c_str());
 
     // Statistics: summary, per-marker and per-frame residuals.
@@ -102,6 +105,7 @@ void add_solve_command(CLI::App& app) {
                         {"frames", s.frames},               {"bridged_frames", s.bridged_frames},
                         {"unconverged_frames", s.unconverged_frames}, {"iterations", s.mean_iterations},
                         {"seconds", s.seconds},             {"threads", s.threads},
+                        {"marker_distance_q25", s.marker_distance_q25},
                         {"take", args->take},
                         {"subject", !args->subject.empty() ? args->subject : "template:" + args->template_name}};
     const SkinnedResiduals ours = skinned_residuals(subject, take, result.motion);
@@ -184,7 +188,8 @@ void add_solve_command(CLI::App& app) {
                              {"max_joint_angle_difference", d.max_angle}};
       }
     }
-    if (!args->json.empty()) write_file_atomically(args->json, stats.dump(1) + "\n", inputs);
+    if (!args->json.empty()) outputs.add(args->json, dump_json(stats, 1) + "\n");
+    outputs.commit();
     detail(fmt::format("solve: statistics, comparison and writing {:.2f} s", since(t0)));
     status("wrote " + args->output);
   });

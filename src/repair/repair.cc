@@ -16,6 +16,7 @@
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/fill/fill.h"
+#include "kinrepair/repair/invented.h"
 #include "kinrepair/subject/skinning.h"
 
 namespace kinrepair {
@@ -1057,6 +1058,14 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                   {"fill", result.seconds.fill},                     {"refill_solve", result.seconds.refill_solve},
                   {"final_solve", result.seconds.final_solve},       {"total", result.seconds.total}};
   s["refill_passes"] = result.refill_passes;
+  // Invented data (invented.h): filled samples with no observation near them, per marker.
+  const InventedSummary invented = find_invented(input, result.changed);
+  s["invented_samples"] = invented.samples;
+  s["invented_max_fraction"] = invented.max_fraction;
+  nlohmann::json inv = nlohmann::json::array();
+  for (const InventedMarker& im : invented.markers)
+    inv.push_back({{"marker", input.labels[im.column]}, {"frames", im.frames}, {"fraction", im.fraction}});
+  s["invented_markers"] = std::move(inv);
   s["frames_per_second"] = result.seconds.total > 0 ? input.num_frames() / result.seconds.total : 0.0;
   j["summary"] = std::move(s);
   const auto& d = options.detect;

@@ -459,6 +459,30 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
     if (result.flags[fu] & kFrameNotConverged) ++s.unconverged_frames;
   }
   s.marker_rms = samples > 0 ? std::sqrt(sq / samples) : 0.0;
+  // How well the subject fits, whatever broken samples add to the RMS: per frame (at most 1000, evenly
+  // spread: one FK each) the lower quartile of the observed markers' distances, and its median over the
+  // frames. Spikes, swaps and shifted markers, a minority of a frame's, and the pull they give the
+  // least-squares pose, hardly move it; a body that is not the subject's moves nearly every marker.
+  {
+    std::vector<double> frame_q25, d;
+    const int step = std::max(1, n / 1000);
+    for (int f = 0; f < n; f += step) {
+      if (valid_count[static_cast<std::size_t>(f)] == 0) continue;
+      gather(take, result.match.take_column, f, obs, valid);
+      probe.evaluate(std::span<const double>(result.motion.frame(f), static_cast<std::size_t>(nc)));
+      d.clear();
+      for (int m = 0; m < nm; ++m)
+        if (valid[static_cast<std::size_t>(m)]) d.push_back((probe.markers_lab()[m] - obs[static_cast<std::size_t>(m)]).norm());
+      const auto q = d.begin() + static_cast<std::ptrdiff_t>((d.size() - 1) / 4);
+      std::nth_element(d.begin(), q, d.end());
+      frame_q25.push_back(*q);
+    }
+    if (!frame_q25.empty()) {
+      const auto mid = frame_q25.begin() + static_cast<std::ptrdiff_t>(frame_q25.size() / 2);
+      std::nth_element(frame_q25.begin(), mid, frame_q25.end());
+      s.marker_distance_q25 = *mid;
+    }
+  }
   s.mean_iterations = solved > 0 ? iters / solved : 0.0;
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;

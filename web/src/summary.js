@@ -83,10 +83,35 @@ export function renderSummary(root, report, onPickMarker) {
   } else {
     el('p', 'kr-muted', res).textContent = 'No solve residuals in this report.';
   }
-  const others = Object.entries(s).filter(([k]) => k !== 'input_solve_rms_mm' && k !== 'output_solve_rms_mm');
+  const shownApart = ['input_solve_rms_mm', 'output_solve_rms_mm', 'invented_markers', 'subject_fit'];
+  const others = Object.entries(s).filter(([k]) => !shownApart.includes(k));
   if (others.length) {
     el('h3', null, res).textContent = 'Repair summary';
     table(res, others.map(([k, v]) => [k, show(v)]));
+  }
+
+  // Invented data: filled samples with no observation of the marker within 1 s, or in frames with
+  // under 3 markers seen (docs/repair.md). Said apart, worst first, so that nobody takes them for data.
+  if (Array.isArray(s.invented_markers)) {
+    const inv = el('div', 'kr-card', grid);
+    el('h3', null, inv).textContent = 'Invented data';
+    if (s.invented_markers.length) {
+      el('p', null, inv).textContent =
+        `${s.invented_samples} repaired samples of ${s.invented_markers.length} markers were made with no observation near them ` +
+        '(the marker unseen within 1 s, or under 3 markers in view): guesses, not measurements.';
+      const worst = [...s.invented_markers].sort((a, b) => b.frames - a.frames);
+      table(inv, worst.map((im) => [im.marker, `${im.frames} frames`, `${(100 * im.fraction).toFixed(1)} % of the take`]),
+        ['marker', 'invented', 'share']);
+    } else {
+      el('p', 'kr-muted', inv).textContent = 'None: every repaired sample had an observation of its marker near it.';
+    }
+  }
+  if (s.subject_fit && s.subject_fit.fits === false) {
+    const fit = el('div', 'kr-card', grid);
+    el('h3', null, fit).textContent = 'Subject does not fit';
+    el('p', null, fit).textContent =
+      `The solve leaves a quarter of the markers ${show(s.subject_fit.marker_distance_q25_mm)} mm or more from it (median frame), beyond the ${show(s.subject_fit.bound_mm)} mm ` +
+      'allowed: the repair was forced with a subject that does not fit this take.';
   }
 
   // Intervals per marker and kind.

@@ -181,6 +181,11 @@ struct SolveSummary {
   int unconverged_frames = 0;
   double marker_rms = 0.0;       // metres, over all valid samples of all frames
   double max_frame_rms = 0.0;    // metres
+  // Metres: per frame (at most 1000, evenly spread) the lower quartile of the distances of its valid
+  // markers from the solved ones, and the median of that over the frames. Spikes, swaps and shifted
+  // markers, a minority in a frame, hardly move it; a subject that does not fit the take moves nearly
+  // every marker (repair/subject_fit.h).
+  double marker_distance_q25 = 0.0;
   double mean_iterations = 0.0;  // over solved frames (warm-up and cold-start extra work excluded)
   double seconds = 0.0;          // wall time of solve_take
   int threads = 0;
