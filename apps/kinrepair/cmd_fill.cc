@@ -136,19 +136,26 @@ void add_fill_command(CLI::App& app) {
     // Every point of the input goes out, the filled markers put back where they came from.
     MarkerTake all = in_format == FileFormat::kC3d ? c3d::to_marker_take(c3d_file) : trc_file.take;
     put_columns(all, take);
+    // The filled take and its JSON as a set (committed below).
+    OutputSet outputs(inputs);
     if (out_ext == ".c3d") {
       if (in_format == FileFormat::kC3d) {
         c3d::replace_points(c3d_file, take);
-        c3d::write(args->output, c3d_file, inputs);
+        outputs.add(args->output, c3d::serialize(c3d_file));
       } else {
-        c3d::write(args->output, c3d::from_marker_take(all), inputs);
+        outputs.add(args->output, c3d::serialize(c3d::from_marker_take(all)));
       }
     } else {
+      // As trc::write: a file without a recorded name gets the output's.
+      auto trc_bytes = [&](trc::TrcFile f) {
+        if (f.file_name.empty()) f.file_name = fs::path(args->output).filename().string();
+        return trc::serialize(f);
+      };
       if (in_format == FileFormat::kTrc) {
         trc_file.take = std::move(all);
-        trc::write(args->output, trc_file, inputs);
+        outputs.add(args->output, trc_bytes(std::move(trc_file)));
       } else {
-        trc::write(args->output, trc::from_marker_take(all), inputs);
+        outputs.add(args->output, trc_bytes(trc::from_marker_take(all)));
       }
     }
     std::printf("%s\n", summary(report, method).c_str());
@@ -173,8 +180,9 @@ void add_fill_command(CLI::App& app) {
                                   {"unfilled_samples", report.unfilled_samples},
                                   {"seconds", seconds},
                                   {"gaps", std::move(gaps)}};
-      write_file_atomically(args->json, dump_json(out, 1) + "\n", {args->take, args->output});
+      outputs.add(args->json, dump_json(out, 1) + "\n");
     }
+    outputs.commit();
     status("wrote " + args->output);
   });
 }
