@@ -255,6 +255,10 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
                           worst.size(), fmt::join(parts, ", "), worst.size() > 5 ? ", ..." : "");
   }
   if (!fit.fits) o.line += "\n  warning: " + fit.describe() + " (--force-subject)";
+  // Never seen, so neither repaired nor invented: said, since "0 missing left" counts the take's markers.
+  if (!r.missing_layout_markers.empty())
+    o.line += fmt::format("\n  subject markers not in the take (never seen), left out rather than made up: {}",
+                          fmt::join(r.missing_layout_markers, ", "));
   if (how.rfind("calibrated", 0) == 0 || how.rfind("automatic", 0) == 0) o.line += "\n  " + how;
   o.detail += "\n  reference: " + r.reference_name;
   if (!neural && a.reference == "auto") o.detail += " (the neural solver was not used: " + no_neural + ")";

@@ -169,6 +169,10 @@ TEST(CliBadInput, InventedTracksAreReportedAndRefusedOnRequest) {
   const int elbow = t.find_marker("LELB");
   ASSERT_GE(elbow, 0);
   for (int f = 1; f < n; ++f) t.set_valid(f, elbow, false);
+  // RELB never seen at all: not a marker of the take (a never-valid point), left missing and said so.
+  const int relb = t.find_marker("RELB");
+  ASSERT_GE(relb, 0);
+  for (int f = 0; f < n; ++f) t.set_valid(f, relb, false);
   for (int f = 40; f < 140; ++f)
     for (int m = 0; m < t.num_markers(); ++m) t.set_valid(f, m, false);
   c3d::write(dir / "holes.c3d", c3d::from_marker_take(t));
@@ -202,6 +206,10 @@ TEST(CliBadInput, InventedTracksAreReportedAndRefusedOnRequest) {
   EXPECT_NE(r.out.find("invented (no observation near them):"), std::string::npos) << r.out;
   EXPECT_NE(r.out.find(elbow_label + " " + percent), std::string::npos) << r.out;
   EXPECT_NE(read_file(dir / "out.html").find("\"invented_markers\""), std::string::npos);
+  EXPECT_EQ(invented.count(t.labels[relb]), 0u);
+  EXPECT_NE(r.out.find("subject markers not in the take (never seen), left out rather than made up: RELB"),
+            std::string::npos)
+      << r.out;
 
   // --max-invented refuses, writing nothing.
   fs::remove(dir / "out.c3d");
