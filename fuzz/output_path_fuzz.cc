@@ -1,8 +1,10 @@
 // libFuzzer target for the outputs' path handling (core/file_io.h OutputSet): output names made of
 // any bytes, relative to a scratch folder, must be written whole or refused with kinrepair::FileError;
-// no temporary file may stay behind either way. The input's first byte picks how many outputs (1-4)
+// afterwards the folder holds exactly the outputs (committed) or nothing (refused): no temporary file,
+// no part of the set. The input's first byte picks how many outputs (1-4)
 // share the rest, split at NUL bytes.
 #include <cstdint>
+#include <algorithm>
 #include <cstdlib>
 #include <filesystem>
 #include <string>
@@ -30,11 +32,14 @@ const fs::path& scratch() {
   return s.dir;
 }
 
-bool has_temporary(const fs::path& dir) {
+// Every file under `dir` (regular or not, folders aside), by its lexically normal path.
+std::vector<fs::path> files_under(const fs::path& dir) {
+  std::vector<fs::path> out;
   std::error_code ec;
   for (fs::recursive_directory_iterator it(dir, ec), end; !ec && it != end; it.increment(ec))
-    if (it->path().filename().string().find(".kinrepair-tmp-") != std::string::npos) return true;
-  return false;
+    if (!it->is_directory(ec)) out.push_back(it->path().lexically_normal());
+  std::sort(out.begin(), out.end());
+  return out;
 }
 }  // namespace
 
@@ -65,14 +70,15 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     committed = true;
   } catch (const kinrepair::FileError&) {
   }
-  if (has_temporary(scratch())) std::abort();
+  // What is left is exactly the outputs when committed, nothing otherwise: no temporary, no half set.
+  std::vector<fs::path> expected;
+  if (committed)
+    for (const auto& p : paths) expected.push_back(p.lexically_normal());
+  std::sort(expected.begin(), expected.end());
+  if (files_under(scratch()) != expected) std::abort();
   std::error_code ec;
-  if (committed) {
-    for (std::size_t k = 0; k < paths.size(); ++k)
-      if (!fs::is_regular_file(paths[k], ec)) std::abort();
-  }
   // Start the next input from the same scratch folder.
-  for (const auto& e : fs::directory_iterator(scratch(), ec))
-    if (e.path().filename() != "sub") fs::remove_all(e.path(), ec);
+  for (const auto& e : fs::directory_iterator(scratch(), ec)) fs::remove_all(e.path(), ec);
+  fs::create_directory(scratch() / "sub", ec);
   return 0;
 }
