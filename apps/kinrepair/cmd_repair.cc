@@ -291,6 +291,8 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
                           r.left_gaps.size(), frames);
   }
   if (a.options.gaps_only) o.line += "\n  gaps only: no observed sample was changed";
+  if (r.kept_markers > 0)
+    o.line += fmt::format("\n  {} markers left as they were (--markers / --exclude)", r.kept_markers);
   return o;
 }
 
@@ -345,6 +347,12 @@ void add_repair_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--gaps-only", a->options.gaps_only,
                 "Fill missing samples only: never change an observed one (no swaps, spikes or shifts repaired)");
+  sub->add_option("--markers", a->options.only_markers,
+                  "Change only these markers (comma-separated labels); the others are written back as they were")
+      ->delimiter(',');
+  sub->add_option("--exclude", a->options.exclude_markers,
+                  "Never change these markers (comma-separated labels); they still inform the solves")
+      ->delimiter(',');
   sub->add_option("--max-gap", a->max_gap,
                   "Leave gaps longer than this missing, for a person: frames (120) or seconds (0.5s)");
   sub->add_flag("--allow-truncated", a->allow_truncated, "Repair the complete frames of a truncated C3D");

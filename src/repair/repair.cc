@@ -626,6 +626,22 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     throw Error(fmt::format("repair: none of the subject's {} markers is in the take ({})", m,
                             match.describe(subject.layout, take.labels)));
   }
+  // The columns the repair may change (only_markers / exclude_markers); an unknown label is an error.
+  std::vector<std::uint8_t> may_change(static_cast<std::size_t>(take.num_markers()), options.only_markers.empty());
+  {
+    auto columns_of = [&](const std::string& label) {
+      std::vector<int> found;
+      for (int c = 0; c < take.num_markers(); ++c)
+        if (take.labels[c] == label || strip_subject_prefix(take.labels[c]) == label) found.push_back(c);
+      if (found.empty())
+        throw Error(fmt::format("repair: marker \"{}\" (--markers / --exclude) is not in the take", label));
+      return found;
+    };
+    for (const auto& label : options.only_markers)
+      for (int c : columns_of(label)) may_change[c] = 1;
+    for (const auto& label : options.exclude_markers)
+      for (int c : columns_of(label)) may_change[c] = 0;
+  }
   RepairResult result;
   // Unused duplicates of a layout marker are left as they are too.
   result.untouched_markers = static_cast<int>(match.extra.size() + match.duplicates.size());
@@ -952,6 +968,13 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     if (options.gaps_only) runs.padding_frames = runs.merge_gap_frames = 0;  // no interval covers a seen frame
     result.intervals = make_intervals(bad, reason, observed, n, match.take_column, runs);
   }
+  // Markers the user keeps out of the repair: no intervals (restored bit for bit below).
+  if (std::find(may_change.begin(), may_change.end(), 0) != may_change.end()) {
+    std::vector<RepairInterval> kept;
+    for (RepairInterval& iv : result.intervals)
+      if (may_change[static_cast<std::size_t>(iv.marker)]) kept.push_back(iv);
+    result.intervals = std::move(kept);
+  }
   // Gaps too long to fill (RepairOptions::max_gap_*): left missing, listed apart.
   {
     long limit = options.max_gap_frames > 0 ? options.max_gap_frames : 0;
@@ -1128,6 +1151,20 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     for (int f = 0; f < n; ++f)
       for (int c = 0; c < take.num_markers(); ++c)
         if (take.valid(f, c)) result.repaired.set(f, c, take.position(f, c));
+  // Markers kept out of the repair: as they were, bit for bit (a relabelled swap may have moved a
+  // sample into one; the relabelled intervals of such markers go too).
+  for (int c = 0; c < take.num_markers(); ++c) {
+    if (may_change[static_cast<std::size_t>(c)]) continue;
+    ++result.kept_markers;
+    for (int f = 0; f < n; ++f) {
+      result.repaired.position(f, c) = take.position(f, c);
+      result.repaired.set_valid(f, c, take.valid(f, c));
+    }
+  }
+  if (result.kept_markers > 0)
+    result.intervals.erase(std::remove_if(result.intervals.begin(), result.intervals.end(),
+                                          [&](const RepairInterval& iv) { return !may_change[static_cast<std::size_t>(iv.marker)]; }),
+                           result.intervals.end());
   result.changed.assign(static_cast<std::size_t>(n) * take.num_markers(), 0);
   for (const auto& iv : result.intervals)
     for (int f = iv.first; f <= iv.last; ++f) result.changed[static_cast<std::size_t>(f) * take.num_markers() + iv.marker] = 1;
@@ -1244,6 +1281,8 @@ nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& 
                    {"body_fit_max_residual_m", f.body_fit_max_residual_m},
                    {"refine_passes", options.refine_passes},
                    {"gaps_only", options.gaps_only},
+                   {"only_markers", options.only_markers},
+                   {"exclude_markers", options.exclude_markers},
                    {"max_gap_frames", options.max_gap_frames},
                    {"max_gap_s", options.max_gap_s},
                    {"refill_passes", options.refill_passes},

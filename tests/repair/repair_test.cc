@@ -725,6 +725,35 @@ TEST(RepairTake, GapsOnlyChangesNoObservedSampleAndMaxGapLeavesLongGaps) {
   EXPECT_LT((full.repaired.position(300, knee) - s.clean.position(300, knee)).norm(), 0.02);
 }
 
+TEST(RepairTake, ExcludedMarkersAndThoseOutsideOnlyMarkersStayAsTheyWere) {
+  // The swapped head/toe pair and a gap of the wrist: excluding LFHD keeps its swapped samples and
+  // nothing else of it changes; RTOE, its partner, is still given back; --markers RWRA repairs the wrist alone.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  const int head = broken.find_marker("LFHD"), toe = broken.find_marker("RTOE"), wrist = broken.find_marker("RWRA");
+  for (int f = 200; f < 260; ++f) std::swap(broken.position(f, head), broken.position(f, toe));
+  for (int f = 100; f < 120; ++f) broken.set_valid(f, wrist, false);
+  RepairOptions opt;
+  opt.num_threads = 2;
+  opt.final_solve = false;
+  opt.exclude_markers = {"LFHD"};
+  const RepairResult r = repair_take(s.subject, broken, opt);
+  EXPECT_EQ(r.kept_markers, 1);
+  for (int f = 0; f < broken.num_frames(); ++f) ASSERT_EQ(r.repaired.position(f, head), broken.position(f, head));
+  for (const auto& iv : r.intervals) EXPECT_NE(iv.marker, head);
+  EXPECT_LT((r.repaired.position(230, toe) - s.clean.position(230, toe)).norm(), 0.02);
+  EXPECT_TRUE(r.repaired.valid(110, wrist));
+  opt.exclude_markers.clear();
+  opt.only_markers = {"RWRA"};
+  const RepairResult w = repair_take(s.subject, broken, opt);
+  EXPECT_EQ(w.kept_markers, broken.num_markers() - 1);
+  for (const auto& iv : w.intervals) EXPECT_EQ(iv.marker, wrist);
+  EXPECT_TRUE(w.repaired.valid(110, wrist));
+  for (int f = 200; f < 260; ++f) ASSERT_EQ(w.repaired.position(f, toe), broken.position(f, toe));
+  opt.only_markers = {"NOSUCH"};
+  EXPECT_THROW(repair_take(s.subject, broken, opt), Error);
+}
+
 TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   SyntheticTake s = synthetic_take(20);
   MarkerTake other(20, 2);

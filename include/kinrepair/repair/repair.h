@@ -211,6 +211,11 @@ struct RepairOptions {
   // filled and not reported as repaired (RepairResult::left_gaps counts them). 0 = no limit.
   int max_gap_frames = 0;
   double max_gap_s = 0.0;
+  // Which markers may be changed (labels as in the take, or without their subject prefix): with
+  // only_markers non-empty just those, and never those in exclude_markers. The others still inform the
+  // solves but are written back exactly as they were (RepairResult::kept_markers). An Error names a
+  // label that is in neither the take nor the subject.
+  std::vector<std::string> only_markers, exclude_markers;
   bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
   int num_threads = 0;          // 0: all hardware threads
   // Progress in frames solved over the repair's solves: total = frames x (ordinary + reference +
@@ -246,6 +251,7 @@ struct RepairResult {
   int refill_passes = 0;                // refill passes run (none without the reference's channels)
   std::vector<std::string> missing_layout_markers;  // layout labels the take lacks
   std::vector<RepairInterval> left_gaps;  // gaps longer than RepairOptions::max_gap_*, left missing
+  int kept_markers = 0;  // take markers left as they were by only_markers / exclude_markers
 };
 
 // Intervals of marked frames per take column (layout markers only). `bad` is frame-major per layout
