@@ -12,6 +12,6 @@ add_executable(reference_accuracy reference_accuracy.cc)
 target_link_libraries(reference_accuracy PRIVATE kinrepair CLI11::CLI11)
 target_compile_definitions(reference_accuracy PRIVATE KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}")
 
-# Not a benchmark either: where the repair's gap error comes from (docs/repair.md).
+# Not a benchmark either: where the repair's gap error comes from (docs/notes/repair-experiments.md).
 add_executable(gap_diagnosis gap_diagnosis.cc)
 target_link_libraries(gap_diagnosis PRIVATE kinrepair)

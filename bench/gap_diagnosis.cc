@@ -1,4 +1,4 @@
-// Where the repair's gap error comes from (docs/repair.md, "Where the medium gaps went wrong"): every
+// Where the repair's gap error comes from (docs/notes/repair-experiments.md, "What limits the method"): every
 // corrupted sample of one gap bucket of corrupted copies of a clean take, grouped by how many markers of
 // its joint (the marker's attachment of largest weight) and of that joint's parent were in view in its
 // frame, and by the gap's source (P parametric, T transplanted real pattern). Each group's mean error
@@ -9,7 +9,7 @@
 // a row for each corrupted interval (seed, marker, joint, frames).
 //   build/bench/gap_diagnosis CLEAN.c3d SUBJECT.json SEEDS [PROFILE [BUCKET [PATTERN_DATA_DIR]]] [--joints] [--fills]
 //   e.g. gap_diagnosis 135_02.c3d 135.json 2 default medium ../shared/data
-// Not a benchmark: a measuring tool, with figures in docs/repair.md.
+// Not a benchmark: a measuring tool, with figures in docs/notes/repair-experiments.md.
 #include <algorithm>
 #include <array>
 #include <cstdio>

@@ -1,11 +1,11 @@
-// The repair's unpublished constants on the evaluation harness (docs/repair.md "Constants"): each
+// The repair's unpublished constants on the evaluation harness (docs/notes/repair-experiments.md): each
 // variant of RepairOptions as one row, on corrupted copies of a clean take (profile "default").
 //   build/bench/repair_constants_bench CLEAN.c3d SUBJECT.json [SEEDS [all|oracle [PROFILE]]]
 // prints the harness's markdown tables (docs/accuracy.md explains the columns). Not a Google
 // Benchmark: the figure of merit is accuracy, the seconds column is only indicative.
 // `oracle`: only the defaults and the two oracle rows (also in `all`, the default), whose reference is
 // the solve of the CLEAN take: what the method gives when its reference is as good as the subject's body
-// model allows (docs/repair.md).
+// model allows (docs/notes/repair-experiments.md).
 #include <cstdio>
 #include <cstdlib>
 #include <functional>

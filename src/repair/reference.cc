@@ -161,7 +161,7 @@ std::vector<std::uint8_t> jump_suspects(const Subject& subject, const std::vecto
   if (!(options.jump_m > 0.0) || n < 2) return suspect;
   // Each marker's joint: its attachment of largest weight; the other markers on that joint are its group
   // (measured on the suite against single-joint markers only: better on HDM05, whose subject blends
-  // many markers over two joints, about the same on 135_02; docs/repair.md).
+  // many markers over two joints, about the same on 135_02; docs/notes/repair-experiments.md).
   const std::vector<int> joint = subject.layout.main_joints();
   const int max_frames = std::max(1, static_cast<int>(std::lround(options.jump_max_s * (rate > 0 ? rate : 120.0))));
   auto at = [m](int f, int k) { return static_cast<std::size_t>(f) * m + k; };

@@ -283,7 +283,7 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
   const double span = b1 - b0;
   // Short intervals: the real trajectory's own Hermite interpolation between the borders is more exact
   // than a reference a few cm off the path; blend towards it, fully at 1 frame, not at all from
-  // interpolate_frames frames on (chosen on the evaluation suite, docs/repair.md).
+  // interpolate_frames frames on (chosen on the evaluation suite, docs/notes/repair-experiments.md).
   const int length = b1 - b0 - 1;
   const double w = options.interpolate_frames > 0
                        ? std::max(0.0, 1.0 - static_cast<double>(length - 1) / options.interpolate_frames)
@@ -410,7 +410,7 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
   // from it by more than the bar and by more than three times the rigid fill's own error on the spans
   // beside the interval (cross-validation where the marker and they were seen) followed the
   // reference's error. With one or two neighbours nothing is checked: the pattern fill from the
-  // steadiest one, which this check used to try there, measured worse on the suite (docs/repair.md).
+  // steadiest one, which this check used to try there, measured worse on the suite (docs/notes/repair-experiments.md).
   const std::vector<int> donors = near_rigid_donors(unmarked, c, iv.first, iv.last, candidates, options);
   if (donors.size() < 3) return false;
   // The neighbours are in view through the interval: if they do not stay a rigid body there themselves

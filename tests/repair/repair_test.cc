@@ -189,7 +189,7 @@ TEST(RepairFill, BorderSearchMovesTheBorderToWhereVelocitiesAgree) {
   MarkerTake out = o.x;
   RepairInterval iv = interval(80, 120);
   IntervalFillOptions search;
-  search.search_window = 4;  // off by default (measured, docs/repair.md)
+  search.search_window = 4;  // off by default (measured, docs/notes/repair-experiments.md)
   fill_interval(o.x, o.rebuilt, 0, o.bad, iv, search, o.x.rate, out);
   EXPECT_LT(iv.first, 80);
   EXPECT_GE(iv.first, 76);

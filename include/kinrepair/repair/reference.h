@@ -104,7 +104,7 @@ class KinematicReference {
 struct RobustSolveOptions {
   OutlierOptions outliers;
   // The solve of the cleaned markers: Cauchy loss (a marker 5 cm off weighs half: calibrated subjects
-  // fit real takes to 1-3 cm RMS, so a smaller scale discards good markers; measured in docs/repair.md)
+  // fit real takes to 1-3 cm RMS, so a smaller scale discards good markers; measured in docs/notes/repair-experiments.md)
   // and a pull toward the previous frame's pose, so what outlier removal left cannot drag it far.
   SolveOptions solve = [] {
     SolveOptions o;
@@ -126,14 +126,14 @@ struct RobustSolveOptions {
   // stop. With prior_weight > 0 the take is solved a second time, every frame from a prior pose whose
   // rotation channels of such joints are interpolated between the run's fully observed borders and with
   // a pull of prior_weight toward it (SolveOptions::smoothness_weight), so that what the markers in view
-  // leave open follows the interpolation (partly_observed_prior). Measured in docs/repair.md.
+  // leave open follows the interpolation (partly_observed_prior). Measured in docs/notes/repair-experiments.md.
   double prior_weight = 1e-3;
   int prior_max_markers = 8;
   // The same prior for trunk joints (the root and the others with more markers below them): in frames
   // where fewer than this many of the joint's own markers (attachment of largest weight) are used, its
   // rotation channels (the root's translation too) are interpolated in the prior pose. With the pelvis
   // markers gone the root and the spine above it trade places freely under the upper body's markers,
-  // and the legs hanging from a turned root swing far. 0: off. Measured in docs/repair.md.
+  // and the legs hanging from a turned root swing far. 0: off. Measured in docs/notes/repair-experiments.md.
   int prior_trunk_min_markers = 2;
   // Hidden markers: in the frames solved again from the prior, every joint (the root, the spine, a limb
   // joint) with fewer than hidden_fill_min_own_markers of its own markers in view gets each of its own
@@ -145,7 +145,7 @@ struct RobustSolveOptions {
   // replayed, from the frames within hidden_fill_pca_window_lengths gap lengths plus
   // hidden_fill_pca_window_frames of it). A body part out of view for under a second moves smoothly, and
   // the markers in view predict it; the interpolated prior alone let them turn a hidden pelvis or spine,
-  // and left a partly seen limb's joints to guesswork (docs/repair.md). hidden_fill_max_s or
+  // and left a partly seen limb's joints to guesswork (docs/notes/repair-experiments.md). hidden_fill_max_s or
   // hidden_fill_min_own_markers 0 = off.
   double hidden_fill_max_s = 1.0;
   int hidden_fill_min_own_markers = 3;

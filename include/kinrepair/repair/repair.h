@@ -67,13 +67,13 @@ struct DetectOptions {
 struct IntervalFillOptions {
   BlendKind blend = BlendKind::kCubic;
   // Padding and border search protected long fills while Δ_max was 0.5 m/s; with Δ_max 0 they measured
-  // worse (docs/repair.md), so both are off by default.
+  // worse (docs/notes/repair-experiments.md), so both are off by default.
   int padding_frames = 0;        // each interval grows by this many frames on both sides
   int merge_gap_frames = 4;      // intervals of one marker at most this many good frames apart merge
   int search_window = 0;         // border frames are searched up to this many frames further out
   // Δ_max: clamp of each velocity offset component. It multiplies the interval length in the blend, so a
   // large one lets border noise swing long fills (0.5 m/s: 17.9 cm on long gaps without padding); on the
-  // evaluation suite 0 (a blend of the position offsets alone) measured best, see docs/repair.md.
+  // evaluation suite 0 (a blend of the position offsets alone) measured best, see docs/notes/repair-experiments.md.
   double max_velocity_offset_m_per_s = 0.0;
   // Intervals shorter than this many frames are blended towards the cubic Hermite interpolation of the
   // observed trajectory between their borders (weight 1 at 1 frame, falling linearly to 0 here); 0 = off.
@@ -84,7 +84,7 @@ struct IntervalFillOptions {
   // donor_check_m on average (the reference turned a weakly observed degree of freedom, e.g. a forearm
   // twist once a wrist marker is gone) and by more than three times the rigid fill's own error on the
   // spans beside the interval, the rigid fill is used instead (RepairInterval::fill "rigid"). 0 = off.
-  // docs/repair.md.
+  // docs/notes/repair-experiments.md.
   // Only intervals up to donor_check_max_s long are checked: over longer ones a neighbour that stayed
   // rigid around the interval need not stay so through it (a 1.9 s ankle gap measured 1 -> 24 cm).
   double donor_check_m = 0.01;  // the neighbours' own rigidity bar: the fill strays more than they wobble
@@ -97,20 +97,20 @@ struct IntervalFillOptions {
   // reference that moved the marker that far from them saw the limb move (01_01: an elbow's rigid fill
   // from the torso 23 cm off). A turned forearm strays less. Neighbours all riding on the marker's own
   // joint are a real rigid body and are not capped, nor are intervals of observed samples (swaps,
-  // spikes). 0 = no cap. docs/repair.md.
+  // spikes). 0 = no cap. docs/notes/repair-experiments.md.
   double donor_check_max_deviation_m = 0.075;
   // The neighbours are in view through the interval; when a distance between two of them changes there
   // by more than this, they were no rigid body through it (a knee's neighbours on thigh and shin while
   // the knee bends, a shin's with a head marker among them) and the interval is not checked. On 01_01
   // such fills were 4.4 and 3.9 cm off where the kinematic fill was 1.1 and 1.0 cm; the neighbours'
-  // distances had changed by 13 cm. 0 = off. docs/repair.md.
+  // distances had changed by 13 cm. 0 = off. docs/notes/repair-experiments.md.
   double donor_check_max_spread_m = 0.08;
   // The rigid fill is validated on spans as long as the interval just before and after it. Where none
   // fits (a short take: HDM05's 202 frames leave no 77-frame span beside a 77-frame gap in the middle;
   // other gaps of the marker nearby), spans of half, a quarter, ... of its length are tried, down to
   // this many frames; 0 = only full-length spans. A rigid fill from neighbours on the marker's body part
   // errs about as much on a short span as on a long one. On the suite 0 -> 20 took HDM05's medium gaps
-  // from 3.06 to 2.90 cm and 135_02's from 2.32 to 2.23 (docs/repair.md).
+  // from 3.06 to 2.90 cm and 135_02's from 2.32 to 2.23 (docs/notes/repair-experiments.md).
   int donor_check_min_validation_frames = 20;
   // ... but only when every neighbour is within this distance of the marker (at the frame before the
   // interval): far ones (a head for a foot, the other shoulder for a finger) can keep still with it for a
@@ -122,22 +122,22 @@ struct IntervalFillOptions {
   // pattern and rigid fills from the markers in view and the marker's own spline are validated on equally
   // long spans just before and after (the same markers hidden); a fill whose error there is below
   // limb_check_factor times the bridge's replaces the kinematic fill (RepairInterval::fill "pattern",
-  // "rigid" or "spline"). 0 = off. docs/repair.md.
+  // "rigid" or "spline"). 0 = off. docs/notes/repair-experiments.md.
   double limb_check_factor = 1.0;
   // The limb check's spans may start up to this many interval lengths further out than the adjacent
   // ones when the marker has another gap there (validation_span_start); on the suite 0 -> 2 took 135_02's
-  // medium gaps from 3.26 to 3.02 cm (docs/repair.md).
+  // medium gaps from 3.26 to 3.02 cm (docs/notes/repair-experiments.md).
   int limb_check_search = 2;
   // When the root also had fewer of its own markers in view than the trunk prior needs
   // (RobustSolveOptions::prior_trunk_min_markers) for at least half of the interval, the bridge's
   // validation error counts this many times: the reference guessed the pelvis inside the interval but saw
   // it beside it, so the bridge validates better than it was made. On the suite 1 -> 2 took 135_02's
-  // medium gaps from 2.60 to 2.42 cm (docs/repair.md).
+  // medium gaps from 2.60 to 2.42 cm (docs/notes/repair-experiments.md).
   double limb_check_hidden_root_factor = 2.0;
   // Missing intervals up to this long (seconds) get the limb check whatever was in view: over a short gap
   // the marker's own spline or a donor fill, validated the same way, often beats a reference that sits a
   // few cm off the path. 0.25 s (the evaluation's short bucket) took the suite's short gaps from 1.05 /
-  // 1.91 / 0.44 to 0.97 / 1.75 / 0.35 cm (135_02 / HDM05 / 01_01; docs/repair.md). 0 = unobserved limbs only.
+  // 1.91 / 0.44 to 0.97 / 1.75 / 0.35 cm (135_02 / HDM05 / 01_01; docs/notes/repair-experiments.md). 0 = unobserved limbs only.
   double limb_check_any_view_max_s = 0.25;
   // The PCA fill (Gloersen & Federolf 2016) from every marker in view is the limb check's last candidate,
   // validated on the same spans with the interval's occlusion replayed (fill_validation_error's
@@ -145,12 +145,12 @@ struct IntervalFillOptions {
   // replaces the kinematic fill when its error is below this factor times the best of the others' (the
   // bridge's times limb_check_factor included): PCA beats the rest clearly or not at all. 0.5 took
   // HDM05's short gaps and swaps from 1.58 / 2.57 to 1.57 / 2.39 cm and changed neither 135_02 nor
-  // 01_01; 1.0 took 135_02's medium gaps from 2.21 to 2.25 (docs/repair.md). 0 = off.
+  // 01_01; 1.0 took 135_02's medium gaps from 2.21 to 2.25 (docs/notes/repair-experiments.md). 0 = off.
   double limb_check_pca_factor = 0.5;
   // The border offsets D = X̂ - X are blended in the frame of the marker's main joint as the reference
   // poses it, not in lab axes: an offset that comes from the bone (the subject's marker placement, a
   // twist) turns with the limb through the interval. On the suite it took 135_02 from 1.789 to 1.721 cm
-  // (long gaps 2.36 -> 1.91) and HDM05 from 2.413 to 2.397, 01_01 unchanged (docs/repair.md).
+  // (long gaps 2.36 -> 1.91) and HDM05 from 2.413 to 2.397, 01_01 unchanged (docs/notes/repair-experiments.md).
   bool blend_in_joint_frame = true;
   // Pose-dependent marker offsets (our addition): before the blend, X̂ of a marker with intervals is
   // corrected by a ridge regression of its offset X - X̂, in its main joint's frame, on the local
@@ -160,7 +160,7 @@ struct IntervalFillOptions {
   // subject's joint centres a little off leave the solve a pose-dependent compromise: the rigid
   // skinning cannot follow either, and the blend only meets them at the borders. On the suite it took
   // Δpos from 1.504 / 2.158 / 0.928 to 1.418 / 1.991 / 0.802 cm (135_02 / HDM05 / 01_01;
-  // docs/repair.md). A marker's model is used only when, fitted on either half of its training frames
+  // docs/notes/repair-experiments.md). A marker's model is used only when, fitted on either half of its training frames
   // in time, it predicts the other half within 1.5x the squared error of a constant offset (short takes
   // overfit: docs/auto-subject.md). pose_offset_ridge: the ridge weight per training frame on the
   // unit-scale features; 0 = off.
@@ -175,7 +175,7 @@ struct IntervalFillOptions {
   // cm or two off a head whose other three markers are in plain view; the markers of that rigid body
   // still place it. On the suite it took HDM05's single long occlusion (a head marker, 150 frames) from
   // 0.595 to 0.134 cm and Δpos from 1.860 / 1.331 / 0.731 to 1.837 / 1.329 / 0.728 (HDM05 / 135_02 /
-  // 01_01); two markers leave the roll about their axis open and measured far worse (docs/repair.md).
+  // 01_01); two markers leave the roll about their axis open and measured far worse (docs/notes/repair-experiments.md).
   // 0 = off.
   int body_fit_min_markers = 3;
   double body_fit_max_residual_m = 0.005;
@@ -196,7 +196,7 @@ struct RepairOptions {
   // filled again from that reference (shorter ones keep the previous pass's fill). Each filled marker
   // brings what the blend learned at its own borders (a twist, an offset) into the pose of its joint,
   // which the others of that joint that are missing then share. On the suite it took Δpos from
-  // 1.418 / 1.991 / 0.802 to 1.331 / 1.860 / 0.731 cm (135_02 / HDM05 / 01_01; docs/repair.md).
+  // 1.418 / 1.991 / 0.802 to 1.331 / 1.860 / 0.731 cm (135_02 / HDM05 / 01_01; docs/notes/repair-experiments.md).
   // Needs a reference that returns its channels (the robust solve; the neural one gets no refill).
   int refill_passes = 1;
   int refill_min_frames = 30;
