@@ -195,9 +195,9 @@ TEST(Scoring, DamageAndDetectionByHand) {
   EXPECT_NEAR(j["kinds"]["gap"]["recall"].get<double>(), 1.0, 1e-12);
   EXPECT_TRUE(j["kinds"]["swap"]["recall"].is_null());
   // The unchanged input damages nothing and changes nothing.
-  const MethodScore& o = evaluate(clean, nullptr, {c}, one(make_original_method())).rows[0];
-  EXPECT_EQ(o.damage.clean_changed, 0);
-  EXPECT_TRUE(std::isnan(o.damage.precision()));
+  const EvalReport original = evaluate(clean, nullptr, {c}, one(make_original_method()));
+  EXPECT_EQ(original.rows[0].damage.clean_changed, 0);
+  EXPECT_TRUE(std::isnan(original.rows[0].damage.precision()));
   EXPECT_NE(report_to_markdown(r).find("| edits | "), std::string::npos);
   EXPECT_NE(report_to_markdown(r).find("3.704 %"), std::string::npos);  // 1 of 27 moved
 }
