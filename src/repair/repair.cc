@@ -646,6 +646,10 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   // Unused duplicates of a layout marker are left as they are too.
   result.untouched_markers = static_cast<int>(match.extra.size() + match.duplicates.size());
   for (int k : match.missing) result.missing_layout_markers.push_back(subject.layout.markers[k].label);
+  // Take column -> layout marker (-1: not in the layout).
+  std::vector<int> layout_of_column(static_cast<std::size_t>(take.num_markers()), -1);
+  for (int k = 0; k < m; ++k)
+    if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;
 
   // Y: the ordinary solve.
   auto t0 = Clock::now();
@@ -806,11 +810,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
     // both samples are given back over the whole span (the per-frame test below sees only the far one).
     path_swapped.assign(static_cast<std::size_t>(n) * m, 0);
     if (d.path_swap_min_far_fraction <= 1.0) {
-      std::vector<int> layout_of(static_cast<std::size_t>(take.num_markers()), -1);
-      for (int k = 0; k < m; ++k)
-        if (match.take_column[k] >= 0) layout_of[match.take_column[k]] = k;
       for (const PathSwap& s : find_path_swaps(take, match.take_column, take.rate, d.path_swap)) {
-        const int ka = layout_of[s.a], kb = layout_of[s.b];
+        const int ka = layout_of_column[s.a], kb = layout_of_column[s.b];
         int far_frames = 0;
         for (int f = s.first; f <= s.last; ++f) {
           const std::size_t row = static_cast<std::size_t>(f) * m;
@@ -993,9 +994,6 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
 
   // Filling (Algorithm 2), then the refill passes (RepairOptions::refill_passes).
   t0 = Clock::now();
-  std::vector<int> layout_of_column(static_cast<std::size_t>(take.num_markers()), -1);
-  for (int k = 0; k < m; ++k)
-    if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;
   std::vector<Eigen::Vector3d> rebuilt_column(static_cast<std::size_t>(n));
   std::vector<std::uint8_t> bad_column(static_cast<std::size_t>(n));
   // The reference's rotation of each marker's main joint, in lab axes (IntervalFillOptions::blend_in_joint_frame).

@@ -125,16 +125,21 @@ MarkerTake tiny() {
   return t;
 }
 
-TEST(Scoring, OriginalRowByHand) {
-  const MarkerTake clean = tiny();
+// A gap of marker A on frames 3-4, a spike of 10 cm on marker B at frame 5.
+Corruption gap_and_spike(const MarkerTake& clean) {
   Corruption c;
   c.take = clean;
-  // A gap of marker A on frames 3-4, a spike of 10 cm on marker B at frame 5.
   c.take.set_valid(3, 0, false);
   c.take.set_valid(4, 0, false);
   c.take.position(5, 1) += Eigen::Vector3d(0.1, 0, 0);
   c.intervals = {{0, 3, 4, CorruptionKind::kGap, GapBucket::kShort, -1, "parametric"},
                  {1, 5, 5, CorruptionKind::kSpike, GapBucket::kNone, -1, "parametric"}};
+  return c;
+}
+
+TEST(Scoring, OriginalRowByHand) {
+  const MarkerTake clean = tiny();
+  const Corruption c = gap_and_spike(clean);
   const EvalReport r = evaluate(clean, nullptr, {c}, one(make_original_method()));
   const MethodScore& s = r.rows[0];
   // Frame 3 held from frame 2 (1 cm off), frame 4 from frame 5 (1 cm), the spike 10 cm: 12 cm / 3 samples.
@@ -170,13 +175,7 @@ TEST(Scoring, DamageAndDetectionByHand) {
     }
   };
   const MarkerTake clean = tiny();
-  Corruption c;
-  c.take = clean;
-  c.take.set_valid(3, 0, false);
-  c.take.set_valid(4, 0, false);
-  c.take.position(5, 1) += Eigen::Vector3d(0.1, 0, 0);
-  c.intervals = {{0, 3, 4, CorruptionKind::kGap, GapBucket::kShort, -1, "parametric"},
-                 {1, 5, 5, CorruptionKind::kSpike, GapBucket::kNone, -1, "parametric"}};
+  const Corruption c = gap_and_spike(clean);
   const EvalReport r = evaluate(clean, nullptr, {c}, one(std::make_unique<Edits>()));
   const DamageScore& d = r.rows[0].damage;
   EXPECT_EQ(d.clean_samples, 27);  // 30 samples, 3 corrupted
