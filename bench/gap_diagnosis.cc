@@ -73,7 +73,7 @@ int run(int argc, char** argv) {
     const Corruption c = corrupt_take(clean, CorruptionProfile::named(profile), seed, args.size() > 5 ? &patterns : nullptr);
     RepairOptions o;
     o.final_solve = false;
-    o.num_threads = 2;
+    o.run.num_threads = 2;
     const RepairResult result = repair_take(subject, c.take, o);
     const MarkerTake& repaired = result.repaired;
     auto fill_at = [&](int column, int f) -> std::string {

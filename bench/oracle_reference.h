@@ -15,12 +15,15 @@ class OracleReference : public KinematicReference {
  public:
   explicit OracleReference(JointTrajectory clean) : clean_(std::move(clean)) {}
   std::string name() const override { return "oracle"; }
-  JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                        const JointTrajectory* ordinary, int num_threads, std::vector<std::uint8_t>* rejected,
-                        Motion*) const override {
-    remove_take_outliers(subject, take, match, ordinary, RobustSolveOptions{}.outliers, num_threads, rejected,
+  ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                       const JointTrajectory* ordinary, const RunContext& run) const override {
+    std::vector<std::uint8_t> rejected;
+    remove_take_outliers(subject, take, match, ordinary, RobustSolveOptions{}.outliers, run.num_threads, &rejected,
                          "oracle reference");
-    return clean_;
+    ReferenceSolve out;
+    out.globals = clean_;
+    out.rejected = FrameGrid<std::uint8_t>(take.num_frames(), subject.layout.num_markers(), std::move(rejected));
+    return out;
   }
 
  private:

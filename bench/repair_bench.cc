@@ -73,7 +73,7 @@ void BM_RepairTake(benchmark::State& state) {
     return;
   }
   RepairOptions options;
-  options.num_threads = static_cast<int>(state.range(0));
+  options.run.num_threads = static_cast<int>(state.range(0));
   if (state.range(2) == 0) options.robust.prior_weight = 0.0;
   if (state.range(2) == 2) options.robust.prior_trunk_min_markers = 0;
   if (state.range(2) == 3) options.robust.hidden_fill_max_s = 0.0;

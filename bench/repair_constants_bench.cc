@@ -29,7 +29,7 @@ class Variant : public RepairMethod {
   MarkerTake repair(const MarkerTake& corrupted, const RepairContext& context) const override {
     RepairOptions o = options_;
     o.final_solve = false;
-    o.num_threads = context.num_threads;
+    o.run.num_threads = context.num_threads;
     return repair_take(*context.subject, corrupted, o, reference_).repaired;
   }
 

@@ -16,6 +16,7 @@
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/repair/repair.h"
+#include "kinrepair/repair/report.h"
 #include "kinrepair/report/html_report.h"
 #include "kinrepair/subject/skinning.h"
 #include "kinrepair/synth/template_motion.h"
@@ -94,24 +95,27 @@ void add_demo_command(CLI::App& app) {
       std::printf("%s\n", subject_how.c_str());
     }
     RepairOptions options;
-    options.num_threads = a->threads;
+    options.run.num_threads = a->threads;
     RepairResult r;
     {
       ProgressDisplay progress("repair", 0, "frames");
-      options.progress = progress.callback();
+      options.run.progress = progress.callback();
       r = repair_take(repair_subject, broken.take, options);
     }
-    options.progress = nullptr;
+    options.run.progress = nullptr;
     detail(fmt::format("demo: repair stages: ordinary solve {:.2f} s, reference {:.2f} s, rebuild {:.2f} s, detection "
                        "{:.2f} s, fill {:.2f} s, refill solve {:.2f} s, final solve {:.2f} s",
                        r.seconds.ordinary_solve, r.seconds.reference, r.seconds.rebuild, r.seconds.detect,
                        r.seconds.fill, r.seconds.refill_solve, r.seconds.final_solve));
     c3d::write(dir / "repaired.c3d", c3d::from_marker_take(r.repaired));
     write_bvh(dir / "repaired.bvh", repair_subject.skeleton, r.final->motion);
-    nlohmann::json report =
-        repair_report_json(r, broken.take, options, (dir / "broken.c3d").string(), (dir / "repaired.c3d").string());
-    report["subject"] = subject_how;
-    write_file_atomically(dir / "report.json", dump_json(report, 1) + "\n");
+    RepairReportContext context;
+    context.input_path = (dir / "broken.c3d").string();
+    context.output_path = (dir / "repaired.c3d").string();
+    context.subject = subject_how;
+    const std::string report_text = repair_report_json(r, broken.take, options, context);
+    write_file_atomically(dir / "report.json", report_text + "\n");
+    const nlohmann::json report = nlohmann::json::parse(report_text);  // for the HTML page, which embeds it
     ReportInput ri;
     ri.original = broken.take;
     ri.repaired = r.repaired;
@@ -123,7 +127,7 @@ void add_demo_command(CLI::App& app) {
     ri.settings = report["settings"];
     write_html_report(dir / "report.html", ri);
     std::printf("repaired it: %zu intervals, %s samples filled, %.2f s (%.0f frames/s): %s, %s, %s\n",
-                r.intervals.size(), report["summary"]["filled_samples"].dump().c_str(), r.seconds.total,
+                r.intervals.size(), std::to_string(summarize_repair(r, broken.take).filled_samples).c_str(), r.seconds.total,
                 clean.num_frames() / std::max(1e-9, r.seconds.total), (dir / "repaired.c3d").c_str(),
                 (dir / "repaired.bvh").c_str(), (dir / "report.html").c_str());
 

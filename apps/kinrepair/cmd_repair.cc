@@ -28,6 +28,7 @@
 #include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/repair/invented.h"
 #include "kinrepair/repair/repair.h"
+#include "kinrepair/repair/report.h"
 #include "kinrepair/repair/subject_fit.h"
 #include "kinrepair/report/html_report.h"
 #include "kinrepair/templates/builtin.h"
@@ -157,7 +158,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   print_warnings(path, diag);
   // A repaired file of a truncated take would silently be shorter than the session it came from.
   for (const auto& w : diag.warnings)
-    if (w.message.find("truncated") != std::string::npos && !a.allow_truncated)
+    if (w.kind == WarningKind::kTruncated && !a.allow_truncated)
       throw Error(fmt::format("{}: {}{}{} (repair refuses a truncated take; --allow-truncated repairs the frames "
                               "that are there)",
                               path, w.where.to_string(), w.where.to_string().empty() ? "" : ": ", w.message));
@@ -168,7 +169,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   const Subject subject = subject_for(a, take, path, how);
   const double subject_seconds = since(t0);
   RepairOptions options = a.options;
-  options.num_threads = threads;
+  options.run.num_threads = threads;
   options.final_solve = !out_bvh.empty() || !out_json.empty() || !out_html.empty();
 
   std::optional<Motion> user;
@@ -188,11 +189,11 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     std::optional<ProgressDisplay> progress;  // one take: frames solved; many: the caller's takes bar
     if (frames_bar) {
       progress.emplace("repair", 0, "frames");
-      options.progress = progress->callback();
+      options.run.progress = progress->callback();
     }
     r = repair_take(subject, take, options, neural.get(), user ? &*user : nullptr);
   }
-  options.progress = nullptr;
+  options.run.progress = nullptr;
   t0 = Clock::now();
 
   // A subject file of another body rewrites the take from that body: stop unless told to go on.
@@ -203,13 +204,13 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
                             "--force-subject repairs with it anyway)",
                             path, a.subject, fit.describe()));
 
-  nlohmann::json report = repair_report_json(r, take, options, path, out_c3d.string());
-  report["subject"] = how;
-  report["summary"]["subject_fit"] = {{"marker_distance_q25_mm", 1e3 * fit.marker_distance_q25_m},
-                                      {"bound_mm", 1e3 * fit.bound_m},
-                                      {"from_calibration", fit.from_calibration},
-                                      {"fits", fit.fits}};
-  const InventedSummary invented = find_invented(take, r.changed);
+  RepairReportContext context;
+  context.input_path = path;
+  context.output_path = out_c3d.string();
+  context.subject = how;
+  context.subject_fit = fit;
+  const RepairSummary summary = summarize_repair(r, take);
+  const InventedSummary& invented = summary.invented;
   if (a.max_invented >= 0.0 && invented.max_fraction > a.max_invented)
     throw Error(fmt::format("{}: {:.1f} % of marker {}'s track would be invented (no observation near it), above "
                             "--max-invented {} ({} markers with invented samples); nothing written",
@@ -231,8 +232,10 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     outputs.add(out_c3d, c3d::serialize(c3d::from_marker_take(all)));
   }
   if (!out_bvh.empty() && r.final) outputs.add(out_bvh, format_bvh(subject.skeleton, r.final->motion));
-  if (!out_json.empty()) outputs.add(out_json, dump_json(report, 1) + "\n");
+  const std::string report_text = out_json.empty() && out_html.empty() ? "" : repair_report_json(r, take, options, context);
+  if (!out_json.empty()) outputs.add(out_json, report_text + "\n");
   if (!out_html.empty()) {
+    const nlohmann::json report = nlohmann::json::parse(report_text);  // the page embeds it
     ReportInput ri;
     ri.original = take;
     ri.repaired = r.repaired;
@@ -247,7 +250,6 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   outputs.commit();
 
   const double write_seconds = since(t0);
-  const auto& s = report["summary"];
   TakeOutcome o;
   const RepairTimings& ts = r.seconds;
   o.detail = fmt::format("  {}: read {:.2f} s, subject {:.2f} s, ordinary solve {:.2f} s, reference {:.2f} s, "
@@ -259,10 +261,10 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   o.line = fmt::format("{}: {} frames, {} intervals ({} missing, {} far from reference, {} joint disagreement), "
                        "{} samples filled ({} invented), {} missing left; solve RMS {:.1f} mm -> {}; {:.2f} s "
                        "({:.0f} frames/s) -> {}",
-                       path, take.num_frames(), r.intervals.size(), s["intervals_by_reason"]["missing"].get<int>(),
-                       s["intervals_by_reason"]["far-from-reference"].get<int>(),
-                       s["intervals_by_reason"]["joint-disagreement"].get<int>(), s["filled_samples"].get<std::size_t>(),
-                       invented.samples, s["missing_samples_left"].get<std::size_t>(), 1e3 * r.input_solve.marker_rms,
+                       path, take.num_frames(), r.intervals.size(), summary.by_reason(IntervalReason::kMissing),
+                       summary.by_reason(IntervalReason::kFarFromReference),
+                       summary.by_reason(IntervalReason::kJointDisagreement), summary.filled_samples,
+                       invented.samples, summary.missing_samples_left, 1e3 * r.input_solve.marker_rms,
                        r.final ? fmt::format("{:.1f} mm", 1e3 * r.final->summary.marker_rms) : std::string("(not solved)"),
                        r.seconds.total, take.num_frames() / std::max(1e-9, r.seconds.total), out_c3d.string());
   if (!invented.markers.empty()) {
@@ -285,10 +287,8 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   if (!neural && a.reference == "auto") o.detail += " (the neural solver was not used: " + no_neural + ")";
   if (r.untouched_markers > 0) o.line += fmt::format("\n  {} take markers are not in the subject's layout and were left as they are", r.untouched_markers);
   if (!r.left_gaps.empty()) {
-    long frames = 0;
-    for (const auto& g : r.left_gaps) frames += g.frames_missing;
     o.line += fmt::format("\n  {} gaps longer than --max-gap left missing ({} samples; \"gaps_left\" in the JSON)",
-                          r.left_gaps.size(), frames);
+                          r.left_gaps.size(), summary.left_gap_samples);
   }
   if (a.options.gaps_only) o.line += "\n  gaps only: no observed sample was changed";
   if (r.kept_markers > 0)

@@ -39,8 +39,8 @@ class Reader {
   [[noreturn]] void fail(std::size_t at, const std::string& message) const {
     throw FileError(name_, FileLocation::byte(static_cast<std::int64_t>(at)), message);
   }
-  void warn(std::size_t at, std::string message) const {
-    if (diag_) diag_->warn(FileLocation::byte(static_cast<std::int64_t>(at)), std::move(message));
+  void warn(std::size_t at, std::string message, WarningKind kind = WarningKind::kOther) const {
+    if (diag_) diag_->warn(FileLocation::byte(static_cast<std::int64_t>(at)), std::move(message), kind);
   }
   void warn(std::string message) const {
     if (diag_) diag_->warn(FileLocation{}, std::move(message));
@@ -647,7 +647,8 @@ void Reader::settle_layout(C3dFile& file) {
       }
       warn(data_offset_ + fit * frame_bytes,
            fmt::format("data section truncated: {} frames declared, {} complete frames present: reading {}",
-                       frames, fit, fit));
+                       frames, fit, fit),
+           WarningKind::kTruncated);
       frames = static_cast<long>(fit);
     }
   }

@@ -266,8 +266,8 @@ constexpr KnownKey kKnownKeys[] = {
 }  // namespace
 
 TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagnostics) {
-  auto warn = [&](FileLocation where, std::string message) {
-    if (diagnostics) diagnostics->warn(where, std::move(message));
+  auto warn = [&](FileLocation where, std::string message, WarningKind kind = WarningKind::kOther) {
+    if (diagnostics) diagnostics->warn(where, std::move(message), kind);
   };
   if (text.size() > static_cast<std::size_t>(INT_MAX))
     throw FileError(name, {}, "file is larger than 2 GiB; not a plausible TRC file");
@@ -433,7 +433,8 @@ TrcFile parse(std::string_view text, const std::string& name, Diagnostics* diagn
 
   // A last row cut short (no line end, and narrower than the row before) is dropped.
   auto drop_last = [&](const std::string& why) {
-    warn(FileLocation::line(rows.back().line), fmt::format("last row looks truncated ({}); dropped", why));
+    warn(FileLocation::line(rows.back().line), fmt::format("last row looks truncated ({}); dropped", why),
+         WarningKind::kTruncated);
     rows.pop_back();
     last_terminated = true;
   };

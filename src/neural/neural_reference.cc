@@ -177,17 +177,16 @@ JointTrajectory NeuralReference::solve_markers(const Subject& subject, const std
   return traj;
 }
 
-JointTrajectory NeuralReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                       const JointTrajectory* ordinary, int num_threads,
-                                       std::vector<std::uint8_t>* rejected, Motion* channels) const {
+ReferenceSolve NeuralReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                                      const JointTrajectory* ordinary, const RunContext& run) const {
+  std::vector<std::uint8_t> rejected;
   const LayoutMarkers markers =
-      remove_take_outliers(subject, take, match, ordinary, options_.outliers, num_threads, rejected, "neural reference");
-  const std::vector<Eigen::Vector3d>& observed = markers.observed;
-  const std::vector<std::uint8_t>& valid = markers.valid;
+      remove_take_outliers(subject, take, match, ordinary, options_.outliers, run.num_threads, &rejected, "neural reference");
   const int n = take.num_frames();
-  JointTrajectory out = solve_markers(subject, observed, valid, n, num_threads);
-  smooth_trajectory(out, options_.smoothing_window);
-  if (channels != nullptr) *channels = Motion();
+  ReferenceSolve out;
+  out.globals = solve_markers(subject, markers.observed, markers.valid, n, run.num_threads);
+  smooth_trajectory(out.globals, options_.smoothing_window);
+  out.rejected = FrameGrid<std::uint8_t>(n, subject.layout.num_markers(), std::move(rejected));
   return out;
 }
 

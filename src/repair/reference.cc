@@ -571,14 +571,21 @@ LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& tak
   return out;
 }
 
-JointTrajectory RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                            const JointTrajectory* ordinary, int num_threads,
-                                            std::vector<std::uint8_t>* rejected, Motion* channels) const {
+ReferenceSolve KinematicReference::resolve(const Subject&, const MarkerTake&, const Motion&, double,
+                                           const RunContext&) const {
+  throw Error("the reference \"" + name() + "\" cannot be solved again from its own poses (can_resolve() is false)");
+}
+
+ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                                           const JointTrajectory* ordinary, const RunContext& run) const {
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
+  const int num_threads = run.num_threads;
+  ReferenceSolve result;
+  std::vector<std::uint8_t> rejected;
   LayoutMarkers markers =
-      remove_take_outliers(subject, take, match, ordinary, options_.outliers, num_threads, rejected, "robust reference");
-
+      remove_take_outliers(subject, take, match, ordinary, options_.outliers, num_threads, &rejected, "robust reference");
+  result.rejected = FrameGrid<std::uint8_t>(n, m, std::move(rejected));
   // The cleaned take in layout order (so the solve's match is the identity).
   MarkerTake cleaned(n, m);
   cleaned.rate = take.rate;
@@ -588,7 +595,7 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
 
   SolveOptions so = options_.solve;
   so.num_threads = num_threads;
-  so.allow_missing_markers = true;
+  so.progress = run.progress;
   SolveResult robust = solve_take(subject, cleaned, so);
   if (options_.prior_weight > 0.0) {
     Motion prior = robust.motion;
@@ -621,11 +628,48 @@ JointTrajectory RobustSolveReference::solve(const Subject& subject, const Marker
           std::copy(again.motion.frame(i), again.motion.frame(i) + nc, robust.motion.frame(frames[static_cast<std::size_t>(i)]));
     }
   }
-  JointTrajectory out = joint_trajectory(subject.skeleton, robust.motion);
-  if (options_.interpolate_unobserved) interpolate_unobserved_joints(subject, cleaned.valid_mask(), out);
-  smooth_trajectory(out, options_.smoothing_window);
-  if (channels != nullptr) *channels = std::move(robust.motion);
-  return out;
+  result.globals = joint_trajectory(subject.skeleton, robust.motion);
+  if (options_.interpolate_unobserved) interpolate_unobserved_joints(subject, cleaned.valid_mask(), result.globals);
+  smooth_trajectory(result.globals, options_.smoothing_window);
+  result.channels = std::move(robust.motion);
+  return result;
+}
+
+ReferenceSolve RobustSolveReference::resolve(const Subject& subject, const MarkerTake& markers, const Motion& start,
+                                             double tolerance, const RunContext& run) const {
+  SolveOptions so = options_.solve;
+  so.num_threads = run.num_threads;
+  so.progress = run.progress;
+  so.step_tolerance = std::max(so.step_tolerance, tolerance);
+  so.cost_tolerance = std::max(so.cost_tolerance, tolerance);
+  SolveResult again = solve_take(subject, markers, so, &start);
+  ReferenceSolve result;
+  result.globals = joint_trajectory(subject.skeleton, again.motion);
+  smooth_trajectory(result.globals, options_.smoothing_window);
+  result.channels = std::move(again.motion);
+  return result;
+}
+
+std::vector<Setting> RobustSolveReference::settings() const {
+  const RobustSolveOptions& r = options_;
+  return {{"outlier_margin_fraction", r.outliers.margin_fraction},
+          {"outlier_margin_m", r.outliers.margin_m},
+          {"jump_m", r.outliers.jump_m},
+          {"jump_max_s", r.outliers.jump_max_s},
+          {"loss_scale_m", r.solve.loss_scale},
+          {"smoothness_weight", r.solve.smoothness_weight},
+          {"prior_weight", r.prior_weight},
+          {"prior_max_markers", r.prior_max_markers},
+          {"prior_trunk_min_markers", r.prior_trunk_min_markers},
+          {"hidden_fill_max_s", r.hidden_fill_max_s},
+          {"hidden_fill_min_own_markers", r.hidden_fill_min_own_markers},
+          {"hidden_fill_max_error_m", r.hidden_fill_max_error_m},
+          {"hidden_fill_pca", r.hidden_fill_pca},
+          {"hidden_fill_pca_window_lengths", r.hidden_fill_pca_window_lengths},
+          {"hidden_fill_pca_window_frames", r.hidden_fill_pca_window_frames},
+          {"hidden_fill_spline_good_m", r.hidden_fill_spline_good_m},
+          {"interpolate_unobserved", r.interpolate_unobserved},
+          {"smoothing_window", r.smoothing_window}};
 }
 
 }  // namespace kinrepair

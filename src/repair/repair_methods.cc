@@ -21,7 +21,7 @@ class PipelineMethod : public RepairMethod {
   MarkerTake repair(const MarkerTake& corrupted, const RepairContext& context) const override {
     if (context.subject == nullptr) throw Error(name_ + ": needs the take's subject");
     RepairOptions o = options_;
-    o.num_threads = context.num_threads;
+    o.run.num_threads = context.num_threads;
     o.final_solve = false;  // the harness solves the repaired markers itself
     return repair_take(*context.subject, corrupted, o, reference_.get()).repaired;
   }

@@ -84,10 +84,10 @@ TEST(ProgressHooks, RepairTakeCountsTheFramesOfEverySolve) {
   const Walk w(300);
   const Corruption broken = corrupt_take(w.take, CorruptionProfile::named("default"), 3);
   RepairOptions o;
-  o.num_threads = 2;
+  o.run.num_threads = 2;
   const RepairResult plain = repair_take(w.subject, broken.take, o);
   Recorder rec;
-  o.progress = rec.hook();
+  o.run.progress = rec.hook();
   const RepairResult hooked = repair_take(w.subject, broken.take, o);
   rec.expect_monotone_to(4 * 300);  // ordinary, reference, refill and final solve
   EXPECT_GE(rec.calls.size(), 3u);
@@ -98,7 +98,7 @@ TEST(ProgressHooks, RepairTakeCountsTheFramesOfEverySolve) {
 
   // A refinement pass adds a solve; no final solve takes one away.
   Recorder refined;
-  o.progress = refined.hook();
+  o.run.progress = refined.hook();
   o.refine_passes = 1;
   o.final_solve = false;
   repair_take(w.subject, broken.take, o);
@@ -109,19 +109,18 @@ TEST(ProgressHooks, RepairTakeCountsTheFramesOfEverySolve) {
 class SilentReference : public KinematicReference {
  public:
   std::string name() const override { return "silent"; }
-  JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                        const JointTrajectory* ordinary, int num_threads, std::vector<std::uint8_t>* rejected,
-                        Motion* channels) const override {
-    return RobustSolveReference().solve(subject, take, match, ordinary, num_threads, rejected, channels);
+  ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                       const JointTrajectory* ordinary, const RunContext& run) const override {
+    return RobustSolveReference().solve(subject, take, match, ordinary, {run.num_threads, {}});
   }
 };
 
 TEST(ProgressHooks, RepairTakeWithAnotherReferenceStillReachesItsTotal) {
   const Walk w(200);
   RepairOptions o;
-  o.num_threads = 2;
+  o.run.num_threads = 2;
   Recorder rec;
-  o.progress = rec.hook();
+  o.run.progress = rec.hook();
   const SilentReference reference;
   repair_take(w.subject, w.take, o, &reference);
   rec.expect_monotone_to(4 * 200);

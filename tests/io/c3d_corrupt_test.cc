@@ -68,6 +68,8 @@ TEST(C3dCorrupt, PrefixesOfLargerFilesReadTheWholeFramesThere) {
         bool warned = false;
         for (const auto& w : diag.warnings) warned |= w.message.find("truncated") != std::string::npos;
         EXPECT_TRUE(warned || f.points.frames == full.points.frames);
+        // The kind says so too: the repair refuses a take by it, not by the message's words.
+        EXPECT_EQ(diag.truncated(), f.points.frames < full.points.frames) << name << " " << n;
       }
     }
   }

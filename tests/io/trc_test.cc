@@ -393,6 +393,8 @@ TEST(TrcBadInput, TruncatedLastRowIsDroppedWithWarning) {
   });
   ASSERT_NE(w, diag.warnings.end());
   EXPECT_EQ(w->where.value, 8);
+  EXPECT_EQ(w->kind, WarningKind::kTruncated);
+  EXPECT_TRUE(diag.truncated());
   // A complete last row without a line end is kept.
   const TrcFile g = parse(kHeader + "1\t0\t1\t2\t3\t4\t5\t6\n2\t0.01\t1\t2\t3\t4\t5\t6", "mem", nullptr);
   EXPECT_EQ(g.take.num_frames(), 2);

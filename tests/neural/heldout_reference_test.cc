@@ -169,7 +169,7 @@ TEST(HeldOutReference, OrdinarySolveOfACleanHeldOutClip) {
   const HeldOutClip raw = short_clip(TruthLimits::kWiden);
   const NeuralReference neural = NeuralReference::with_default_model("cmu41");
   const MarkerMatch match = match_markers(raw.subject.layout, raw.clean);
-  const JointErrors n = score_joints(raw.subject, raw.truth, neural.solve(raw.subject, raw.clean, match, nullptr, 2), joints);
+  const JointErrors n = score_joints(raw.subject, raw.truth, neural.solve(raw.subject, raw.clean, match, nullptr, {2, {}}).globals, joints);
   std::printf("neural: %.2f cm %.1f deg\n", 100 * n.all.mean_position_m(), n.all.mean_rotation_rad() * 180 / M_PI);
   EXPECT_LT(n.all.mean_position_m(), 0.08);
 }

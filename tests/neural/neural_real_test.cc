@@ -43,11 +43,11 @@ TEST(NeuralRealSlow, Take135CleanAndHolden) {
   const MarkerMatch match = match_markers(subject.layout, clean);
   const NeuralReference ref = NeuralReference::with_default_model("cmu41");
 
-  const JointTrajectory t = ref.solve(subject, clean, match, nullptr, 2);
+  const JointTrajectory t = ref.solve(subject, clean, match, nullptr, {2, {}}).globals;
   const double clean_err = mean_distance(rebuild_markers(subject, t, clean.rate), clean, match, frames);
 
   const Corruption broken = corrupt_take(clean, CorruptionProfile::named("holden"), 1);
-  const JointTrajectory tb = ref.solve(subject, broken.take, match, nullptr, 2);
+  const JointTrajectory tb = ref.solve(subject, broken.take, match, nullptr, {2, {}}).globals;
   const double holden_err = mean_distance(rebuild_markers(subject, tb, clean.rate), clean, match, frames);
   std::printf("neural reference on 135_02 (first %d frames): rebuilt markers vs the clean take %.2f cm (clean input), "
               "%.2f cm (holden corruption, seed 1)\n",

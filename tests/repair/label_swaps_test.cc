@@ -132,7 +132,7 @@ TEST(PathSwapsReal, TheRepairGivesBackASwapOfTwoMarkersOfOneFoot) {
   ASSERT_GT(both_seen, 150);
   const Subject subject = build_auto_subject(clean).subject;
   RepairOptions opt;
-  opt.num_threads = 2;
+  opt.run.num_threads = 2;
   opt.final_solve = false;
   const RepairResult r = repair_take(subject, broken, opt);
   int exact = 0;

@@ -16,6 +16,7 @@
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/repair/repair_methods.h"
 #include "kinrepair/subject/skinning.h"
+#include "repair/fill_steps.h"
 #include "test_support.h"
 
 namespace kinrepair {
@@ -202,14 +203,15 @@ TEST(RepairFill, BorderSearchMovesTheBorderToWhereVelocitiesAgree) {
 
 TEST(RepairIntervals, PaddingMergingAndReasons) {
   const int n = 60;
-  std::vector<std::uint8_t> bad(n, 0), reason(n, 0), observed(n, 1);
-  for (int f = 10; f <= 12; ++f) bad[f] = 1, reason[f] = static_cast<std::uint8_t>(IntervalReason::kJointDisagreement);
-  for (int f = 18; f <= 20; ++f) bad[f] = 1, observed[f] = 0, reason[f] = static_cast<std::uint8_t>(IntervalReason::kMissing);
-  for (int f = 40; f <= 41; ++f) bad[f] = 1, reason[f] = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
+  FrameGrid<std::uint8_t> bad(n, 1, 0), reason(n, 1, 0), observed(n, 1, 1);
+  for (int f = 10; f <= 12; ++f) bad(f, 0) = 1, reason(f, 0) = static_cast<std::uint8_t>(IntervalReason::kJointDisagreement);
+  for (int f = 18; f <= 20; ++f)
+    bad(f, 0) = 1, observed(f, 0) = 0, reason(f, 0) = static_cast<std::uint8_t>(IntervalReason::kMissing);
+  for (int f = 40; f <= 41; ++f) bad(f, 0) = 1, reason(f, 0) = static_cast<std::uint8_t>(IntervalReason::kFarFromReference);
   IntervalFillOptions opt;
   opt.padding_frames = 1;
   opt.merge_gap_frames = 4;
-  const auto iv = make_intervals(bad, reason, observed, n, {7}, opt);
+  const auto iv = make_intervals(bad, reason, observed, {7}, opt);
   ASSERT_EQ(iv.size(), 2u);
   // [9, 13] and [17, 21] are 3 frames apart: merged, reason the highest priority (missing).
   EXPECT_EQ(iv[0].marker, 7);
@@ -221,8 +223,8 @@ TEST(RepairIntervals, PaddingMergingAndReasons) {
   EXPECT_EQ(iv[1].last, 42);
   EXPECT_EQ(iv[1].reason, IntervalReason::kFarFromReference);
   // Padding never leaves the clip; a layout marker without a take column gets none.
-  bad[0] = 1;
-  const auto iv2 = make_intervals(bad, reason, observed, n, {-1}, opt);
+  bad(0, 0) = 1;
+  const auto iv2 = make_intervals(bad, reason, observed, {-1}, opt);
   EXPECT_TRUE(iv2.empty());
 }
 
@@ -464,7 +466,7 @@ TEST(RepairTake, TheFillFollowsAPoseDependentOffsetOfTheMarker) {
   for (int f = 600; f < 720; ++f) broken.set_valid(f, p.marker, false);
   auto fill_error = [&](double ridge) {
     RepairOptions o;
-    o.num_threads = 2;
+    o.run.num_threads = 2;
     o.final_solve = false;
     o.fill.pose_offset_ridge = ridge;
     const RepairResult r = repair_take(p.s.subject, broken, o);
@@ -484,16 +486,18 @@ class HeadTurnedReference : public KinematicReference {
  public:
   HeadTurnedReference(const Motion& truth, int first, int last) : truth_(truth), first_(first), last_(last) {}
   std::string name() const override { return "head-turned"; }
-  JointTrajectory solve(const Subject& subject, const MarkerTake&, const MarkerMatch&, const JointTrajectory*, int,
-                        std::vector<std::uint8_t>*, Motion*) const override {
-    JointTrajectory t = joint_trajectory(subject.skeleton, truth_);
+  ReferenceSolve solve(const Subject& subject, const MarkerTake&, const MarkerMatch&, const JointTrajectory*,
+                       const RunContext&) const override {
+    ReferenceSolve out;
+    out.globals = joint_trajectory(subject.skeleton, truth_);
+    JointTrajectory& t = out.globals;
     const int head = subject.skeleton.find_joint("head");
     for (int f = first_; f <= last_; ++f) {
       const double angle = 0.06 * std::sin(std::numbers::pi * (f - first_) / (last_ - first_));
       Eigen::Matrix3d& r = t.frame(f)[head].rotation;
       r = Eigen::AngleAxisd(angle, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix() * r;
     }
-    return t;
+    return out;
   }
 
  private:
@@ -519,7 +523,7 @@ TEST(RepairTake, AnUnusedDuplicateColumnIsLeftAsItIs) {
     if (f < 100 || f >= 130) broken.set(f, m, s.clean.position(f, rfhd));
   }
   RepairOptions o;
-  o.num_threads = 2;
+  o.run.num_threads = 2;
   o.final_solve = false;
   const RepairResult r = repair_take(s.subject, broken, o);
   EXPECT_EQ(r.untouched_markers, 1);
@@ -544,7 +548,7 @@ TEST(RepairTake, AMarkerIsPlacedByTheOtherMarkersOfItsBodyWhereTheReferenceTurne
   const HeadTurnedReference reference(s.motion, 230, 370);
   auto fill_error = [&](int min_markers, double* worst) {
     RepairOptions o;
-    o.num_threads = 2;
+    o.run.num_threads = 2;
     o.final_solve = false;
     o.fill.body_fit_min_markers = min_markers;
     // The pose-dependent offsets off: their training frames beside the gap see the turned head too, and
@@ -605,7 +609,7 @@ TEST(RepairTake, RepairsAGapASwapAndASpikeOfAnExactSubject) {
   for (int f = 300; f <= 339; ++f) std::swap(broken.position(f, elb), broken.position(f, wra));
   for (int f = 400; f <= 402; ++f) broken.position(f, toe) += Eigen::Vector3d(0.3, -0.2, 0.1);
   RepairOptions opt;
-  opt.num_threads = 2;
+  opt.run.num_threads = 2;
   const RepairResult r = repair_take(s.subject, broken, opt);
   ASSERT_TRUE(r.final.has_value());
   double worst = 0;
@@ -657,7 +661,7 @@ TEST(RepairTake, ASwapOfTwoDistantMarkersIsGivenBackNotFilled) {
   const int head = broken.find_marker("LFHD"), toe = broken.find_marker("RTOE");
   for (int f = 200; f < 260; ++f) std::swap(broken.position(f, head), broken.position(f, toe));
   RepairOptions opt;
-  opt.num_threads = 2;
+  opt.run.num_threads = 2;
   opt.final_solve = false;
   const RepairResult r = repair_take(s.subject, broken, opt);
   bool relabelled = false;
@@ -688,7 +692,7 @@ TEST(RepairTake, GapsOnlyChangesNoObservedSampleAndMaxGapLeavesLongGaps) {
   for (int f = 100; f < 120; ++f) broken.set_valid(f, wrist, false);
   for (int f = 300; f < 450; ++f) broken.set_valid(f, head, false);
   RepairOptions opt;
-  opt.num_threads = 2;
+  opt.run.num_threads = 2;
   opt.final_solve = false;
   opt.gaps_only = true;
   const RepairResult r = repair_take(s.subject, broken, opt);
@@ -734,7 +738,7 @@ TEST(RepairTake, ExcludedMarkersAndThoseOutsideOnlyMarkersStayAsTheyWere) {
   for (int f = 200; f < 260; ++f) std::swap(broken.position(f, head), broken.position(f, toe));
   for (int f = 100; f < 120; ++f) broken.set_valid(f, wrist, false);
   RepairOptions opt;
-  opt.num_threads = 2;
+  opt.run.num_threads = 2;
   opt.final_solve = false;
   opt.exclude_markers = {"LFHD"};
   const RepairResult r = repair_take(s.subject, broken, opt);
@@ -796,7 +800,7 @@ TEST(RepairTake, AllMarkersMissingForASecondIsBridgedAndFilled) {
   for (int f = 200; f < 320; ++f)
     for (int k = 0; k < broken.num_markers(); ++k) broken.set_valid(f, k, false);
   RepairOptions opt;
-  opt.num_threads = 1;
+  opt.run.num_threads = 1;
   const RepairResult r = repair_take(s.subject, broken, opt);
   for (int f = 200; f < 320; ++f)
     for (int k = 0; k < broken.num_markers(); ++k) ASSERT_TRUE(r.repaired.valid(f, k));
@@ -990,7 +994,7 @@ TEST(RepairReference, AHiddenPelvisFollowsItsMarkersValidatedSplines) {
   const MarkerMatch match = match_markers(s.subject.layout, broken, mo);
   const JointTrajectory truth = joint_trajectory(s.subject.skeleton, s.motion);
   auto root_error = [&](const RobustSolveOptions& o) {
-    const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, 2);
+    const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, {2, {}}).globals;
     double sum = 0;
     for (int f = 200; f < 260; ++f) sum += (t.frame(f)[0].translation - truth.frame(f)[0].translation).norm();
     return sum / 60 * s.subject.lab.scale;  // metres
@@ -1021,7 +1025,7 @@ double reference_rotation_error(const SyntheticTake& s, const MarkerTake& broken
   mo.allow_missing = true;
   const MarkerMatch match = match_markers(s.subject.layout, broken, mo);
   const JointTrajectory truth = joint_trajectory(s.subject.skeleton, s.motion);
-  const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, 2);
+  const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, {2, {}}).globals;
   double sum = 0;
   int count = 0;
   for (const char* name : joints) {
@@ -1100,7 +1104,7 @@ TEST(RepairTake, TheLimbCheckTakesThePcaFillOnlyWhereItValidatesClearlyBetter) {
   }
   auto pca_fills = [&](double factor) {
     RepairOptions o;
-    o.num_threads = 2;
+    o.run.num_threads = 2;
     o.final_solve = false;
     o.fill.limb_check_pca_factor = factor;
     // One pass: a refill would solve the reference again through these very fills, and the donor check
@@ -1135,7 +1139,7 @@ TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {
     for (int f = 200; f < 260; ++f) broken.set_valid(f, c, false);
   }
   RepairOptions on;
-  on.num_threads = 2;
+  on.run.num_threads = 2;
   on.final_solve = false;
   RepairOptions off = on;
   off.fill.limb_check_factor = 0;
@@ -1193,7 +1197,7 @@ TEST(RepairTake, AShortGapOfASeenLimbIsCheckedToo) {
   const int c = broken.find_marker("LKNE");
   for (int f = 200; f < 220; ++f) broken.set_valid(f, c, false);
   RepairOptions on;
-  on.num_threads = 2;
+  on.run.num_threads = 2;
   on.final_solve = false;
   on.robust.hidden_fill_max_s = 0;
   on.fill.pose_offset_ridge = 0;
@@ -1431,7 +1435,7 @@ TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {
   const int wrist = broken.find_marker("RWRA");
   for (int f = 300; f < 340; ++f) broken.set_valid(f, wrist, false);
   RepairOptions opt;
-  opt.num_threads = 2;
+  opt.run.num_threads = 2;
   opt.final_solve = false;
   auto leg_error = [&](const RepairResult& r, double& worst) {
     double sum = 0;
@@ -1523,7 +1527,7 @@ TEST(RepairSlow, TheRefillPassBringsTheMediumAndLongGapsOfARealTakeCloser) {
   const Corruption broken = corrupt_take(clean, CorruptionProfile::named("gaps"), 1);
   auto error = [&](int passes) {
     RepairOptions o;
-    o.num_threads = 2;
+    o.run.num_threads = 2;
     o.final_solve = false;
     o.refill_passes = passes;
     const RepairResult r = repair_take(subject, broken.take, o);

@@ -44,17 +44,29 @@ class FileError : public Error {
   std::string message_;
 };
 
+// What a warning is about, where a caller decides on it (the repair refuses a truncated take).
+enum class WarningKind { kOther, kTruncated };
+
 // Something odd that was worked around while reading; the reader carried on.
 struct Warning {
   FileLocation where;
   std::string message;
+  WarningKind kind = WarningKind::kOther;
 };
 
 // Collected warnings of one read or write. Readers append; callers print or store them.
 struct Diagnostics {
   std::vector<Warning> warnings;
-  void warn(FileLocation where, std::string message) { warnings.push_back({where, std::move(message)}); }
+  void warn(FileLocation where, std::string message, WarningKind kind = WarningKind::kOther) {
+    warnings.push_back({where, std::move(message), kind});
+  }
   bool empty() const { return warnings.empty(); }
+  // Whether the file was cut short (data read up to where it ends: fewer frames than it declares).
+  bool truncated() const {
+    for (const Warning& w : warnings)
+      if (w.kind == WarningKind::kTruncated) return true;
+    return false;
+  }
 };
 
 }  // namespace kinrepair

@@ -27,6 +27,14 @@ namespace kinrepair {
 // An empty function means no progress reporting (the default everywhere).
 using ProgressCallback = std::function<void(std::int64_t done, std::int64_t total)>;
 
+// How a long library call runs, apart from what it computes: its threads and its progress hook. One
+// per call (repair_take's RepairOptions::run, a reference's solve); the options of the solves such a
+// call makes inside leave theirs unset (their validate() says so), so nothing is overridden unseen.
+struct RunContext {
+  int num_threads = 0;        // 0: all hardware threads
+  ProgressCallback progress;  // frames (or the call's own unit) done of its total; empty: none
+};
+
 // Progress of a call made of consecutive parts (e.g. the repair's solves) reported as one count:
 // part k's own (done, total) reaches `out` as (units of the parts before + done scaled to its units,
 // the sum of all parts' units). Starting the next part (or finish) first reports the previous one as

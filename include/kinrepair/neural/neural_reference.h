@@ -38,10 +38,10 @@ class NeuralReference : public KinematicReference {
 
   std::string name() const override { return "neural"; }
   // Throws kinrepair::Error when the subject lacks a model marker label or joint, or no frame has
-  // enough valid torso markers. `channels` is left empty (the network gives transforms only).
-  JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                        const JointTrajectory* ordinary, int num_threads, std::vector<std::uint8_t>* rejected = nullptr,
-                        Motion* channels = nullptr) const override;
+  // enough valid torso markers. The result has no channels (the network gives transforms only), so
+  // the repair neither refines nor refills from it (can_resolve() is false).
+  ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                       const JointTrajectory* ordinary, const RunContext& run) const override;
 
   // The network alone on markers in layout order (frame-major, subject.layout.num_markers() per frame,
   // lab metres, with validity): no outlier removal, no filter. Exposed for tests and the evaluation.

@@ -9,7 +9,10 @@
 #include <string>
 #include <vector>
 
+#include "kinrepair/core/frame_grid.h"
 #include "kinrepair/core/marker_take.h"
+#include "kinrepair/core/progress.h"
+#include "kinrepair/core/setting.h"
 #include "kinrepair/skeleton/skeleton.h"
 #include "kinrepair/skeleton/transform.h"
 #include "kinrepair/solve/solver.h"
@@ -63,6 +66,8 @@ struct OutlierOptions {
   // it. Suspects go first when violations must be resolved. 0 = off.
   double jump_m = 0.05;
   double jump_max_s = 2.0;
+  // Throws kinrepair::Error naming the first setting out of its range.
+  void validate() const;
 };
 int remove_outlier_markers(const MarkerDistanceRanges& ranges, const std::vector<Eigen::Vector3d>& observed,
                            std::vector<std::uint8_t>& valid, int num_frames, const OutlierOptions& options = {},
@@ -87,18 +92,39 @@ LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& tak
                                    const JointTrajectory* ordinary, const OutlierOptions& options, int num_threads,
                                    std::vector<std::uint8_t>* rejected, const char* who);
 
+// What a reference solve gives: Ŷ, and what the repair may use beside it.
+struct ReferenceSolve {
+  JointTrajectory globals;  // Ŷ: every frame of the take, every joint of the subject's skeleton
+  // Its joint channels (num_frames x the skeleton's channels), when the reference has them (the robust
+  // solve); empty otherwise (the neural reference: the final solve then starts cold).
+  Motion channels;
+  // Per frame and layout marker, 1 where the reference dropped an observed sample as an outlier; empty
+  // when it reports none.
+  FrameGrid<std::uint8_t> rejected;
+  bool has_channels() const { return channels.num_frames > 0; }
+};
+
 class KinematicReference {
  public:
   virtual ~KinematicReference() = default;
   virtual std::string name() const = 0;
   // Robust joint transforms for every frame of `take` (layout marker k in column match.take_column[k],
   // -1 when absent). `ordinary` is the ordinary solve of the same take when the caller has one (a
-  // reference may use it, e.g. for distance ranges), else null. Also reports which observed samples it
-  // rejected as outliers (frame-major, per layout marker; may be left empty), and, when it has them,
-  // the joint channels of its solve (left empty otherwise; the final solve then starts from them).
-  virtual JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                const JointTrajectory* ordinary, int num_threads,
-                                std::vector<std::uint8_t>* rejected = nullptr, Motion* channels = nullptr) const = 0;
+  // reference may use it, e.g. for distance ranges), else null. Threads and progress (in frames) from
+  // `run`. Throws kinrepair::Error when the take or subject do not fit the reference.
+  virtual ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                               const JointTrajectory* ordinary, const RunContext& run) const = 0;
+  // Whether resolve() is available: the repair's refinement, its re-solve of swapped spans and its refill
+  // passes need it, and are skipped for a reference without it.
+  virtual bool can_resolve() const { return false; }
+  // The reference solved again from `markers` (the take's columns, any subset of frames), each frame
+  // starting from the pose `start` gives it (same number of frames, the skeleton's channels), with the
+  // solve's step and cost tolerances loosened to at least `tolerance`. The default throws
+  // kinrepair::Error (a reference with can_resolve() false).
+  virtual ReferenceSolve resolve(const Subject& subject, const MarkerTake& markers, const Motion& start,
+                                 double tolerance, const RunContext& run) const;
+  // The reference's own settings for the repair report (name and value), in a fixed order.
+  virtual std::vector<Setting> settings() const { return {}; }
 };
 
 struct RobustSolveOptions {
@@ -111,6 +137,7 @@ struct RobustSolveOptions {
     o.loss = RobustLoss::kCauchy;
     o.loss_scale = 0.05;
     o.smoothness_weight = 1e-4;
+    o.allow_missing_markers = true;  // a take with gaps is what a reference is for (validate checks it)
     return o;
   }();
   // Zero-phase temporal filter of the joint transforms afterwards: Savitzky-Golay (quadratic) over this
@@ -156,6 +183,9 @@ struct RobustSolveOptions {
   // PCA is not tried for a gap whose spline validates within this (metres): PCA's validation was most of
   // these fills' time (0.17 -> 0.07 s on the demo take without it there) and won no such gap on the suite.
   double hidden_fill_spline_good_m = 0.003;
+  // Throws kinrepair::Error naming the first setting out of its range (solve's own through
+  // SolveOptions::validate; its threads and progress must be left unset: they come from the RunContext).
+  void validate() const;
 };
 
 // The robust optimisation solve: outlier removal with distance ranges from the ordinary solve (solved
@@ -166,9 +196,15 @@ class RobustSolveReference : public KinematicReference {
  public:
   explicit RobustSolveReference(RobustSolveOptions options = {}) : options_(std::move(options)) {}
   std::string name() const override { return "robust-solve"; }
-  JointTrajectory solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                        const JointTrajectory* ordinary, int num_threads, std::vector<std::uint8_t>* rejected = nullptr,
-                        Motion* channels = nullptr) const override;
+  ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
+                       const JointTrajectory* ordinary, const RunContext& run) const override;
+  // solve_take of `markers` with options.solve from `start`, then the same smoothing; no outlier removal
+  // or priors (the caller has taken out what it found wrong).
+  bool can_resolve() const override { return true; }
+  ReferenceSolve resolve(const Subject& subject, const MarkerTake& markers, const Motion& start, double tolerance,
+                         const RunContext& run) const override;
+  std::vector<Setting> settings() const override;
+  const RobustSolveOptions& options() const { return options_; }
 
  private:
   RobustSolveOptions options_;

@@ -11,16 +11,19 @@
 //   final:  Ȳ = ordinary solve of X̄.
 #pragma once
 
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string>
 #include <vector>
 
 #include <Eigen/Core>
-#include <nlohmann/json.hpp>
 
 #include "kinrepair/core/marker_take.h"
 #include "kinrepair/core/label_swaps.h"
+#include "kinrepair/core/progress.h"
+#include "kinrepair/repair/invented.h"
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/solve/solver.h"
 #include "kinrepair/subject/subject.h"
@@ -61,6 +64,8 @@ struct DetectOptions {
   // (the model's evidence beside the paths'). With relabel_swaps only; path_swap_min_far_fraction > 1 = off.
   PathSwapOptions path_swap;
   double path_swap_min_far_fraction = 0.5;
+  // Throws kinrepair::Error naming the first setting out of its range.
+  void validate() const;
 };
 
 
@@ -179,12 +184,22 @@ struct IntervalFillOptions {
   // 0 = off.
   int body_fit_min_markers = 3;
   double body_fit_max_residual_m = 0.005;
+  // Throws kinrepair::Error naming the first setting out of its range.
+  void validate() const;
 };
 
+// The repair's options, nested per stage as the pipeline runs them (repair.cc): the ordinary solve,
+// the reference, detection, the fill and its passes, then the controls of what may change. Threads and
+// progress are the run's (RunContext), not any nested solve's. validate() checks every level.
 struct RepairOptions {
   DetectOptions detect;
   IntervalFillOptions fill;
-  SolveOptions ordinary_solve;  // Y and the final solve Ȳ (defaults: a plain least-squares solve)
+  // Y and the final solve Ȳ (defaults: a plain least-squares solve, markers may be missing).
+  SolveOptions ordinary_solve = [] {
+    SolveOptions o;
+    o.allow_missing_markers = true;  // a take with gaps is what the repair is for (validate checks it)
+    return o;
+  }();
   RobustSolveOptions robust;    // the default reference
   // Times the reference is solved again without the samples detection found missing, far from it or
   // rejected, starting from its own poses, before detecting again (0 = the single robust solve).
@@ -217,11 +232,15 @@ struct RepairOptions {
   // label that is in neither the take nor the subject.
   std::vector<std::string> only_markers, exclude_markers;
   bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
-  int num_threads = 0;          // 0: all hardware threads
-  // Progress in frames solved over the repair's solves: total = frames x (ordinary + reference +
-  // refine_passes + refill_passes + final when final_solve). A reference other than the default robust solve counts
-  // as done when it returns. Replaces the progress hooks of ordinary_solve and robust.solve.
-  ProgressCallback progress;
+  // Threads (0: all hardware threads) and progress in frames solved over the repair's solves: total =
+  // frames x (ordinary + reference + refine_passes + refill_passes + final when final_solve). A reference
+  // other than the default robust solve counts as done when it returns.
+  RunContext run;
+  // Throws kinrepair::Error naming the first setting out of its range, at any level: detect, fill,
+  // ordinary_solve and robust (SolveOptions::validate, RobustSolveOptions::validate), the passes and
+  // limits here. The nested solves' num_threads and progress must be left unset (run has them), and
+  // ordinary_solve.allow_missing_markers must stay true.
+  void validate() const;
 };
 
 struct RepairInterval {
@@ -247,75 +266,13 @@ struct RepairResult {
   std::optional<SolveResult> final;     // Ȳ, when RepairOptions::final_solve
   RepairTimings seconds;
   std::string reference_name;           // KinematicReference::name() of the reference used
+  std::vector<Setting> reference_settings;  // and its settings() (the report's "settings"."robust")
   int untouched_markers = 0;            // take markers outside the subject's layout or unused duplicates (left as they are)
   int refill_passes = 0;                // refill passes run (none without the reference's channels)
   std::vector<std::string> missing_layout_markers;  // layout labels the take lacks
   std::vector<RepairInterval> left_gaps;  // gaps longer than RepairOptions::max_gap_*, left missing
   int kept_markers = 0;  // take markers left as they were by only_markers / exclude_markers
 };
-
-// Intervals of marked frames per take column (layout markers only). `bad` is frame-major per layout
-// marker; `observed_valid` per layout marker too (1 where the input had a sample). Padding and merging
-// per options; reasons per frame in `reason` (same layout, IntervalReason values).
-std::vector<RepairInterval> make_intervals(const std::vector<std::uint8_t>& bad,
-                                           const std::vector<std::uint8_t>& reason,
-                                           const std::vector<std::uint8_t>& observed_valid, int num_frames,
-                                           const std::vector<int>& take_column, const IntervalFillOptions& options);
-
-// Fills one interval of marker `column` of `out` (initially a copy of the input X) from `rebuilt`
-// (X̂ of that marker, one per frame) with the blend; updates interval.first/last when the border search
-// moves them. `input` is X (its validity decides which border frames exist). rate in frames/s.
-// `joint_rotation` (optional, one per frame): the rotation, in lab axes, of the joint the marker rides
-// on in the reference; the border offsets are then blended in that joint's frame
-// (IntervalFillOptions::blend_in_joint_frame), else in lab axes.
-void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& rebuilt, int column,
-                   const std::vector<std::uint8_t>& bad_column, RepairInterval& interval,
-                   const IntervalFillOptions& options, double rate, MarkerTake& out,
-                   const std::vector<Eigen::Matrix3d>* joint_rotation = nullptr);
-
-// One marker's pose-dependent offset (IntervalFillOptions::pose_offset_ridge): its offset X - X̂ in its
-// main joint's frame as a linear function of the entries of some joints' local rotations.
-struct PoseOffsetModel {
-  std::vector<int> joints;  // whose local rotations are the features, in the order of the weights
-  Eigen::MatrixXd weights;  // (1 + 9 joints) x 3: the intercept's row, then each joint's nine entries
-  Eigen::Vector3d mean = Eigen::Vector3d::Zero();  // the mean offset over the training frames
-  double cap = 0.0;         // the largest deviation from it seen there
-  bool empty() const { return weights.size() == 0; }
-  // The offset for one pose (the global transforms of every joint, as JointTrajectory::frame), its
-  // deviation from the mean capped at `cap`.
-  Eigen::Vector3d local_offset(const Skeleton& skeleton, const RigidTransform* pose) const;
-};
-
-// The fit of correct_rebuilt_by_pose (below), with the same arguments (`rebuilt` is only read): empty
-// with fewer than 60 training frames or no joint to learn from.
-PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
-                                      const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input,
-                                      int column, const std::vector<std::uint8_t>& bad_column,
-                                      const std::vector<Eigen::Vector3d>& rebuilt, double ridge, int reach);
-
-// X̂ of one marker corrected by its pose-dependent offset (IntervalFillOptions::pose_offset_ridge):
-// `rebuilt` (lab, one per frame) += R_j(f) · W φ(f), where R_j = `joint_rotation` (lab axes, one per
-// frame) is the rotation of the marker's main joint `joint`, φ(f) the entries of the local rotations
-// in `reference` of that joint (unless it is the root) and of the non-root joints up to `reach` steps
-// above and below it, and W the ridge regression (weight `ridge` per training frame, intercept free)
-// of R_jᵀ (X - X̂) on φ over the frames where marker `column` of `input` is valid and not
-// `bad_column` (at most 2000 of them, evenly thinned). A correction's deviation from the mean offset
-// is capped at the largest deviation seen in training (no extrapolation beyond it). Returns false,
-// leaving `rebuilt` as it was, with fewer than 60 such frames.
-bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
-                             const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input, int column,
-                             const std::vector<std::uint8_t>& bad_column, double ridge, int reach,
-                             std::vector<Eigen::Vector3d>& rebuilt);
-
-// The donor check of one filled interval (IntervalFillOptions::donor_check_m): `unmarked` is the input
-// without its marked samples, `candidates` the take columns that may serve as donors (the layout's),
-// `out` holds the interval's fill. When the rigid-body fill from near-rigid neighbours replaces it,
-// `out` and interval.fill ("rigid") change and it returns true. `joint_of_column` (optional, one per
-// take column, -1 off the layout): each marker's main joint (MarkerLayout::main_joints); neighbours all
-// on the marker's own joint are exempt from donor_check_max_deviation_m.
-bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates,
-                               RepairInterval& interval, const IntervalFillOptions& options, MarkerTake& out,
-                               const std::vector<int>* joint_of_column = nullptr);
 
 // The whole method (file comment). `user_solve`: the caller's own ordinary solve Y (a motion of the
 // subject's skeleton, one frame per take frame) instead of solving X. `reference`: null = the robust
@@ -324,9 +281,23 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options = {},
                          const KinematicReference* reference = nullptr, const Motion* user_solve = nullptr);
 
-// The report JSON ("kinrepair-repair-report", version 1; docs/repair.md): intervals (marker label,
-// first, last, reason, fill) and summary figures.
-nlohmann::json repair_report_json(const RepairResult& result, const MarkerTake& input, const RepairOptions& options,
-                                  const std::string& input_path, const std::string& output_path);
+// The figures a person reads after a repair, for the CLI's summary line, the report JSON and the
+// Python module alike (counted from the result and the input take it repaired).
+struct RepairSummary {
+  int frames = 0;
+  std::size_t intervals = 0;
+  // Intervals per IntervalReason, indexed by its value.
+  std::array<std::size_t, 4> intervals_by_reason{};
+  std::size_t filled_samples = 0;          // samples inside the intervals
+  std::size_t filled_missing_samples = 0;  // of them, where the input had none
+  std::size_t missing_samples_left = 0;    // samples of the output still missing (every column)
+  std::size_t left_gap_samples = 0;        // missing samples of RepairResult::left_gaps
+  InventedSummary invented;                // filled samples with no observation near them (invented.h)
+  double input_solve_rms_m = 0.0;          // the ordinary solve's marker RMS
+  std::optional<double> output_solve_rms_m;  // the final solve's, when run
+  double frames_per_second = 0.0;          // frames / the repair's total time
+  std::size_t by_reason(IntervalReason r) const { return intervals_by_reason[static_cast<std::size_t>(r)]; }
+};
+RepairSummary summarize_repair(const RepairResult& result, const MarkerTake& input);
 
 }  // namespace kinrepair

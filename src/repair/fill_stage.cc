@@ -1,0 +1,173 @@
+// The fill stage (Algorithm 2 and what we added around it): for every interval, X̂ of its marker
+// corrected (pose-dependent offsets, own-body alignment), the Hermite blend, then the donor and limb
+// checks; then the refill passes, which solve the reference again from the filled markers and fill the
+// long intervals again from it (RepairOptions::refill_passes).
+#include <algorithm>
+#include <chrono>
+
+#include <tbb/parallel_for.h>
+#include <tbb/task_arena.h>
+
+#include "repair/fill_steps.h"
+#include "repair/repair_state.h"
+
+namespace kinrepair {
+namespace {
+
+// What the checks read, built once: the take without its marked samples (no donor carries a swap or a
+// spike), the layout's take columns, each column's main joint, the root's own markers.
+struct CheckInputs {
+  MarkerTake unmarked;
+  std::vector<int> layout_columns;
+  std::vector<int> joint_of_column;  // main joint of each take column (-1: not in the layout)
+  std::vector<int> root_markers;     // the root's own layout markers (the limb check's hidden-pelvis rule)
+};
+
+CheckInputs check_inputs(const RepairState& s) {
+  CheckInputs in;
+  const MarkerTake& x = s.take();
+  in.unmarked = x;
+  for (int f = 0; f < s.frames; ++f)
+    for (int k = 0; k < s.markers; ++k)
+      if (s.match.take_column[k] >= 0 && s.marks.bad(f, k)) in.unmarked.set_valid(f, s.match.take_column[k], false);
+  in.joint_of_column.assign(static_cast<std::size_t>(x.num_markers()), -1);
+  for (int k = 0; k < s.markers; ++k) {
+    if (s.match.take_column[k] >= 0) {
+      in.layout_columns.push_back(s.match.take_column[k]);
+      in.joint_of_column[s.match.take_column[k]] = s.main_joint[k];
+    }
+    if (s.main_joint[k] == 0) in.root_markers.push_back(k);
+  }
+  return in;
+}
+
+// One marker's column of X̂, its marks and (when rotation_k is sized) its main joint's rotation in lab axes.
+void load_column(const RepairState& s, int k, std::vector<Eigen::Vector3d>& rebuilt_k, std::vector<std::uint8_t>& bad_k,
+                 std::vector<Eigen::Matrix3d>& rotation_k) {
+  for (int f = 0; f < s.frames; ++f) {
+    rebuilt_k[f] = s.rebuilt(f, k);
+    bad_k[f] = s.marks.bad(f, k);
+    if (!rotation_k.empty()) rotation_k[f] = s.subject.lab.rotation * s.ref.globals.frame(f)[s.main_joint[k]].rotation;
+  }
+}
+
+// One fill pass over `intervals` into `out` (a copy of X); `refill` picks the intervals filled again
+// in a refill pass (null in the first pass: all), the others taking `previous` and `previous_intervals`.
+template <typename Refilled>
+void fill_pass(const RepairState& s, const CheckInputs* checks, std::vector<RepairInterval>& intervals, bool first_pass,
+               Refilled refilled, const MarkerTake& previous, const std::vector<RepairInterval>& previous_intervals,
+               MarkerTake& out) {
+  const IntervalFillOptions& o = s.options.fill;
+  const MarkerTake& x = s.take();
+  const Skeleton& skeleton = s.subject.skeleton;
+  const int n = s.frames, m = s.markers;
+  const bool pose_offsets = o.pose_offset_ridge > 0 && o.blend != BlendKind::kNone;
+  // The pose-dependent offsets of every marker with an interval to fill, fitted in parallel (the models
+  // are small; each is applied to its marker's X̂ column as the loop below reaches it).
+  std::vector<PoseOffsetModel> pose_models(static_cast<std::size_t>(m));
+  if (pose_offsets) {
+    std::vector<int> with_intervals;
+    for (const auto& iv : intervals)
+      if ((first_pass || refilled(iv)) && (with_intervals.empty() || with_intervals.back() != s.layout_of_column[iv.marker]))
+        with_intervals.push_back(s.layout_of_column[iv.marker]);
+    tbb::task_arena arena(s.options.run.num_threads > 0 ? s.options.run.num_threads : tbb::task_arena::automatic);
+    arena.execute([&] {
+      tbb::parallel_for(0, static_cast<int>(with_intervals.size()), [&](int i) {
+        const int k = with_intervals[static_cast<std::size_t>(i)];
+        std::vector<Eigen::Vector3d> rebuilt_k(static_cast<std::size_t>(n));
+        std::vector<std::uint8_t> bad_k(static_cast<std::size_t>(n));
+        std::vector<Eigen::Matrix3d> rotation_k(static_cast<std::size_t>(n));
+        load_column(s, k, rebuilt_k, bad_k, rotation_k);
+        pose_models[static_cast<std::size_t>(k)] =
+            fit_pose_offset_model(skeleton, s.ref.globals, s.main_joint[k], rotation_k, x, s.match.take_column[k], bad_k,
+                                  rebuilt_k, o.pose_offset_ridge, o.pose_offset_reach);
+      });
+    });
+  }
+  std::vector<Eigen::Vector3d> rebuilt_column(static_cast<std::size_t>(n));
+  std::vector<std::uint8_t> bad_column(static_cast<std::size_t>(n));
+  // The reference's rotation of each marker's main joint, in lab axes (IntervalFillOptions::blend_in_joint_frame).
+  std::vector<Eigen::Matrix3d> rotation_column;
+  if (o.blend_in_joint_frame) rotation_column.resize(static_cast<std::size_t>(n));
+  int current = -1;
+  for (std::size_t i = 0; i < intervals.size(); ++i) {
+    RepairInterval& iv = intervals[i];
+    if (!first_pass && !refilled(iv)) {
+      iv = previous_intervals[i];
+      for (int f = iv.first; f <= iv.last; ++f) out.set(f, iv.marker, previous.position(f, iv.marker));
+      continue;
+    }
+    const int k = s.layout_of_column[iv.marker];
+    if (k != current) {
+      load_column(s, k, rebuilt_column, bad_column, rotation_column);
+      // X̂ corrected where the fills read it: this marker's intervals (they come together) and the frames
+      // their borders, border velocities and border search may reach. First its pose-dependent offset,
+      // then the own-body alignment.
+      const PoseOffsetModel& model = pose_models[static_cast<std::size_t>(k)];
+      const bool align = o.blend != BlendKind::kNone && o.body_fit_min_markers > 0;
+      std::vector<int> companions;  // the other layout markers on its main joint
+      if (align)
+        for (int q = 0; q < m; ++q)
+          if (q != k && s.main_joint[q] == s.main_joint[k] && s.match.take_column[q] >= 0) companions.push_back(q);
+      const int margin = o.search_window + 3;
+      int next = 0;  // the first frame not corrected yet (the intervals come in order)
+      for (std::size_t e = i; e < intervals.size() && intervals[e].marker == iv.marker; ++e) {
+        const int from = std::max(next, intervals[e].first - margin);
+        const int to = std::min(n - 1, intervals[e].last + margin);
+        if (!model.empty())
+          for (int f = from; f <= to; ++f) {
+            const RigidTransform* pose = s.ref.globals.frame(f);
+            rebuilt_column[f] += s.subject.lab.rotation * pose[s.main_joint[k]].rotation * model.local_offset(skeleton, pose);
+          }
+        if (align)
+          align_to_own_body(x, s.match.take_column, companions, s.rebuilt, s.marks.bad, from, to, o, rebuilt_column,
+                            rotation_column);
+        next = std::max(next, to + 1);
+      }
+      current = k;
+    }
+    fill_interval(x, rebuilt_column, iv.marker, bad_column, iv, o, s.input.rate, out,
+                  o.blend_in_joint_frame ? &rotation_column : nullptr);
+    iv.fill = blend_name(o.blend);
+    if (checks == nullptr) continue;
+    if (o.donor_check_m > 0 && o.blend != BlendKind::kNone)
+      check_fill_against_donors(checks->unmarked, checks->layout_columns, iv, o, out, &checks->joint_of_column);
+    if (o.limb_check_factor > 0 && o.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
+        iv.fill == blend_name(o.blend))
+      check_unobserved_limb(s.subject, s.ref.globals, checks->unmarked, s.match.take_column, k, iv, o,
+                            checks->root_markers, std::max(1, s.options.robust.prior_trunk_min_markers), out);
+  }
+}
+
+}  // namespace
+
+void fill_intervals(RepairState& s, RepairResult& result) {
+  const RepairOptions& o = s.options;
+  std::optional<CheckInputs> checks;
+  if (o.fill.donor_check_m > 0 || o.fill.limb_check_factor > 0) checks = check_inputs(s);
+  // A refill pass fills again only the intervals this long; the others keep the previous pass's fill.
+  auto refilled = [&](const RepairInterval& iv) { return iv.last - iv.first + 1 >= o.refill_min_frames; };
+  const std::vector<RepairInterval> detected = result.intervals;
+  int passes = 1;
+  if (o.fill.blend != BlendKind::kNone && s.ref.has_channels() && s.reference.can_resolve() &&
+      std::any_of(detected.begin(), detected.end(), refilled))
+    passes += o.refill_passes;
+  result.refill_passes = passes - 1;
+  MarkerTake previous;  // the previous pass's output and intervals
+  std::vector<RepairInterval> previous_intervals;
+  for (int pass = 0; pass < passes; ++pass) {
+    if (pass > 0) {
+      const auto t1 = std::chrono::steady_clock::now();
+      resolve_reference(s, result.repaired, o.refill_tolerance);
+      result.seconds.refill_solve += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
+      previous = std::move(result.repaired);
+      previous_intervals = std::move(result.intervals);
+      result.intervals = detected;
+    }
+    result.repaired = s.take();
+    fill_pass(s, checks ? &*checks : nullptr, result.intervals, pass == 0, refilled, previous, previous_intervals,
+              result.repaired);
+  }
+}
+
+}  // namespace kinrepair

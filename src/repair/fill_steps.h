@@ -1,0 +1,108 @@
+// The steps of the fill stage (fill_stage.cc) and their parts that tests check on their own: the
+// interval finder, the Hermite blend of one interval, the corrections of X̂ before it (pose-dependent
+// offsets, own-body alignment) and the checks after it (donor check, limb check). Private to the
+// library (src/repair); the public API is repair_take (kinrepair/repair/repair.h).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kinrepair/core/frame_grid.h"
+#include "kinrepair/core/marker_take.h"
+#include "kinrepair/repair/reference.h"
+#include "kinrepair/repair/repair.h"
+#include "kinrepair/subject/subject.h"
+
+namespace kinrepair {
+
+// Hermite blend of border offsets over t in [0, span] (frames): p0, v0 at 0 and p1, v1 at span, the
+// velocities per frame; cubic, or quintic with zero second derivatives at both ends.
+Eigen::Vector3d hermite(BlendKind kind, double t, double span, const Eigen::Vector3d& p0, const Eigen::Vector3d& v0,
+                        const Eigen::Vector3d& p1, const Eigen::Vector3d& v1);
+
+// Intervals of marked frames per take column (layout markers only). `bad` is per frame and layout
+// marker; `observed_valid` too (1 where the input had a sample). Padding and merging per options;
+// reasons per frame in `reason` (IntervalReason values).
+std::vector<RepairInterval> make_intervals(const FrameGrid<std::uint8_t>& bad, const FrameGrid<std::uint8_t>& reason,
+                                           const FrameGrid<std::uint8_t>& observed_valid,
+                                           const std::vector<int>& take_column, const IntervalFillOptions& options);
+
+// Fills one interval of marker `column` of `out` (initially a copy of the input X) from `rebuilt`
+// (X̂ of that marker, one per frame) with the blend; updates interval.first/last when the border search
+// moves them. `input` is X (its validity decides which border frames exist). rate in frames/s.
+// `joint_rotation` (optional, one per frame): the rotation, in lab axes, of the joint the marker rides
+// on in the reference; the border offsets are then blended in that joint's frame
+// (IntervalFillOptions::blend_in_joint_frame), else in lab axes.
+void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& rebuilt, int column,
+                   const std::vector<std::uint8_t>& bad_column, RepairInterval& interval,
+                   const IntervalFillOptions& options, double rate, MarkerTake& out,
+                   const std::vector<Eigen::Matrix3d>* joint_rotation = nullptr);
+
+// One marker's pose-dependent offset (IntervalFillOptions::pose_offset_ridge): its offset X - X̂ in its
+// main joint's frame as a linear function of the entries of some joints' local rotations.
+struct PoseOffsetModel {
+  std::vector<int> joints;  // whose local rotations are the features, in the order of the weights
+  Eigen::MatrixXd weights;  // (1 + 9 joints) x 3: the intercept's row, then each joint's nine entries
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();  // the mean offset over the training frames
+  double cap = 0.0;         // the largest deviation from it seen there
+  bool empty() const { return weights.size() == 0; }
+  // The offset for one pose (the global transforms of every joint, as JointTrajectory::frame), its
+  // deviation from the mean capped at `cap`.
+  Eigen::Vector3d local_offset(const Skeleton& skeleton, const RigidTransform* pose) const;
+};
+
+// The fit of correct_rebuilt_by_pose (below), with the same arguments (`rebuilt` is only read): empty
+// with fewer than 60 training frames or no joint to learn from.
+PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
+                                      const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input,
+                                      int column, const std::vector<std::uint8_t>& bad_column,
+                                      const std::vector<Eigen::Vector3d>& rebuilt, double ridge, int reach);
+
+// X̂ of one marker corrected by its pose-dependent offset (IntervalFillOptions::pose_offset_ridge):
+// `rebuilt` (lab, one per frame) += R_j(f) · W φ(f), where R_j = `joint_rotation` (lab axes, one per
+// frame) is the rotation of the marker's main joint `joint`, φ(f) the entries of the local rotations
+// in `reference` of that joint (unless it is the root) and of the non-root joints up to `reach` steps
+// above and below it, and W the ridge regression (weight `ridge` per training frame, intercept free)
+// of R_jᵀ (X - X̂) on φ over the frames where marker `column` of `input` is valid and not
+// `bad_column` (at most 2000 of them, evenly thinned). A correction's deviation from the mean offset
+// is capped at the largest deviation seen in training (no extrapolation beyond it). Returns false,
+// leaving `rebuilt` as it was, with fewer than 60 such frames.
+bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& reference, int joint,
+                             const std::vector<Eigen::Matrix3d>& joint_rotation, const MarkerTake& input, int column,
+                             const std::vector<std::uint8_t>& bad_column, double ridge, int reach,
+                             std::vector<Eigen::Vector3d>& rebuilt);
+
+// The donor check of one filled interval (IntervalFillOptions::donor_check_m): `unmarked` is the input
+// without its marked samples, `candidates` the take columns that may serve as donors (the layout's),
+// `out` holds the interval's fill. When the rigid-body fill from near-rigid neighbours replaces it,
+// `out` and interval.fill ("rigid") change and it returns true. `joint_of_column` (optional, one per
+// take column, -1 off the layout): each marker's main joint (MarkerLayout::main_joints); neighbours all
+// on the marker's own joint are exempt from donor_check_max_deviation_m.
+bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates,
+                               RepairInterval& interval, const IntervalFillOptions& options, MarkerTake& out,
+                               const std::vector<int>* joint_of_column = nullptr);
+
+
+// Own-body alignment (IntervalFillOptions::body_fit_min_markers) of one marker's X̂ column over frames
+// [first, last]: `companions` are the other layout markers on its main joint; `rebuilt` and `bad` are
+// per frame and layout marker, `take_column` maps them to `take`'s columns. Frames where too few
+// companions are seen and unmarked, or where their fit misses the bar, are left as they are.
+void align_to_own_body(const MarkerTake& take, const std::vector<int>& take_column, const std::vector<int>& companions,
+                       const FrameGrid<Eigen::Vector3d>& rebuilt, const FrameGrid<std::uint8_t>& bad, int first,
+                       int last, const IntervalFillOptions& o, std::vector<Eigen::Vector3d>& rebuilt_column,
+                       std::vector<Eigen::Matrix3d>& rotation_column);
+
+// Limb check (IntervalFillOptions::limb_check_factor) of one missing interval of layout marker `k`
+// (take column iv.marker) whose limb was out of view: the bridge the reference made is validated
+// against the pattern, rigid, spline and PCA fills on spans beside the interval, and the best one
+// replaces the kinematic fill in `out` (iv.fill says which) when it validates clearly better. `unmarked`
+// is the take without its marked samples; `root_markers` the root's own layout markers. Returns true
+// when it replaced the fill.
+bool check_unobserved_limb(const Subject& subject, const JointTrajectory& reference, const MarkerTake& unmarked,
+                           const std::vector<int>& take_column, int k, RepairInterval& iv,
+                           const IntervalFillOptions& options, const std::vector<int>& root_markers,
+                           int root_min_markers, MarkerTake& out);
+
+}  // namespace kinrepair

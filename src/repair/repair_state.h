@@ -1,0 +1,96 @@
+// The repair's working state and its stages (private to the library). repair.cc runs the stages in
+// the paper's order; each stage has its own file and reads and writes this one state.
+//
+// One index space: every per-sample grid here is per frame and *layout* marker (marker k is
+// subject.layout.markers[k]); take columns appear only where the take itself is read or written
+// (match.take_column[k], -1 for a layout marker the take lacks).
+#pragma once
+
+#include <cstdint>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "kinrepair/core/frame_grid.h"
+#include "kinrepair/core/marker_take.h"
+#include "kinrepair/core/progress.h"
+#include "kinrepair/repair/reference.h"
+#include "kinrepair/repair/repair.h"
+#include "kinrepair/subject/marker_layout.h"
+#include "kinrepair/subject/subject.h"
+
+namespace kinrepair {
+
+// What detection found, per frame and layout marker.
+struct Marks {
+  FrameGrid<std::uint8_t> bad;       // 1: the sample is to be repaired
+  FrameGrid<std::uint8_t> reason;    // its IntervalReason, where bad
+  FrameGrid<std::uint8_t> observed;  // 1: the markers (X) had a sample there
+  std::vector<double> distance_bar;  // per layout marker: the far-from-reference bar (metres)
+  bool is(int f, int k, IntervalReason r) const { return bad(f, k) && reason(f, k) == static_cast<std::uint8_t>(r); }
+};
+
+// The label swaps given back to their labels (relabel.cc).
+struct Relabelling {
+  MarkerTake take;                     // X with the swapped samples given back; no frames when none were
+  FrameGrid<std::uint8_t> given_back;  // 1 where a sample came back to its label (empty: relabelling off)
+  FrameGrid<std::uint8_t> path_span;   // 1 where the path test gave back a span (both labels)
+  long samples = 0;                    // samples given back, by both tests
+  long path_samples = 0;               // of them, by the path test
+};
+
+struct RepairState {
+  RepairState(const Subject& subject, const MarkerTake& input, const RepairOptions& options,
+              const KinematicReference& reference);
+  RepairState(const RepairState&) = delete;
+  RepairState& operator=(const RepairState&) = delete;
+
+  const Subject& subject;
+  const MarkerTake& input;  // X as given
+  const RepairOptions& options;
+  const KinematicReference& reference;
+  MarkerMatch match;                   // layout marker -> take column
+  std::vector<int> layout_of_column;   // take column -> layout marker (-1: not in the layout)
+  std::vector<int> main_joint;         // per layout marker (MarkerLayout::main_joints)
+  std::vector<std::uint8_t> may_change;  // per take column: 0 for a marker kept out (only/exclude_markers)
+  int frames = 0, markers = 0, joints = 0;
+  ProgressParts progress;              // frames solved over every solve of the repair
+
+  JointTrajectory ordinary;            // Y
+  ReferenceSolve ref;                  // Ŷ (its globals), its channels and rejected samples
+  FrameGrid<Eigen::Vector3d> rebuilt;  // X̂ = LBS(Ŷ, Z)
+  Marks marks;
+  Relabelling relabelled;
+
+  // X as the stages after relabelling see it: the input, or the input with swaps given back.
+  const MarkerTake& take() const { return relabelled.take.num_frames() > 0 ? relabelled.take : input; }
+};
+
+// Stages, in the order repair_take runs them.
+// Y: the ordinary solve (or the user's own), into s.ordinary; result.input_solve.
+void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& result);
+// Ŷ from the reference, and X̂.
+void solve_reference(RepairState& s);
+void rebuild_markers(RepairState& s);
+// Ŷ solved again from `markers` with the reference's resolve (each frame from its own pose), and X̂.
+void resolve_reference(RepairState& s, const MarkerTake& markers, double tolerance);
+// Algorithm 1 and the marker tests: s.marks from Y, Ŷ, X̂ and X (detect.cc).
+void detect(RepairState& s);
+// Label swaps given back (path test, then per frame), and detection again when any was (relabel.cc).
+void relabel_swaps(RepairState& s);
+// The spans the path test gave back: Ŷ solved again where a given-back sample is still far (relabel.cc).
+void resolve_swapped_spans(RepairState& s);
+// RepairOptions::refine_passes: Ŷ solved again without the marked samples, detection again (detect.cc).
+void refine_reference(RepairState& s);
+// The marked runs as intervals, without the markers kept out and the gaps left for a person
+// (result.intervals, result.left_gaps; detect.cc).
+void find_intervals(const RepairState& s, RepairResult& result);
+// Algorithm 2 over every interval, then the refill passes (fill_stage.cc); result.repaired.
+void fill_intervals(RepairState& s, RepairResult& result);
+// The relabelled samples no fill overwrote, as intervals of their own (relabel.cc).
+void add_relabelled_intervals(const RepairState& s, RepairResult& result);
+// What must stay as it was (gaps only, markers kept out) put back bit for bit; result.changed
+// (checks.cc).
+void restore_kept_samples(const RepairState& s, RepairResult& result);
+
+}  // namespace kinrepair
