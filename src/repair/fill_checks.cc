@@ -6,6 +6,7 @@
 #include <limits>
 
 #include "kinrepair/fill/fill.h"
+#include "repair/reference_steps.h"
 #include "kinrepair/subject/skinning.h"
 #include "repair/fill_steps.h"
 

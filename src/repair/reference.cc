@@ -1,5 +1,6 @@
 // The robust-solve kinematic reference (see repair/reference.h).
 #include "kinrepair/repair/reference.h"
+#include "repair/reference_steps.h"
 
 #include <algorithm>
 #include <atomic>

@@ -168,7 +168,7 @@ void resolve_swapped_spans(RepairState& s) {
       }
     a = b + 1;
   }
-  rebuild_markers(s);
+  rebuild_from_reference(s);
   detect(s);
 }
 

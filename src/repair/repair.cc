@@ -110,7 +110,7 @@ void solve_reference(RepairState& s) {
                             s.reference.name()));
 }
 
-void rebuild_markers(RepairState& s) {
+void rebuild_from_reference(RepairState& s) {
   if (s.rebuilt.empty()) s.rebuilt.assign(s.frames, s.markers);
   for (int f = 0; f < s.frames; ++f) skin_markers(s.subject, s.ref.globals.frame(f), s.rebuilt.row(f));
 }
@@ -120,7 +120,7 @@ void resolve_reference(RepairState& s, const MarkerTake& markers, double toleran
   ReferenceSolve again = s.reference.resolve(s.subject, markers, s.ref.channels, tolerance, run);
   s.ref.globals = std::move(again.globals);
   s.ref.channels = std::move(again.channels);
-  rebuild_markers(s);
+  rebuild_from_reference(s);
 }
 
 RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options,
@@ -145,7 +145,7 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   solve_reference(s);  // Ŷ
   result.seconds.reference = since(t0);
   t0 = Clock::now();
-  rebuild_markers(s);  // X̂
+  rebuild_from_reference(s);  // X̂
   result.seconds.rebuild = since(t0);
 
   t0 = Clock::now();

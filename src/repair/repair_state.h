@@ -71,7 +71,7 @@ struct RepairState {
 void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& result);
 // Ŷ from the reference, and X̂.
 void solve_reference(RepairState& s);
-void rebuild_markers(RepairState& s);
+void rebuild_from_reference(RepairState& s);
 // Ŷ solved again from `markers` with the reference's resolve (each frame from its own pose), and X̂.
 void resolve_reference(RepairState& s, const MarkerTake& markers, double tolerance);
 // Algorithm 1 and the marker tests: s.marks from Y, Ŷ, X̂ and X (detect.cc).

@@ -17,6 +17,7 @@
 #include "kinrepair/repair/repair_methods.h"
 #include "kinrepair/subject/skinning.h"
 #include "repair/fill_steps.h"
+#include "repair/reference_steps.h"
 #include "test_support.h"
 
 namespace kinrepair {
