@@ -20,7 +20,7 @@
 
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/core/error.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/fill/fill.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/solve/solver.h"

@@ -29,7 +29,7 @@
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/reference_accuracy.h"
 #include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/neural/training_data.h"

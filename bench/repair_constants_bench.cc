@@ -11,7 +11,7 @@
 #include <functional>
 
 #include "kinrepair/calibrate/inputs.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/evaluate.h"
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/repair/repair.h"

@@ -11,7 +11,7 @@
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/evaluate.h"
 #include "kinrepair/eval/methods.h"
 #include "kinrepair/subject/subject.h"

@@ -2,12 +2,12 @@
 #include "kinrepair/eval/methods.h"
 
 #include <algorithm>
+#include <utility>
 
 #include <fmt/format.h>
 
 #include "kinrepair/core/error.h"
-#include "kinrepair/fill/fill.h"
-#include "kinrepair/repair/repair_methods.h"
+#include "kinrepair/eval/repair_methods.h"
 #include "kinrepair/subject/skinning.h"
 
 namespace kinrepair {
@@ -18,6 +18,21 @@ class OriginalMethod : public RepairMethod {
  public:
   std::string name() const override { return "original"; }
   MarkerTake repair(const MarkerTake& corrupted, const RepairContext&) const override { return corrupted; }
+};
+
+class FillRepairMethod : public RepairMethod {
+ public:
+  FillRepairMethod(FillMethod method, FillOptions options) : method_(method), options_(std::move(options)) {}
+  std::string name() const override { return std::string(fill_method_name(method_)); }
+  MarkerTake repair(const MarkerTake& corrupted, const RepairContext&) const override {
+    MarkerTake out = corrupted;
+    fill_gaps(out, method_, options_);
+    return out;
+  }
+
+ private:
+  FillMethod method_;
+  FillOptions options_;
 };
 
 class OrdinarySolveMethod : public RepairMethod {
@@ -50,6 +65,9 @@ class OrdinarySolveMethod : public RepairMethod {
 RepairMethodPtr make_original_method() { return std::make_unique<OriginalMethod>(); }
 RepairMethodPtr make_ordinary_solve_method(const SolveOptions& options) {
   return std::make_unique<OrdinarySolveMethod>(options);
+}
+RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options) {
+  return std::make_unique<FillRepairMethod>(method, options);
 }
 
 namespace {

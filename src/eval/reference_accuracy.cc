@@ -6,7 +6,7 @@
 
 #include <fmt/format.h>
 
-#include "eval/random.h"
+#include "corrupt/random.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/io/asf_amc.h"
 #include "kinrepair/subject/skinning.h"
@@ -67,7 +67,7 @@ std::uint64_t name_seed(std::string_view name) {
 
 void add_marker_noise(MarkerTake& take, double sigma_m, std::uint64_t seed) {
   if (!(sigma_m > 0.0)) return;
-  eval_detail::Random rng(seed);
+  corrupt_detail::Random rng(seed);
   for (int f = 0; f < take.num_frames(); ++f)
     for (int k = 0; k < take.num_markers(); ++k)
       if (take.valid(f, k)) take.position(f, k) += rng.normal3(sigma_m);

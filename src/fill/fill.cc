@@ -56,21 +56,6 @@ std::pair<int, int> pca_window(const MarkerTake& take, int first, int last, cons
   return {std::max(0, first - o.pca_span_window_frames), std::min(take.num_frames() - 1, last + o.pca_span_window_frames)};
 }
 
-class FillRepairMethod : public RepairMethod {
- public:
-  FillRepairMethod(FillMethod method, FillOptions options) : method_(method), options_(std::move(options)) {}
-  std::string name() const override { return std::string(fill_method_name(method_)); }
-  MarkerTake repair(const MarkerTake& corrupted, const RepairContext&) const override {
-    MarkerTake out = corrupted;
-    fill_gaps(out, method_, options_);
-    return out;
-  }
-
- private:
-  FillMethod method_;
-  FillOptions options_;
-};
-
 }  // namespace
 
 std::string_view fill_method_name(FillMethod method) {
@@ -233,10 +218,6 @@ double fill_validation_error(const MarkerTake& take, int marker, int first, int 
     count += length;
   }
   return count > 0 ? sum / count : -1.0;
-}
-
-RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options) {
-  return std::make_unique<FillRepairMethod>(method, options);
 }
 
 }  // namespace kinrepair

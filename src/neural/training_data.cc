@@ -14,16 +14,16 @@
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
-#include "eval/random.h"
+#include "corrupt/random.h"
 #include "kinrepair/core/error.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/io/asf_amc.h"
 #include "kinrepair/neural/features.h"
 #include "kinrepair/skeleton/forward_kinematics.h"
 
 namespace kinrepair {
 
-using eval_detail::Random;
+using corrupt_detail::Random;
 
 namespace {
 

@@ -4,7 +4,7 @@
 #include <filesystem>
 
 #include "kinrepair/core/file_io.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/io/c3d.h"
 #include "test_support.h"
 

@@ -8,7 +8,7 @@
 #include <gtest/gtest.h>
 
 #include "kinrepair/calibrate/template.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/subject/skinning.h"
 #include "kinrepair/synth/template_motion.h"

@@ -8,7 +8,7 @@
 
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/progress.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/evaluate.h"
 #include "kinrepair/eval/methods.h"
 #include "kinrepair/repair/repair.h"

@@ -9,6 +9,7 @@
 #include <functional>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/eval/methods.h"
 
 namespace kinrepair {
 namespace {

@@ -7,7 +7,7 @@
 
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/template.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/neural/neural_reference.h"
 #include "test_support.h"
 

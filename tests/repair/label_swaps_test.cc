@@ -7,7 +7,7 @@
 
 #include "kinrepair/calibrate/auto_subject.h"
 #include "kinrepair/calibrate/inputs.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/core/label_swaps.h"
 #include "kinrepair/repair/repair.h"
 #include "test_support.h"

@@ -10,11 +10,11 @@
 
 #include "kinrepair/calibrate/from_markers.h"
 #include "kinrepair/calibrate/template.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/repair/repair.h"
-#include "kinrepair/repair/repair_methods.h"
+#include "kinrepair/eval/repair_methods.h"
 #include "kinrepair/subject/skinning.h"
 #include "test_support.h"
 

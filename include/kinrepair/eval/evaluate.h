@@ -32,7 +32,7 @@
 #include <nlohmann/json.hpp>
 
 #include "kinrepair/core/marker_take.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/method.h"
 #include "kinrepair/skeleton/skeleton.h"
 #include "kinrepair/skeleton/transform.h"

@@ -6,7 +6,7 @@
 //                    outside the layout left as they are
 //   linear, spline, quintic, pattern, rigid, pca, polynomial   the marker-level fills (fill/fill.h)
 //                    with their default options
-//   the repair pipeline's rows (repair/repair_methods.h), e.g. reference-robust, kinematic-robust
+//   the repair pipeline's rows (eval/repair_methods.h), e.g. reference-robust, kinematic-robust
 #pragma once
 
 #include <string>
@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "kinrepair/eval/method.h"
+#include "kinrepair/fill/fill.h"
 #include "kinrepair/solve/solver.h"
 
 namespace kinrepair {
@@ -21,6 +22,10 @@ namespace kinrepair {
 RepairMethodPtr make_original_method();
 // Needs RepairContext::subject. options.num_threads is replaced by the context's.
 RepairMethodPtr make_ordinary_solve_method(const SolveOptions& options = {});
+
+// RepairMethod adapter of a marker-level fill: name() == fill_method_name(method); repair() copies the
+// take, fills it with `options` and returns it (the context is not used).
+RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options = {});
 
 // Every known method name, in table order.
 std::vector<std::string> method_names();

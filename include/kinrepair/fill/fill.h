@@ -14,7 +14,6 @@
 #include <vector>
 
 #include "kinrepair/core/marker_take.h"
-#include "kinrepair/eval/method.h"
 
 namespace kinrepair {
 
@@ -122,9 +121,5 @@ int validation_span_start(const MarkerTake& take, int marker, int first, int las
 // tried with only the markers it has on [first, last], not with neighbours that were lost with it.
 double fill_validation_error(const MarkerTake& take, int marker, int first, int last, FillMethod method,
                              const FillOptions& options = {}, int search_lengths = 0, bool replay_occlusion = false);
-
-// RepairMethod adapter for the evaluation harness: name() == fill_method_name(method); repair()
-// copies the take, fills it with `options` and returns it (the context is not used).
-RepairMethodPtr make_fill_repair_method(FillMethod method, const FillOptions& options = {});
 
 }  // namespace kinrepair

@@ -142,7 +142,7 @@ class NeuralSampler {
   NeuralPlacement placement_;
   std::vector<int> torso_;
   std::vector<Eigen::Vector3d> torso_layout_;
-  std::vector<int> region_;  // body region per marker (eval/corrupt.h body_region)
+  std::vector<int> region_;  // body region per marker (corrupt/corrupt.h body_region)
   NeuralSampleOptions options_;
 };
 

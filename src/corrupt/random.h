@@ -8,7 +8,7 @@
 
 #include <Eigen/Core>
 
-namespace kinrepair::eval_detail {
+namespace kinrepair::corrupt_detail {
 
 class Random {
  public:
@@ -36,4 +36,4 @@ class Random {
   std::mt19937_64 engine_;
 };
 
-}  // namespace kinrepair::eval_detail
+}  // namespace kinrepair::corrupt_detail

@@ -1,5 +1,5 @@
 // corrupt_take: events of each kind placed on free clean samples until the profile's fraction is reached.
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 
 #include <algorithm>
 #include <cmath>
@@ -7,12 +7,12 @@
 
 #include <fmt/format.h>
 
-#include "eval/random.h"
+#include "corrupt/random.h"
 #include "kinrepair/core/error.h"
 
 namespace kinrepair {
 
-using eval_detail::Random;
+using corrupt_detail::Random;
 
 std::string_view corruption_kind_name(CorruptionKind kind) {
   switch (kind) {

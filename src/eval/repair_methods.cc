@@ -1,5 +1,5 @@
 // The repair pipeline as rows of the evaluation table.
-#include "kinrepair/repair/repair_methods.h"
+#include "kinrepair/eval/repair_methods.h"
 
 #include <filesystem>
 #include <memory>

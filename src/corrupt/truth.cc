@@ -7,7 +7,7 @@
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/core/text.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/io/c3d.h"
 
 namespace kinrepair {

@@ -4,7 +4,7 @@
 #include <cmath>
 
 #include "kinrepair/core/error.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/synth/walker.h"
 #include "test_support.h"
