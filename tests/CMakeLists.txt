@@ -15,6 +15,13 @@ target_compile_definitions(kinrepair_tests PRIVATE
   KINREPAIR_CLI_PATH="$<TARGET_FILE:kinrepair-cli>")
 add_dependencies(kinrepair_tests kinrepair-cli)
 gtest_discover_tests(kinrepair_tests DISCOVERY_TIMEOUT 60 PROPERTIES TIMEOUT 300)
+# No module folder includes one that includes it back (README "Architecture"); the fixture has a cycle,
+# so the check must fail on it.
+add_test(NAME include_cycles COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DIR}
+         -P ${PROJECT_SOURCE_DIR}/cmake/check_include_cycles.cmake)
+add_test(NAME include_cycles_fixture COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/include_cycles
+         -P ${PROJECT_SOURCE_DIR}/cmake/check_include_cycles.cmake)
+set_tests_properties(include_cycles_fixture PROPERTIES PASS_REGULAR_EXPRESSION "a -> b -> a")
 add_subdirectory(browser)  # the HTML report in headless chromium (skipped without it)
 add_subdirectory(install)  # cmake --install, then examples/repair_take built against the package
 

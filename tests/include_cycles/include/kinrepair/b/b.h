@@ -1,0 +1,2 @@
+// Fixture: module b's public header.
+#pragma once

@@ -1,0 +1,3 @@
+// Fixture: a private header of module b includes module a back (the cycle).
+#pragma once
+#include "kinrepair/a/a.h"
