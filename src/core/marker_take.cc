@@ -127,19 +127,7 @@ double metres_per_unit(std::string_view unit) {
 }
 
 std::vector<Gap> find_gaps(const MarkerTake& take, int marker) {
-  std::vector<Gap> gaps;
-  const int n = take.num_frames();
-  for (int f = 0; f < n;) {
-    if (take.valid(f, marker)) {
-      ++f;
-      continue;
-    }
-    int last = f;
-    while (last + 1 < n && !take.valid(last + 1, marker)) ++last;
-    gaps.push_back({f, last});
-    f = last + 1;
-  }
-  return gaps;
+  return find_runs(take.num_frames(), [&](int f) { return !take.valid(f, marker); });
 }
 
 }  // namespace kinrepair

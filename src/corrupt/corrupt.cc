@@ -9,6 +9,7 @@
 
 #include "corrupt/random.h"
 #include "kinrepair/core/error.h"
+#include "kinrepair/core/runs.h"
 
 namespace kinrepair {
 
@@ -467,24 +468,17 @@ class Corrupter {
     c.profile = p_.name;
     c.seed = seed_;
     for (int k = 0; k < m_; ++k) {
-      for (int f = 0; f < n_;) {
-        const int e = event_[idx(f, k)];
-        if (e < 0) {
-          ++f;
-          continue;
-        }
-        int last = f;
-        while (last + 1 < n_ && event_[idx(last + 1, k)] == e) ++last;
+      for (const auto& [run, e] : find_equal_runs(n_, [&](int f) { return event_[idx(f, k)]; })) {
+        if (e < 0) continue;
         CorruptedInterval iv;
         iv.marker = k;
-        iv.first = f;
-        iv.last = last;
+        iv.first = run.first;
+        iv.last = run.last;
         iv.kind = events_[e].kind;
         iv.partner = events_[e].partner;
         iv.source = events_[e].source;
         if (iv.kind == CorruptionKind::kGap) iv.bucket = gap_bucket(iv.length(), clean_.rate);
         c.intervals.push_back(std::move(iv));
-        f = last + 1;
       }
     }
     c.take = std::move(out_);

@@ -3,6 +3,7 @@
 #include <cmath>
 
 #include "kinrepair/core/error.h"
+#include "kinrepair/core/runs.h"
 
 namespace kinrepair::report {
 namespace {
@@ -33,19 +34,11 @@ constexpr char kAlphabet[] = "ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwx
 }  // namespace
 
 std::vector<int> run_lengths(const std::vector<std::uint8_t>& mask) {
+  const auto equal =
+      find_equal_runs(static_cast<int>(mask.size()), [&](int f) { return mask[static_cast<std::size_t>(f)] ? 1 : 0; });
   std::vector<int> runs;
-  std::uint8_t current = 0;
-  int length = 0;
-  for (const std::uint8_t m : mask) {
-    const std::uint8_t v = m ? 1 : 0;
-    if (v != current) {
-      runs.push_back(length);
-      current = v;
-      length = 0;
-    }
-    ++length;
-  }
-  if (!mask.empty()) runs.push_back(length);
+  if (!equal.empty() && equal.front().second == 1) runs.push_back(0);  // the leading run of 0s is empty
+  for (const auto& r : equal) runs.push_back(r.first.length());
   return runs;
 }
 

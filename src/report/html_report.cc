@@ -5,6 +5,7 @@
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
+#include "kinrepair/core/runs.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/report/encoding.h"
 #include "kinrepair/skeleton/forward_kinematics.h"
@@ -82,18 +83,8 @@ json interval_json(int marker, const std::string& label, int first, int last, co
 }
 
 // Runs [first, last] of set entries of a mask.
-std::vector<std::pair<int, int>> runs_of(const std::vector<std::uint8_t>& mask) {
-  std::vector<std::pair<int, int>> runs;
-  for (int f = 0; f < static_cast<int>(mask.size());) {
-    if (!mask[f]) {
-      ++f;
-      continue;
-    }
-    const int first = f;
-    while (f < static_cast<int>(mask.size()) && mask[f]) ++f;
-    runs.emplace_back(first, f - 1);
-  }
-  return runs;
+std::vector<FrameRun> runs_of(const std::vector<std::uint8_t>& mask) {
+  return find_runs(static_cast<int>(mask.size()), [&](int f) { return mask[static_cast<std::size_t>(f)] != 0; });
 }
 
 std::string string_field(const json& j, const char* key, const std::string& fallback) {

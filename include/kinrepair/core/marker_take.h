@@ -13,6 +13,8 @@
 #include <string_view>
 #include <vector>
 
+#include "kinrepair/core/runs.h"
+
 namespace kinrepair {
 
 class MarkerTake {
@@ -103,12 +105,8 @@ int label_match_rank(std::string_view take_label, std::string_view wanted);
 // Metres per unit for "mm", "cm", "m" (also "dm", "in", "ft"); 0 when the unit is unknown.
 double metres_per_unit(std::string_view unit);
 
-// Runs of invalid frames of one marker, as [first, last] frame indices (0-based, inclusive).
-struct Gap {
-  int first = 0;
-  int last = 0;
-  int length() const { return last - first + 1; }
-};
+// Runs of invalid frames of one marker, as [first, last] frame indices (0-based, inclusive; core/runs.h).
+using Gap = FrameRun;
 std::vector<Gap> find_gaps(const MarkerTake& take, int marker);
 
 }  // namespace kinrepair
