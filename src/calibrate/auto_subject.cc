@@ -16,6 +16,7 @@
 
 #include "kinrepair/core/label_swaps.h"
 #include "kinrepair/core/error.h"
+#include "kinrepair/core/rigid_fit.h"
 #include "kinrepair/skeleton/euler.h"
 
 namespace kinrepair {
@@ -34,24 +35,11 @@ struct Pose {
   Vector3d to_lab(const Vector3d& p) const { return R * p + t; }
 };
 
-// The nearest rotation to a 3x3 matrix (polar factor with det +1).
-Matrix3d nearest_rotation(const Matrix3d& m) {
-  Eigen::JacobiSVD<Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Matrix3d d = Matrix3d::Identity();
-  d(2, 2) = (svd.matrixU() * svd.matrixV().transpose()).determinant() < 0 ? -1.0 : 1.0;
-  return svd.matrixU() * d * svd.matrixV().transpose();
-}
-
-// Rigid fit y ~ R p + t over n point pairs (Kabsch); returns the RMS residual.
+// Rigid fit y ~ R p + t over n point pairs (fit_rigid, core/rigid_fit.h); returns the RMS residual.
 double kabsch(const Vector3d* p, const Vector3d* y, int n, Pose& out) {
-  Vector3d cp = Vector3d::Zero(), cy = Vector3d::Zero();
-  for (int i = 0; i < n; ++i) cp += p[i], cy += y[i];
-  cp /= n;
-  cy /= n;
-  Matrix3d h = Matrix3d::Zero();
-  for (int i = 0; i < n; ++i) h += (y[i] - cy) * (p[i] - cp).transpose();
-  out.R = nearest_rotation(h);
-  out.t = cy - out.R * cp;
+  const RigidFit fit = fit_rigid(n, p, y);
+  out.R = fit.rotation;
+  out.t = fit.translation;
   double ss = 0.0;
   for (int i = 0; i < n; ++i) ss += (out.R * p[i] + out.t - y[i]).squaredNorm();
   out.ok = true;

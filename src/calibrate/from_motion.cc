@@ -12,6 +12,7 @@
 #include <Eigen/Dense>
 #include <fmt/format.h>
 
+#include "kinrepair/core/rigid_fit.h"
 #include "kinrepair/skeleton/forward_kinematics.h"
 #include "kinrepair/subject/skinning.h"
 
@@ -219,30 +220,15 @@ Selection select_attachment(const Problem& p, const std::vector<Sample>& s, cons
   return sel;
 }
 
-// Weighted Umeyama similarity: (s, R, t) minimising sum w |y - (s R p + t)|^2.
+// Weighted Umeyama similarity: (s, R, t) minimising sum w |y - (s R p + t)|^2 (the rigid fit of
+// core/rigid_fit.h and its similarity scale).
 LabTransform umeyama(const std::vector<Vector3d>& p, const std::vector<Vector3d>& y, const std::vector<double>& w) {
-  double wsum = 0.0;
-  Vector3d mp = Vector3d::Zero(), my = Vector3d::Zero();
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    wsum += w[i];
-    mp += w[i] * p[i];
-    my += w[i] * y[i];
-  }
-  mp /= wsum;
-  my /= wsum;
-  Matrix3d cov = Matrix3d::Zero();
-  double var = 0.0;
-  for (std::size_t i = 0; i < p.size(); ++i) {
-    cov.noalias() += w[i] * (y[i] - my) * (p[i] - mp).transpose();
-    var += w[i] * (p[i] - mp).squaredNorm();
-  }
-  Eigen::JacobiSVD<Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Matrix3d d = Matrix3d::Identity();
-  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) d(2, 2) = -1.0;
+  const RigidFit fit = fit_rigid(static_cast<int>(p.size()), p.data(), y.data(),
+                                 [&w](int i) { return w[static_cast<std::size_t>(i)]; });
   LabTransform lab;
-  lab.rotation = svd.matrixU() * d * svd.matrixV().transpose();
-  lab.scale = (svd.singularValues().asDiagonal() * d).trace() / var;
-  lab.translation = my - lab.scale * lab.rotation * mp;
+  lab.rotation = fit.rotation;
+  lab.scale = fit.similarity_scale();
+  lab.translation = fit.to_centroid - lab.scale * lab.rotation * fit.from_centroid;
   return lab;
 }
 
@@ -916,10 +902,7 @@ LabMotionDifference compare_motions_in_lab(const Skeleton& skeleton_a, const Mot
         jd.mean_position /= per_joint;
         jd.mean_angle /= per_joint;
         // The rotation nearest the mean of the relative rotations (SVD projection).
-        const Eigen::JacobiSVD<Matrix3d> svd(rsum[i], Eigen::ComputeFullU | Eigen::ComputeFullV);
-        Matrix3d u = svd.matrixU();
-        if ((u * svd.matrixV().transpose()).determinant() < 0) u.col(2) *= -1.0;
-        rmean[i] = u * svd.matrixV().transpose();
+        rmean[i] = nearest_rotation(rsum[i]);
         jd.constant_angle = Eigen::AngleAxisd(rmean[i]).angle();
       } else {
         jd.position_after_constant /= per_joint;

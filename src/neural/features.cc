@@ -1,50 +1,20 @@
-// Torso frame (Kabsch), nearest rotation and the 12-float transform blocks (neural/features.h).
+// Torso frame (the rigid fit of core/rigid_fit.h) and the 12-float transform blocks (neural/features.h).
 #include "kinrepair/neural/features.h"
 
-#include <Eigen/Geometry>
-#include <Eigen/SVD>
+#include "kinrepair/core/rigid_fit.h"
 
 namespace kinrepair {
 
 bool fit_rigid_frame(const Eigen::Vector3d* layout, const Eigen::Vector3d* observed, const std::uint8_t* valid,
                      int count, RigidTransform& frame) {
-  int n = 0;
-  Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
-  for (int k = 0; k < count; ++k) {
-    if (!valid[k]) continue;
-    ca += layout[k];
-    cb += observed[k];
-    ++n;
-  }
-  if (n < 3) return false;
-  ca /= n;
-  cb /= n;
-  Eigen::Matrix3d h = Eigen::Matrix3d::Zero();
-  double spread = 0.0;
-  for (int k = 0; k < count; ++k) {
-    if (!valid[k]) continue;
-    const Eigen::Vector3d a = layout[k] - ca;
-    h += (observed[k] - cb) * a.transpose();
-    spread += a.squaredNorm();
-  }
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(h, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  const Eigen::Vector3d s = svd.singularValues();
+  const RigidFit fit = fit_rigid(count, layout, observed, [valid](int k) { return valid[k] ? 1.0 : 0.0; });
+  if (fit.count < 3) return false;
+  const Eigen::Vector3d& s = fit.singular_values;
   // Collinear (or coincident) points leave the rotation about their line undetermined.
-  if (!(spread > 1e-12) || !(s(1) > 1e-6 * s(0)) || !(s(0) > 0.0)) return false;
-  Eigen::Matrix3d u = svd.matrixU();
-  const Eigen::Matrix3d v = svd.matrixV();
-  if ((u * v.transpose()).determinant() < 0.0) u.col(2) = -u.col(2);
-  frame.rotation = u * v.transpose();
-  frame.translation = cb - frame.rotation * ca;
+  if (!(fit.spread > 1e-12) || !(s(1) > 1e-6 * s(0)) || !(s(0) > 0.0)) return false;
+  frame.rotation = fit.rotation;
+  frame.translation = fit.translation;
   return true;
-}
-
-Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m) {
-  Eigen::JacobiSVD<Eigen::Matrix3d> svd(m, Eigen::ComputeFullU | Eigen::ComputeFullV);
-  Eigen::Matrix3d u = svd.matrixU();
-  const Eigen::Matrix3d v = svd.matrixV();
-  if ((u * v.transpose()).determinant() < 0.0) u.col(2) = -u.col(2);
-  return u * v.transpose();
 }
 
 void transform_to_floats(const RigidTransform& t, float* out12) {

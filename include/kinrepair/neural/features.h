@@ -1,5 +1,5 @@
 // The neural solver's geometry (Holden 2018, algorithms.md §4): the per-frame local reference frame F
-// from the torso markers, the network's input and output layout, and the nearest rotation.
+// from the torso markers, the network's input and output layout.
 //
 // Frame F: the rigid transform (rotation + translation, metres) that best maps the model's mean torso
 // layout onto the valid torso markers of a frame (Kabsch / orthogonal Procrustes):
@@ -19,21 +19,18 @@
 
 #include <Eigen/Core>
 
+#include "kinrepair/core/rigid_fit.h"
 #include "kinrepair/skeleton/transform.h"
 
 namespace kinrepair {
 
 inline constexpr int kNeuralFloatsPerJoint = 12;
 
-// Kabsch fit of `layout` (points a_k) onto `observed` (points b_k) over the k with valid[k] != 0:
-// F with F(a_k) ~ b_k. Returns false (F untouched) with fewer than 3 valid points or a degenerate
-// (collinear) set.
+// Kabsch fit (fit_rigid of core/rigid_fit.h) of `layout` (points a_k) onto `observed` (points b_k) over
+// the k with valid[k] != 0: F with F(a_k) ~ b_k. Returns false (F untouched) with fewer than 3 valid
+// points or a degenerate (collinear) set. nearest_rotation is core/rigid_fit.h's.
 bool fit_rigid_frame(const Eigen::Vector3d* layout, const Eigen::Vector3d* observed, const std::uint8_t* valid,
                      int count, RigidTransform& frame);
-
-// The proper rotation nearest to m (Frobenius): U V^T of the SVD, the last singular direction flipped
-// when det < 0.
-Eigen::Matrix3d nearest_rotation(const Eigen::Matrix3d& m);
 
 // One output block (12 floats, see the file comment) <-> a transform.
 void transform_to_floats(const RigidTransform& t, float* out12);
