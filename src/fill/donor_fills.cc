@@ -1,12 +1,12 @@
 // Fills from other markers: pattern (one donor, Vicon's pattern fill) and rigid body (>= 3 donors,
-// Kabsch fit from each border frame).
+// Kabsch fit from each border frame, core/rigid_fit.h).
 #include <Eigen/Dense>
-#include <Eigen/Geometry>
 #include <algorithm>
 #include <cmath>
 #include <limits>
 
 #include "fill/fill_internal.h"
+#include "kinrepair/core/rigid_fit.h"
 
 namespace kinrepair::fill_internal {
 
@@ -72,6 +72,12 @@ Eigen::Matrix3Xd donor_positions(const MarkerTake& take, const std::vector<int>&
   return p;
 }
 
+std::vector<Eigen::Vector3d> donor_points(const MarkerTake& take, const std::vector<int>& donors, int f) {
+  std::vector<Eigen::Vector3d> p(donors.size());
+  for (std::size_t k = 0; k < donors.size(); ++k) p[k] = take.position(f, donors[k]);
+  return p;
+}
+
 // Second singular value of the donors' positions about their centroid: ~0 when they are collinear.
 double spread(const Eigen::Matrix3Xd& p) {
   const Eigen::Matrix3Xd c = p.colwise() - p.rowwise().mean();
@@ -129,23 +135,23 @@ GapResult fill_rigid(const MarkerTake& take, const GapJob& job, const FillOption
   std::vector<int> borders;
   if (job.has_before) borders.push_back(job.first - 1);
   if (job.has_after) borders.push_back(job.last + 1);
-  std::vector<Eigen::Matrix3Xd> border_donors;
+  std::vector<std::vector<Eigen::Vector3d>> border_donors;
   for (int b : borders) {
-    border_donors.push_back(donor_positions(take, donors, b));
-    if (spread(border_donors.back()) < options.rigid_min_spread) {
+    border_donors.push_back(donor_points(take, donors, b));
+    if (spread(donor_positions(take, donors, b)) < options.rigid_min_spread) {
       r.why_not = "donors collinear at frame " + std::to_string(b);
       return r;
     }
   }
   r.positions.reserve(job.length());
   for (int f = job.first; f <= job.last; ++f) {
-    const Eigen::Matrix3Xd now = donor_positions(take, donors, f);
+    const std::vector<Eigen::Vector3d> now = donor_points(take, donors, f);
     Eigen::Vector3d est[2];
     for (std::size_t k = 0; k < borders.size(); ++k) {
       // Rigid motion (Kabsch, no scaling) of the donors from the border frame to frame f, applied to
       // the target's border position.
-      const Eigen::Matrix4d tr = Eigen::umeyama(border_donors[k], now, false);
-      est[k] = tr.topLeftCorner<3, 3>() * take.position(borders[k], job.marker) + tr.topRightCorner<3, 1>();
+      const RigidFit tr = fit_rigid(static_cast<int>(now.size()), border_donors[k].data(), now.data());
+      est[k] = tr.apply(take.position(borders[k], job.marker));
     }
     if (borders.size() == 1) {
       r.positions.push_back(est[0]);
