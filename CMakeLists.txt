@@ -81,6 +81,9 @@ add_executable(kinrepair-cli ${KINREPAIR_APP_SOURCES})
 # start's build). A name clash between two files' anonymous namespaces shows up here as an error.
 set_target_properties(kinrepair-cli PROPERTIES OUTPUT_NAME kinrepair UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 8)
 target_link_libraries(kinrepair-cli PRIVATE kinrepair CLI11::CLI11 nlohmann_json::nlohmann_json)
+# The CLI is built with the library, never against the installed package: like the tests it may use the
+# library's internal headers (src/core/json_text.h, how its JSON outputs are written).
+target_include_directories(kinrepair-cli PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_options(kinrepair-cli PRIVATE -Wall -Wextra)
 
 # Writes the templates derived from cmu41 (templates/README.md); a developer tool, not installed.

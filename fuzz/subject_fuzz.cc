@@ -3,10 +3,10 @@
 // write and load again to the same JSON.
 #include <cstdint>
 #include <cstdlib>
+#include <string>
 #include <string_view>
 
 #include "kinrepair/core/error.h"
-#include "kinrepair/core/text.h"
 #include "kinrepair/subject/subject.h"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
@@ -19,8 +19,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     return 0;
   }
   if (kinrepair::find_subject_range_problem(subject)) std::abort();
-  const std::string again = kinrepair::dump_json(kinrepair::subject_to_json(subject), 2);
+  const std::string again = kinrepair::subject_file_text(subject);
   const kinrepair::Subject back = kinrepair::parse_subject(again, "fuzz-roundtrip.json");
-  if (kinrepair::subject_to_json(back) != kinrepair::subject_to_json(subject)) std::abort();
+  if (kinrepair::subject_file_text(back) != again) std::abort();
   return 0;
 }

@@ -77,7 +77,7 @@ void add_calibrate_command(CLI::App& app) {
       std::fflush(stdout);
       Subject subject = found.subject;
       subject.calibration_rms_m = found.report.marker_rms;  // the repair's bar for this subject
-      write_file_atomically(args->output, dump_json(subject_to_json(subject), 2) + "\n", {args->markers});
+      write_file_atomically(args->output, subject_file_text(subject), {args->markers});
       status(fmt::format("wrote {} ({} markers, {} joints)", args->output, found.subject.layout.num_markers(),
                          found.subject.skeleton.num_joints()));
       return;
@@ -95,7 +95,7 @@ void add_calibrate_command(CLI::App& app) {
       std::fflush(stdout);
       Subject subject = cal.subject;
       subject.calibration_rms_m = cal.report.rms;  // the repair's bar for this subject
-      write_file_atomically(args->output, dump_json(subject_to_json(subject), 2) + "\n", {args->markers});
+      write_file_atomically(args->output, subject_file_text(subject), {args->markers});
       status(fmt::format("wrote {} ({} markers, {} joints)", args->output, cal.subject.layout.num_markers(),
                          cal.subject.skeleton.num_joints()));
       return;
@@ -122,7 +122,7 @@ void add_calibrate_command(CLI::App& app) {
     if (!args->skeleton.empty()) inputs.emplace_back(args->skeleton);
     Subject subject = cal.subject;
     subject.calibration_rms_m = cal.report.rms;  // the repair's bar for this subject
-    write_file_atomically(args->output, dump_json(subject_to_json(subject), 2) + "\n", inputs);
+    write_file_atomically(args->output, subject_file_text(subject), inputs);
     status(fmt::format("wrote {} ({} markers, {} joints)", args->output, cal.subject.layout.num_markers(),
                        cal.subject.skeleton.num_joints()));
   });

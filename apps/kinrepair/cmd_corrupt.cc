@@ -64,7 +64,7 @@ void add_corrupt_command(CLI::App& app) {
     // The take and its truth as a set: one without the other is worthless.
     OutputSet outputs(inputs);
     outputs.add(args->output, c3d::serialize(file));
-    outputs.add(args->truth, dump_json(truth_to_json(truth_of(corruption)), 1) + "\n");
+    outputs.add(args->truth, truth_file_text(truth_of(corruption)));
     outputs.commit();
     long samples = 0;
     for (const CorruptedInterval& iv : corruption.intervals) samples += iv.length();

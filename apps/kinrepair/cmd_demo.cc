@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "core/json_text.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/auto_subject.h"
 #include "kinrepair/calibrate/template.h"
@@ -116,12 +117,12 @@ void add_demo_command(CLI::App& app) {
     ReportInput ri;
     ri.original = broken.take;
     ri.repaired = r.repaired;
-    ri.repair_report = report;
+    ri.repair_report_json = dump_json(report);
     ri.skeleton = skeleton_track(repair_subject, r.final->motion);
     ri.title = "kinrepair demo";
     ri.original_name = (dir / "broken.c3d").string();
     ri.repaired_name = (dir / "repaired.c3d").string();
-    ri.settings = report["settings"];
+    ri.settings_json = dump_json(report["settings"]);
     write_html_report(dir / "report.html", ri);
     std::printf("repaired it: %zu intervals, %s samples filled, %.2f s (%.0f frames/s): %s, %s, %s\n",
                 r.intervals.size(), report["summary"]["filled_samples"].dump().c_str(), r.seconds.total,

@@ -7,6 +7,8 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "core/json_text.h"
+#include "eval/report_json.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/template.h"

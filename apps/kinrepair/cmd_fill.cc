@@ -9,6 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "core/json_text.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/fill/fill.h"

@@ -23,7 +23,7 @@ void add_info_command(CLI::App& app) {
     options.skeleton = args->skeleton;
     const FileInfo info = describe_file(args->path, options);
     if (args->json) {
-      std::printf("%s\n", dump_json(to_json(info), 2).c_str());
+      std::printf("%s\n", to_json_text(info, 2).c_str());
     } else {
       std::fputs(printable_terminal(to_text(info)).c_str(), stdout);
     }

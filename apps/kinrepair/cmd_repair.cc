@@ -19,6 +19,7 @@
 #include "kinrepair/calibrate/subject_for_take.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
+#include "core/json_text.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
@@ -236,12 +237,12 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     ReportInput ri;
     ri.original = take;
     ri.repaired = r.repaired;
-    ri.repair_report = report;
+    ri.repair_report_json = dump_json(report);
     if (r.final) ri.skeleton = skeleton_track(subject, r.final->motion);
     ri.title = "kinrepair repair: " + in.filename().string();
     ri.original_name = path;
     ri.repaired_name = out_c3d.string();
-    ri.settings = report["settings"];
+    ri.settings_json = dump_json(report["settings"]);
     outputs.add(out_html, format_html_report(ri));
   }
   outputs.commit();

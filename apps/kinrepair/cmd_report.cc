@@ -6,6 +6,7 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "core/json_text.h"
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
@@ -77,7 +78,7 @@ void add_report_command(CLI::App& app) {
       inputs.emplace_back(args->repaired);
     }
     if (!args->json.empty()) {
-      input.repair_report = read_json(args->json);
+      input.repair_report_json = dump_json(read_json(args->json));
       inputs.emplace_back(args->json);
     }
     if (!args->bvh.empty()) {
@@ -86,7 +87,7 @@ void add_report_command(CLI::App& app) {
       print_warnings(args->bvh, bdiag);
       const Subject subject = !args->subject.empty() ? read_subject(args->subject) : load_template(args->template_name);
       input.skeleton = skeleton_track(bvh.skeleton, bvh.motion, subject.lab);
-      input.settings["skeleton"] = std::filesystem::path(args->bvh).filename().string();
+      input.settings_json = dump_json(nlohmann::json{{"skeleton", std::filesystem::path(args->bvh).filename().string()}});
       inputs.emplace_back(args->bvh);
     }
     write_html_report(args->output, input, inputs);

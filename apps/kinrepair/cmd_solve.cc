@@ -7,6 +7,7 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "core/json_text.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/from_motion.h"
 #include "kinrepair/calibrate/inputs.h"

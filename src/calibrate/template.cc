@@ -7,6 +7,7 @@
 #include "kinrepair/core/error.h"
 #include "kinrepair/subject/marker_layout.h"
 #include "kinrepair/templates/builtin.h"
+#include "subject/subject_json.h"
 
 namespace kinrepair {
 

@@ -2,6 +2,8 @@
 
 #include <cstdint>
 
+#include "core/json_text.h"
+
 namespace kinrepair {
 namespace {
 

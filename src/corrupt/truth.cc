@@ -4,6 +4,8 @@
 
 #include <fmt/format.h>
 
+#include "core/json_text.h"
+#include "corrupt/truth_json.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/core/text.h"
@@ -173,8 +175,10 @@ Truth read_truth(const std::filesystem::path& path) {
   return truth_from_json(json, path.string());
 }
 
+std::string truth_file_text(const Truth& truth) { return dump_json(truth_to_json(truth), 1) + "\n"; }
+
 void write_truth(const std::filesystem::path& path, const Truth& truth, const std::vector<std::filesystem::path>& inputs) {
-  write_file_atomically(path, dump_json(truth_to_json(truth), 1) + "\n", inputs);
+  write_file_atomically(path, truth_file_text(truth), inputs);
 }
 
 }  // namespace kinrepair

@@ -1,5 +1,6 @@
 // The evaluation harness: scoring of repaired takes against the clean take (see evaluate.h).
 #include "kinrepair/eval/evaluate.h"
+#include "eval/report_json.h"
 
 #include <algorithm>
 #include <chrono>

@@ -5,7 +5,9 @@
 #include <fstream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
+#include "core/json_text.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/io/asf_amc.h"
 #include "kinrepair/io/bvh.h"
@@ -14,6 +16,7 @@
 #include "kinrepair/io/trc.h"
 
 namespace kinrepair {
+
 namespace {
 
 std::string lower_extension(const std::filesystem::path& path) {
@@ -191,7 +194,7 @@ FileInfo describe_file(const std::filesystem::path& path, const DescribeOptions&
   return info;
 }
 
-nlohmann::json to_json(const FileInfo& info) {
+static nlohmann::json info_json(const FileInfo& info) {
   nlohmann::json j;
   j["path"] = info.path;
   j["format"] = std::string(format_name(info.format));
@@ -225,6 +228,8 @@ nlohmann::json to_json(const FileInfo& info) {
   j["warnings"] = info.warnings;
   return j;
 }
+
+std::string to_json_text(const FileInfo& info, int indent) { return dump_json(info_json(info), indent); }
 
 std::string to_text(const FileInfo& info) {
   std::string out;

@@ -10,10 +10,12 @@
 #include <thread>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 #include <tbb/blocked_range.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
+#include "core/json_text.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
 
@@ -216,7 +218,12 @@ std::string serialize_neural_model(const NeuralModel& model) {
   for (const auto& v : model.check_inputs) ci.push_back(floats_json(v.data(), v.size()));
   for (const auto& v : model.check_outputs) co.push_back(floats_json(v.data(), v.size()));
   h["check"] = {{"inputs", ci}, {"outputs", co}};
-  h["training"] = model.training;
+  try {
+    h["training"] = nlohmann::json::parse(model.training_json);
+  } catch (const nlohmann::json::exception& e) {
+    throw Error(fmt::format("neural model: training_json is not JSON: {}", e.what()));
+  }
+  if (!h["training"].is_object()) throw Error("neural model: training_json is not a JSON object");
   const std::string header = h.dump();
 
   std::string out;
@@ -325,7 +332,7 @@ NeuralModel parse_neural_model(std::string_view bytes, const std::string& path) 
       for (const auto& v : h["check"].at("inputs")) model.check_inputs.push_back(v.get<std::vector<float>>());
       for (const auto& v : h["check"].at("outputs")) model.check_outputs.push_back(v.get<std::vector<float>>());
     }
-    if (h.contains("training")) model.training = h["training"];
+    if (h.contains("training")) model.training_json = dump_json(h["training"]);
   } catch (const nlohmann::json::exception& e) {
     throw fail(header_pos, fmt::format("JSON header: {}", e.what()));
   }

@@ -3,6 +3,9 @@
 #include <algorithm>
 #include <cmath>
 
+#include <nlohmann/json.hpp>
+
+#include "core/json_text.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/core/runs.h"
@@ -85,6 +88,14 @@ json interval_json(int marker, const std::string& label, int first, int last, co
 // Runs [first, last] of set entries of a mask.
 std::vector<FrameRun> runs_of(const std::vector<std::uint8_t>& mask) {
   return find_runs(static_cast<int>(mask.size()), [&](int f) { return mask[static_cast<std::size_t>(f)] != 0; });
+}
+
+json parse_json_text(const std::string& text, const char* what) {
+  try {
+    return json::parse(text);
+  } catch (const json::exception& e) {
+    throw Error(std::string("report: ") + what + " is not JSON: " + e.what());
+  }
 }
 
 std::string string_field(const json& j, const char* key, const std::string& fallback) {
@@ -209,8 +220,8 @@ std::string format_html_report(const ReportInput& input) {
 
   // Intervals: the repair's own list, else what differs, else the gaps.
   json intervals = json::array();
-  if (input.repair_report) {
-    const json& r = *input.repair_report;
+  if (input.repair_report_json) {
+    const json r = parse_json_text(*input.repair_report_json, "the repair report");
     if (!r.is_object()) throw Error("report: the repair report is not a JSON object");
     json rest = r;
     rest.erase("intervals");
@@ -263,7 +274,7 @@ std::string format_html_report(const ReportInput& input) {
                                                           : a["marker"].get<int>() < b["marker"].get<int>();
   });
   meta["intervals"] = std::move(intervals);
-  meta["settings"] = input.settings;
+  meta["settings"] = parse_json_text(input.settings_json, "the settings");
   meta["warnings"] = std::move(warnings);
 
   const std::string_view script = report::web_bundle_js();

@@ -1,4 +1,5 @@
 #include "kinrepair/subject/subject.h"
+#include "subject/subject_json.h"
 
 #include <cmath>
 #include <unordered_map>
@@ -7,6 +8,7 @@
 #include <fmt/format.h>
 
 #include "kinrepair/core/error.h"
+#include "core/json_text.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/core/text.h"
 
@@ -355,9 +357,11 @@ Subject parse_subject(std::string_view text, const std::string& path) {
 
 Subject read_subject(const std::filesystem::path& path) { return parse_subject(read_file(path), path.string()); }
 
+std::string subject_file_text(const Subject& subject) { return dump_json(subject_to_json(subject), 2) + "\n"; }
+
 void write_subject(const std::filesystem::path& path, const Subject& subject) {
   subject.validate();
-  write_file_atomically(path, dump_json(subject_to_json(subject), 2) + "\n");
+  write_file_atomically(path, subject_file_text(subject));
 }
 
 }  // namespace kinrepair

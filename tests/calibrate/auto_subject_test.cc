@@ -23,6 +23,7 @@
 #include "kinrepair/subject/skinning.h"
 #include "kinrepair/subject/subject.h"
 #include "test_support.h"
+#include "subject/subject_json.h"
 
 namespace kinrepair {
 namespace {

@@ -17,6 +17,7 @@
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/subject/subject.h"
 #include "test_support.h"
+#include "subject/subject_json.h"
 
 namespace kinrepair {
 namespace {

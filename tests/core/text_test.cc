@@ -1,6 +1,7 @@
 // Text from files shown as valid UTF-8 (core/text.h): well-formed text unchanged, every other byte \xNN.
 #include <gtest/gtest.h>
 
+#include "core/json_text.h"
 #include "kinrepair/core/text.h"
 
 namespace kinrepair {

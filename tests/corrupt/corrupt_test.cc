@@ -7,6 +7,7 @@
 #include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/synth/walker.h"
+#include "corrupt/truth_json.h"
 #include "test_support.h"
 
 namespace kinrepair {

@@ -13,6 +13,7 @@
 #include "kinrepair/eval/evaluate.h"
 #include "kinrepair/eval/methods.h"
 #include "kinrepair/subject/skinning.h"
+#include "eval/report_json.h"
 #include "test_support.h"
 
 namespace kinrepair {

@@ -5,6 +5,7 @@
 
 #include <Eigen/Geometry>
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/neural/features.h"
@@ -73,7 +74,7 @@ TEST(NeuralModel, RoundTrip) {
   NeuralModel m = tiny_model();
   m.check_inputs = {std::vector<float>(18, 0.5f)};
   m.check_outputs = {std::vector<float>(12, -0.25f)};
-  m.training = {{"seed", 3}};
+  m.training_json = R"({"seed":3})";
   const std::string bytes = serialize_neural_model(m);
   const NeuralModel r = parse_neural_model(bytes, "tiny.krnn");
   EXPECT_EQ(r.markers, m.markers);
@@ -81,7 +82,7 @@ TEST(NeuralModel, RoundTrip) {
   EXPECT_EQ(r.torso_markers, m.torso_markers);
   EXPECT_EQ(r.width, 2);
   EXPECT_EQ(r.blocks, 1);
-  EXPECT_EQ(r.training["seed"], 3);
+  EXPECT_EQ(nlohmann::json::parse(r.training_json)["seed"], 3);
   ASSERT_EQ(r.layers.size(), m.layers.size());
   for (std::size_t i = 0; i < m.layers.size(); ++i) {
     EXPECT_EQ(r.layers[i].weight, m.layers[i].weight);

@@ -110,7 +110,7 @@ TEST(HtmlReport, IntervalsComeFromTheRepairReport) {
   input.original = testing::wide_walker_take(400, 6);
   input.repaired = testing::fake_repair(input.original, 100);
   const std::string label = input.original.labels[1];
-  input.repair_report = json{{"format", "kinrepair-repair-report"},
+  input.repair_report_json = json{{"format", "kinrepair-repair-report"},
                              {"version", 1},
                              {"intervals",
                               {{{"marker", label}, {"first", 100}, {"last", 104}, {"reason", "joint-disagreement"},
@@ -118,8 +118,9 @@ TEST(HtmlReport, IntervalsComeFromTheRepairReport) {
                                {{"marker", "NOPE"}, {"first", 1}, {"last", 2}},
                                {{"marker", label}, {"first", 390}, {"last", 900}, {"reason", "missing"}}}},
                              {"summary", {{"input_solve_rms_mm", 12.5}, {"output_solve_rms_mm", 4.25}}},
-                             {"settings", {{"max_gap", 120}}}};
-  input.settings = {{"note", "</script><b>"}};
+                             {"settings", {{"max_gap", 120}}}}
+                                .dump();
+  input.settings_json = json{{"note", "</script><b>"}}.dump();
   const std::string html = format_html_report(input);
   const testing::ReportPage page = parse_report_page(html);
   EXPECT_EQ(page.meta["intervals_source"], "report");
@@ -181,9 +182,9 @@ TEST(HtmlReport, RejectsTakesThatDoNotFit) {
   input.repaired = testing::wide_walker_take(51, 4);
   EXPECT_THROW(format_html_report(input), Error);
   input.repaired.reset();
-  input.repair_report = json::array();
+  input.repair_report_json = "[]";
   EXPECT_THROW(format_html_report(input), Error);
-  input.repair_report.reset();
+  input.repair_report_json.reset();
   input.skeleton = SkeletonTrack{{"a", "b"}, {-1, 1}, 0, {}};
   EXPECT_THROW(format_html_report(input), Error);
 }

@@ -8,6 +8,7 @@
 #include "kinrepair/core/marker_take.h"
 #include "kinrepair/skeleton/euler.h"
 #include "test_support.h"
+#include "subject/subject_json.h"
 
 namespace kinrepair {
 namespace {

@@ -7,6 +7,7 @@
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/subject/subject.h"
 #include "test_support.h"
+#include "subject/subject_json.h"
 
 namespace kinrepair {
 namespace {

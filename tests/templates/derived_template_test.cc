@@ -13,6 +13,7 @@
 #include "kinrepair/subject/skinning.h"
 #include "kinrepair/templates/builtin.h"
 #include "kinrepair/templates/derived.h"
+#include "subject/subject_json.h"
 
 namespace kinrepair {
 namespace {

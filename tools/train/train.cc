@@ -13,6 +13,7 @@
 
 #include <CLI/CLI.hpp>
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/error.h"
@@ -365,7 +366,7 @@ int main(int argc, char** argv) {
     facts["stop"] = stop_reason;
     const nlohmann::json accuracy = evaluate(model);
     facts["held_out_accuracy"] = accuracy;
-    model.training = facts;
+    model.training_json = facts.dump();
     write_neural_model(out_path, model);
     log << "# stop: " << stop_reason << fmt::format(" after {:.1f} min; best val loss {:.6f} at step {}\n",
                                                    train_seconds / 60.0, best_val, best_step);

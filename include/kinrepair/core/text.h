@@ -5,13 +5,12 @@
 // terminal) are they made valid UTF-8: well-formed UTF-8 stays as it is and every byte that is not
 // part of a well-formed sequence (a Latin-1 "é" is the single byte 0xE9) becomes the four
 // characters `\xNN` (NN its value in upper-case hex), so the byte can still be told and nothing is
-// lost silently. A backslash already in the text is left as it is.
+// lost silently. A backslash already in the text is left as it is. (The library's and the CLI's JSON
+// outputs apply the same rule through dump_json, src/core/json_text.h, an internal header.)
 #pragma once
 
 #include <string>
 #include <string_view>
-
-#include <nlohmann/json.hpp>
 
 namespace kinrepair {
 
@@ -24,12 +23,5 @@ std::string printable_utf8(std::string_view bytes);
 // For the terminal: printable_utf8, and control characters other than tab and newline as `\xNN`, so a
 // label cannot move the cursor or clear the screen.
 std::string printable_terminal(std::string_view bytes);
-
-// A copy of `value` with printable_utf8 applied to every string and object key in it.
-nlohmann::json printable_json(const nlohmann::json& value);
-
-// printable_json(value).dump(indent): the only way file text should reach a JSON output (nlohmann's
-// dump throws on invalid UTF-8).
-std::string dump_json(const nlohmann::json& value, int indent = -1);
 
 }  // namespace kinrepair

@@ -16,8 +16,6 @@
 #include <string_view>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "kinrepair/core/marker_take.h"
 
 namespace kinrepair {
@@ -152,11 +150,12 @@ struct Truth {
   std::vector<CorruptedInterval> intervals;
 };
 Truth truth_of(const Corruption& corruption);
-nlohmann::json truth_to_json(const Truth& truth);
-// Throws FileError(path_for_messages, ..., "<JSON pointer>: <what was expected>") for another format or
-// version, missing fields, intervals out of range or overlapping.
-Truth truth_from_json(const nlohmann::json& json, const std::string& path_for_messages);
+// The text of a truth file, ending in a newline.
+std::string truth_file_text(const Truth& truth);
+// Throws FileError(path, ..., "<JSON pointer>: <what was expected>") for text that is not JSON, another
+// format or version, missing fields, intervals out of range or overlapping.
 Truth read_truth(const std::filesystem::path& path);
+// truth_file_text written atomically (write_file_atomically).
 void write_truth(const std::filesystem::path& path, const Truth& truth,
                  const std::vector<std::filesystem::path>& inputs = {});
 

@@ -29,8 +29,6 @@
 #include <string_view>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "kinrepair/core/marker_take.h"
 #include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/method.h"
@@ -129,12 +127,7 @@ struct EvalReport {
 EvalReport evaluate(const MarkerTake& clean, const Subject* subject, const std::vector<Corruption>& corruptions,
                     const std::vector<RepairMethodPtr>& methods, const EvalOptions& options = {});
 
-// {"rows": [{"method", "dpos_cm", "drot_deg", "seconds", "unrepaired", "samples",
-//            "clean_samples", "clean_moved", "clean_moved_pct", "clean_moved_mean_mm", "clean_changed_pct", "precision",
-//            "buckets": {"short": {"dpos_cm", "drot_deg", "samples"}, ...},
-//            "kinds": {"gap": {..., "recall"}, ...}}],
-//  "rotations": bool}. NaN means are written as null.
-nlohmann::json report_to_json(const EvalReport& report);
+// The JSON form of a report (`eval --json`) is written by the CLI (src/eval/report_json.h).
 
 // Markdown tables: the main one (method, dpos, drot, unrepaired, and seconds unless !with_seconds),
 // dpos / drot per bucket, and per kind. Without seconds the text depends only on the inputs and seeds.

@@ -6,8 +6,6 @@
 #include <string_view>
 #include <vector>
 
-#include <nlohmann/json.hpp>
-
 #include "kinrepair/core/marker_take.h"
 
 namespace kinrepair {
@@ -69,8 +67,9 @@ std::vector<MarkerInfo> describe_markers(const MarkerTake& take);
 // The summary as JSON: format, frames, first_frame, rate, units, analog_channels, analog_rate,
 // events [{label, context, time}], markers [{label, role, missing_frames, gaps, longest_gap}] and
 // roles {marker, model-output, unlabelled, never-valid: count} (marker files), joints [names]
-// (skeleton files), gap_rule, warnings.
-nlohmann::json to_json(const FileInfo& info);
+// (skeleton files), gap_rule, warnings; pretty-printed with `indent` spaces (-1: on one line), file
+// text made valid UTF-8 (core/text.h).
+std::string to_json_text(const FileInfo& info, int indent = 2);
 
 // The summary as a readable text table.
 std::string to_text(const FileInfo& info);

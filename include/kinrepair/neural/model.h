@@ -37,7 +37,6 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <nlohmann/json.hpp>
 
 namespace kinrepair {
 
@@ -65,7 +64,7 @@ struct NeuralModel {
   Eigen::VectorXf output_mean, output_std;  // 12 j
   std::vector<NeuralLayer> layers;          // 2 + 2 * blocks
   std::vector<std::vector<float>> check_inputs, check_outputs;
-  nlohmann::json training = nlohmann::json::object();
+  std::string training_json = "{}";  // the header's "training" object, as JSON text
 
   int num_markers() const { return static_cast<int>(markers.size()); }
   int num_joints() const { return static_cast<int>(joints.size()); }

@@ -13,7 +13,6 @@
 #include <vector>
 
 #include <Eigen/Core>
-#include <nlohmann/json.hpp>
 
 #include "kinrepair/core/marker_take.h"
 #include "kinrepair/skeleton/skeleton.h"
@@ -41,19 +40,20 @@ SkeletonTrack skeleton_track(const Subject& subject, const Motion& motion);
 struct ReportInput {
   MarkerTake original;                   // the take as it came in
   std::optional<MarkerTake> repaired;    // the same take after repair (same frames and markers)
-  // The repair command's JSON ("kinrepair-repair-report" v1: intervals, summary, settings).
+  // The text of the repair command's JSON ("kinrepair-repair-report" v1: intervals, summary, settings).
   // Without it, intervals are the samples that differ between original and repaired (or, with
   // no repaired take, the gaps of the original).
-  std::optional<nlohmann::json> repair_report;
+  std::optional<std::string> repair_report_json;
   std::optional<SkeletonTrack> skeleton;  // may have other frame counts than the take
   std::string title;                     // page title; empty: "kinrepair report"
   std::string original_name;             // file names shown in the summary
   std::string repaired_name;
-  nlohmann::json settings = nlohmann::json::object();  // extra key/value pairs shown in the summary
+  std::string settings_json = "{}";  // a JSON object as text: extra key/value pairs shown in the summary
 };
 
 // The whole page as text. Throws kinrepair::Error when the repaired take or the skeleton does not
-// fit the original, or a coordinate is not finite.
+// fit the original, a coordinate is not finite, or repair_report_json (not a JSON object) or
+// settings_json (not JSON) cannot be read.
 std::string format_html_report(const ReportInput& input);
 
 // format_html_report + write_file_atomically (refuses to overwrite any of `inputs`).

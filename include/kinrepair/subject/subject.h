@@ -30,7 +30,6 @@
 #include <string_view>
 
 #include <Eigen/Core>
-#include <nlohmann/json.hpp>
 
 #include "kinrepair/skeleton/skeleton.h"
 #include "kinrepair/subject/marker_layout.h"
@@ -95,18 +94,18 @@ struct SubjectProblem {
 // The first value of `subject` outside subject_limits, or nothing when all are inside.
 std::optional<SubjectProblem> find_subject_range_problem(const Subject& subject);
 
-// Serialisation (format above). to_json writes doubles so that they read back bit-identical.
-nlohmann::json subject_to_json(const Subject& subject);
-// Throws FileError(path_for_messages, ..., "<JSON pointer>: <what was expected>") for another
-// format or version, missing fields, wrong types, non-finite numbers, unknown or duplicate joint
-// names, parents that are not earlier joints, and what Subject::validate rejects.
-Subject subject_from_json(const nlohmann::json& json, const std::string& path_for_messages);
-// The text of a subject file: JSON parse (FileError naming `path_for_messages` on syntax errors, with
-// the parser's byte offset, and on numbers too large for a double) + subject_from_json.
+// The text of a subject file (format above), pretty-printed, ending in a newline; doubles are written
+// so that they read back bit-identical.
+std::string subject_file_text(const Subject& subject);
+// A subject from the text of a subject file. Throws FileError naming `path_for_messages` on JSON syntax
+// errors (with the parser's byte offset), on numbers too large for a double, and as
+// FileError(path_for_messages, ..., "<JSON pointer>: <what was expected>") for another format or
+// version, missing fields, wrong types, non-finite numbers, unknown or duplicate joint names, parents
+// that are not earlier joints, values outside subject_limits and what Subject::validate rejects.
 Subject parse_subject(std::string_view text, const std::string& path_for_messages);
 // read_file + parse_subject.
 Subject read_subject(const std::filesystem::path& path);
-// Pretty-printed JSON, written atomically (write_file_atomically).
+// validate, then subject_file_text written atomically (write_file_atomically).
 void write_subject(const std::filesystem::path& path, const Subject& subject);
 
 }  // namespace kinrepair

@@ -1,0 +1,18 @@
+// JSON text for the library's and the CLI's outputs (internal: not installed; the public headers
+// carry no JSON library types). File text reaches JSON by the rule of core/text.h.
+#pragma once
+
+#include <string>
+
+#include <nlohmann/json.hpp>
+
+namespace kinrepair {
+
+// A copy of `value` with printable_utf8 applied to every string and object key in it.
+nlohmann::json printable_json(const nlohmann::json& value);
+
+// printable_json(value).dump(indent): the only way file text should reach a JSON output (nlohmann's
+// dump throws on invalid UTF-8).
+std::string dump_json(const nlohmann::json& value, int indent = -1);
+
+}  // namespace kinrepair
