@@ -1,5 +1,6 @@
 // Joint accuracy of kinematic references on held-out motions (eval/reference_accuracy.h).
 #include "kinrepair/eval/reference_accuracy.h"
+#include "eval/reference_accuracy_internal.h"
 
 #include <algorithm>
 #include <cmath>

@@ -17,6 +17,8 @@
 
 namespace kinrepair {
 
+static std::vector<MarkerInfo> describe_markers(const MarkerTake& take);
+
 namespace {
 
 std::string lower_extension(const std::filesystem::path& path) {
@@ -162,7 +164,8 @@ FileFormat detect_format(const std::filesystem::path& path) {
   return FileFormat::kUnknown;
 }
 
-std::vector<MarkerInfo> describe_markers(const MarkerTake& take) {
+// Per-marker missing samples and gaps of a take.
+static std::vector<MarkerInfo> describe_markers(const MarkerTake& take) {
   std::vector<MarkerInfo> markers;
   markers.reserve(take.num_markers());
   for (int m = 0; m < take.num_markers(); ++m) {

@@ -1,4 +1,4 @@
-#include "kinrepair/report/encoding.h"
+#include "report/encoding.h"
 
 #include <cmath>
 

@@ -10,7 +10,7 @@
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/core/runs.h"
 #include "kinrepair/core/text.h"
-#include "kinrepair/report/encoding.h"
+#include "report/encoding.h"
 #include "kinrepair/skeleton/forward_kinematics.h"
 #include "web_bundle.h"
 

@@ -14,6 +14,7 @@
 #include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/solve/solver.h"
 #include "kinrepair/synth/template_motion.h"
+#include "eval/reference_accuracy_internal.h"
 #include "test_support.h"
 
 namespace kinrepair {

@@ -7,7 +7,7 @@
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/file_io.h"
-#include "kinrepair/report/encoding.h"
+#include "report/encoding.h"
 #include "report_test_support.h"
 #include "test_support.h"
 

@@ -9,7 +9,7 @@
 #include <nlohmann/json.hpp>
 
 #include "kinrepair/core/marker_take.h"
-#include "kinrepair/report/encoding.h"
+#include "report/encoding.h"
 #include "kinrepair/synth/walker.h"
 
 namespace kinrepair::testing {

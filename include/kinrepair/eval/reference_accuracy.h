@@ -37,14 +37,6 @@ std::vector<NeuralMotionFile> spread_files(const std::vector<NeuralMotionFile>& 
 // validation split these are the actors mm and tr, never trained on.
 std::vector<NeuralMotionFile> hdm05_files(const std::vector<NeuralMotionFile>& files);
 
-// FNV-1a 64-bit hash of a string: a clip's fixed seed from its file name, so a clip gets the same
-// noise and corruption whatever subset it is scored in.
-std::uint64_t name_seed(std::string_view name);
-
-// Gaussian noise of sigma_m metres per coordinate on every valid sample (the project's portable
-// draws on std::mt19937_64 seeded with `seed`: the same result on every standard library).
-void add_marker_noise(MarkerTake& take, double sigma_m, std::uint64_t seed);
-
 // The HDM05 AMC files break their own ASF limits often (about 8 % of the values of a clip, e.g. femur, wrist
 // and humerus angles, many by more than 0.1 rad), and the solver keeps every channel inside its limits.
 // Two ways to make the truth reachable:
@@ -55,20 +47,13 @@ void add_marker_noise(MarkerTake& take, double sigma_m, std::uint64_t seed);
 //           bench/solve_bench.cc clamps its 135_02 truth so).
 enum class TruthLimits : std::uint8_t { kWiden, kClamp };
 
-// The changes of limit_motion / widen_limits, counted over channel values.
+// The changes made to make truth and limits agree (TruthLimits), counted over channel values.
 struct LimitChanges {
   long long values = 0;   // channel values of the motion
   long long wrapped = 0;  // rotation values moved by 2 pi into the limits (the same rotation)
   long long outside = 0;  // values still outside the limits then by more than 1e-9 (the degree-to-radian
                           // rounding of a value on its bound is not counted): clamped or widened for
 };
-
-// Wraps rotation values outside the limits by +-2 pi where that brings them inside, then clamps every value
-// into the limits. Error when the motion does not fit the skeleton.
-LimitChanges limit_motion(const Skeleton& skeleton, Motion& motion);
-// Wraps like limit_motion, then returns the skeleton with each channel's limits widened to the motion's
-// range (the motion is left in the returned skeleton's limits).
-Skeleton widen_limits(const Skeleton& skeleton, Motion& motion, LimitChanges* changes = nullptr);
 
 // One held-out clip with its ground truth.
 struct HeldOutClip {
@@ -78,12 +63,13 @@ struct HeldOutClip {
   LimitChanges limit_changes;
   JointTrajectory truth;  // forward kinematics of `motion` (skeleton space, skeleton units)
   MarkerTake clean;       // the subject's markers skinned from `motion` (lab metres), plus the noise; 120 Hz
-  std::uint64_t seed = 0; // name_seed(name)
+  std::uint64_t seed = 0; // FNV-1a 64-bit hash of name: the same noise and corruption in any subset
 };
 
 // Reads the clip (ASF + AMC), keeps at most max_frames frames from its start (max_frames <= 0: all),
 // makes truth and limits agree (`limits`, above), builds the subject, the truth and the clean take;
-// noise_m > 0 adds that noise with seed name_seed(name) ^ 1.
+// noise_m > 0 adds Gaussian noise of noise_m metres per coordinate to every valid sample (portable
+// draws seeded with seed ^ 1).
 HeldOutClip load_held_out_clip(const NeuralMotionFile& file, const Subject& template_subject, int max_frames,
                                double noise_m, TruthLimits limits = TruthLimits::kWiden);
 

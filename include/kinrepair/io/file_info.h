@@ -61,9 +61,6 @@ struct DescribeOptions {
 // input, kinrepair::Error for an unknown format or an AMC without its skeleton.
 FileInfo describe_file(const std::filesystem::path& path, const DescribeOptions& options = {});
 
-// Per-marker missing samples and gaps of a take.
-std::vector<MarkerInfo> describe_markers(const MarkerTake& take);
-
 // The summary as JSON: format, frames, first_frame, rate, units, analog_channels, analog_rate,
 // events [{label, context, time}], markers [{label, role, missing_frames, gaps, longest_gap}] and
 // roles {marker, model-output, unlabelled, never-valid: count} (marker files), joints [names]

@@ -3,7 +3,7 @@
 // The page (web/, bundled with three.js into one script that the build embeds in the library)
 // has a 3D player of the markers (original vs repaired, filled samples coloured by reason, the
 // solved skeleton), a timeline of every marker, trajectory plots and a summary. It loads nothing
-// from the network. Its data are encoded compactly (report/encoding.h): 100 markers x 20,000
+// from the network. Its data are encoded compactly (src/report/encoding.h, internal): 100 markers x 20,000
 // frames with a repair gives about 10 MB. See docs/report.md.
 #pragma once
 
