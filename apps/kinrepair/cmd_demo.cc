@@ -6,12 +6,14 @@
 #include <fmt/format.h>
 
 #include "commands.h"
+#include "core/json_text.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/auto_subject.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/evaluate.h"
+#include "kinrepair/eval/methods.h"
 #include "kinrepair/fill/fill.h"
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
@@ -119,12 +121,12 @@ void add_demo_command(CLI::App& app) {
     ReportInput ri;
     ri.original = broken.take;
     ri.repaired = r.repaired;
-    ri.repair_report = report;
+    ri.repair_report_json = dump_json(report);
     ri.skeleton = skeleton_track(repair_subject, r.final->motion);
     ri.title = "kinrepair demo";
     ri.original_name = (dir / "broken.c3d").string();
     ri.repaired_name = (dir / "repaired.c3d").string();
-    ri.settings = report["settings"];
+    ri.settings_json = dump_json(report["settings"]);
     write_html_report(dir / "report.html", ri);
     std::printf("repaired it: %zu intervals, %s samples filled, %.2f s (%.0f frames/s): %s, %s, %s\n",
                 r.intervals.size(), std::to_string(summarize_repair(r, broken.take).filled_samples).c_str(), r.seconds.total,

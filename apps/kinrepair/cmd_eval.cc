@@ -7,11 +7,13 @@
 #include <nlohmann/json.hpp>
 
 #include "commands.h"
+#include "core/json_text.h"
+#include "eval/report_json.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/evaluate.h"
 #include "kinrepair/eval/methods.h"
 #include "kinrepair/subject/subject.h"

@@ -5,7 +5,9 @@
 #include <fstream>
 
 #include <fmt/format.h>
+#include <nlohmann/json.hpp>
 
+#include "core/json_text.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/io/asf_amc.h"
 #include "kinrepair/io/bvh.h"
@@ -14,6 +16,9 @@
 #include "kinrepair/io/trc.h"
 
 namespace kinrepair {
+
+static std::vector<MarkerInfo> describe_markers(const MarkerTake& take);
+
 namespace {
 
 std::string lower_extension(const std::filesystem::path& path) {
@@ -159,7 +164,8 @@ FileFormat detect_format(const std::filesystem::path& path) {
   return FileFormat::kUnknown;
 }
 
-std::vector<MarkerInfo> describe_markers(const MarkerTake& take) {
+// Per-marker missing samples and gaps of a take.
+static std::vector<MarkerInfo> describe_markers(const MarkerTake& take) {
   std::vector<MarkerInfo> markers;
   markers.reserve(take.num_markers());
   for (int m = 0; m < take.num_markers(); ++m) {
@@ -191,7 +197,7 @@ FileInfo describe_file(const std::filesystem::path& path, const DescribeOptions&
   return info;
 }
 
-nlohmann::json to_json(const FileInfo& info) {
+static nlohmann::json info_json(const FileInfo& info) {
   nlohmann::json j;
   j["path"] = info.path;
   j["format"] = std::string(format_name(info.format));
@@ -225,6 +231,8 @@ nlohmann::json to_json(const FileInfo& info) {
   j["warnings"] = info.warnings;
   return j;
 }
+
+std::string to_json_text(const FileInfo& info, int indent) { return dump_json(info_json(info), indent); }
 
 std::string to_text(const FileInfo& info) {
   std::string out;

@@ -4,9 +4,10 @@
 #include <cmath>
 
 #include "kinrepair/core/error.h"
-#include "kinrepair/eval/corrupt.h"
+#include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/synth/walker.h"
+#include "corrupt/truth_json.h"
 #include "test_support.h"
 
 namespace kinrepair {
