@@ -61,8 +61,10 @@ target_include_directories(kinrepair
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
   PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_compile_features(kinrepair PUBLIC cxx_std_20)
-target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads nlohmann_json::nlohmann_json
-  PRIVATE TBB::tbb)
+# nlohmann_json is the library's own business (no public header includes it): header-only, so nothing
+# of it is linked or exported, and a program using the package needs no JSON library.
+target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads
+  PRIVATE TBB::tbb $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(kinrepair PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(kinrepair PUBLIC KINREPAIR_VERSION="${PROJECT_VERSION}")
 # Where load_default_model finds the shipped neural models (src/neural/model.cc only).

@@ -117,16 +117,15 @@ void add_demo_command(CLI::App& app) {
     context.subject = subject_how;
     const std::string report_text = repair_report_json(r, broken.take, options, context);
     write_file_atomically(dir / "report.json", report_text + "\n");
-    const nlohmann::json report = nlohmann::json::parse(report_text);  // for the HTML page, which embeds it
     ReportInput ri;
     ri.original = broken.take;
     ri.repaired = r.repaired;
-    ri.repair_report_json = dump_json(report);
+    ri.repair_report_json = report_text;
     ri.skeleton = skeleton_track(repair_subject, r.final->motion);
     ri.title = "kinrepair demo";
     ri.original_name = (dir / "broken.c3d").string();
     ri.repaired_name = (dir / "repaired.c3d").string();
-    ri.settings_json = dump_json(report["settings"]);
+    ri.settings_json = repair_settings_json(options, r);
     write_html_report(dir / "report.html", ri);
     std::printf("repaired it: %zu intervals, %s samples filled, %.2f s (%.0f frames/s): %s, %s, %s\n",
                 r.intervals.size(), std::to_string(summarize_repair(r, broken.take).filled_samples).c_str(), r.seconds.total,

@@ -236,16 +236,15 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   const std::string report_text = out_json.empty() && out_html.empty() ? "" : repair_report_json(r, take, options, context);
   if (!out_json.empty()) outputs.add(out_json, report_text + "\n");
   if (!out_html.empty()) {
-    const nlohmann::json report = nlohmann::json::parse(report_text);  // the page embeds it
     ReportInput ri;
     ri.original = take;
     ri.repaired = r.repaired;
-    ri.repair_report_json = dump_json(report);
+    ri.repair_report_json = report_text;
     if (r.final) ri.skeleton = skeleton_track(subject, r.final->motion);
     ri.title = "kinrepair repair: " + in.filename().string();
     ri.original_name = path;
     ri.repaired_name = out_c3d.string();
-    ri.settings_json = dump_json(report["settings"]);
+    ri.settings_json = repair_settings_json(options, r);
     outputs.add(out_html, format_html_report(ri));
   }
   outputs.commit();

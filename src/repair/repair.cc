@@ -111,7 +111,7 @@ void solve_reference(RepairState& s) {
 }
 
 void rebuild_from_reference(RepairState& s) {
-  if (s.rebuilt.empty()) s.rebuilt.assign(s.frames, s.markers);
+  if (s.rebuilt.empty()) s.rebuilt.assign(s.frames, s.markers, Eigen::Vector3d::Zero());
   for (int f = 0; f < s.frames; ++f) skin_markers(s.subject, s.ref.globals.frame(f), s.rebuilt.row(f));
 }
 

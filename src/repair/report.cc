@@ -3,7 +3,7 @@
 
 #include <nlohmann/json.hpp>
 
-#include "kinrepair/core/text.h"
+#include "core/json_text.h"
 
 namespace kinrepair {
 namespace {
@@ -83,6 +83,21 @@ std::vector<Setting> repair_settings(const RepairOptions& options, const RepairR
           {"reference", result.reference_name}};
 }
 
+namespace {
+
+nlohmann::json settings_object(const RepairOptions& options, const RepairResult& result) {
+  nlohmann::json j = to_json(repair_settings(options, result));
+  // The reference's own settings, when it has any (the robust solve's).
+  if (!result.reference_settings.empty()) j["robust"] = to_json(result.reference_settings);
+  return j;
+}
+
+}  // namespace
+
+std::string repair_settings_json(const RepairOptions& options, const RepairResult& result) {
+  return dump_json(settings_object(options, result));
+}
+
 std::string repair_report_json(const RepairResult& result, const MarkerTake& input, const RepairOptions& options,
                                const RepairReportContext& context, int indent) {
   const RepairSummary summary = summarize_repair(result, input);
@@ -146,9 +161,7 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
                         {"fits", fit.fits}};
   }
   j["summary"] = std::move(s);
-  j["settings"] = to_json(repair_settings(options, result));
-  // The reference's own settings, when it has any (the robust solve's).
-  if (!result.reference_settings.empty()) j["settings"]["robust"] = to_json(result.reference_settings);
+  j["settings"] = settings_object(options, result);
   return dump_json(j, indent);
 }
 

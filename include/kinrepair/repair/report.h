@@ -24,6 +24,9 @@ struct RepairReportContext {
 // The settings a repair ran with, in the report's order: detection, fill, passes and controls, then
 // "reference" (its name); the reference's own settings are RepairResult::reference_settings.
 std::vector<Setting> repair_settings(const RepairOptions& options, const RepairResult& result);
+// The report's "settings" object alone, as JSON text (the HTML report shows it): repair_settings and,
+// under "robust", the reference's own.
+std::string repair_settings_json(const RepairOptions& options, const RepairResult& result);
 
 // The report of `result`, a repair of `input` with `options`; JSON text indented by `indent` spaces
 // (-1: one line), no newline at the end. Text of the input that is not UTF-8 is written as \xNN.
