@@ -220,15 +220,34 @@ Selection select_attachment(const Problem& p, const std::vector<Sample>& s, cons
   return sel;
 }
 
-// Weighted Umeyama similarity: (s, R, t) minimising sum w |y - (s R p + t)|^2 (the rigid fit of
-// core/rigid_fit.h and its similarity scale).
+// Weighted Umeyama similarity: (s, R, t) minimising sum w |y - (s R p + t)|^2. The same fit as
+// core/rigid_fit.h with its similarity scale, written out here because its rotation is evaluated
+// straight into the result, which Eigen does in another order than fit_rigid (an ulp per coefficient):
+// the calibrations the accuracy suite's tables were measured with keep their bits (with fit_rigid,
+// CMU 135_02's calibrated subject moved in the last digits and its repair's damage figure by 0.4 %).
 LabTransform umeyama(const std::vector<Vector3d>& p, const std::vector<Vector3d>& y, const std::vector<double>& w) {
-  const RigidFit fit = fit_rigid(static_cast<int>(p.size()), p.data(), y.data(),
-                                 [&w](int i) { return w[static_cast<std::size_t>(i)]; });
+  double wsum = 0.0;
+  Vector3d mp = Vector3d::Zero(), my = Vector3d::Zero();
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    wsum += w[i];
+    mp += w[i] * p[i];
+    my += w[i] * y[i];
+  }
+  mp /= wsum;
+  my /= wsum;
+  Matrix3d cov = Matrix3d::Zero();
+  double var = 0.0;
+  for (std::size_t i = 0; i < p.size(); ++i) {
+    cov.noalias() += w[i] * (y[i] - my) * (p[i] - mp).transpose();
+    var += w[i] * (p[i] - mp).squaredNorm();
+  }
+  Eigen::JacobiSVD<Matrix3d> svd(cov, Eigen::ComputeFullU | Eigen::ComputeFullV);
+  Matrix3d d = Matrix3d::Identity();
+  if (svd.matrixU().determinant() * svd.matrixV().determinant() < 0.0) d(2, 2) = -1.0;
   LabTransform lab;
-  lab.rotation = fit.rotation;
-  lab.scale = fit.similarity_scale();
-  lab.translation = fit.to_centroid - lab.scale * lab.rotation * fit.from_centroid;
+  lab.rotation = svd.matrixU() * d * svd.matrixV().transpose();
+  lab.scale = (svd.singularValues().asDiagonal() * d).trace() / var;
+  lab.translation = my - lab.scale * lab.rotation * mp;
   return lab;
 }
 
