@@ -1,11 +1,14 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <memory>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <fmt/format.h>
 #include <tbb/blocked_range.h>
+#include <tbb/enumerable_thread_specific.h>
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
 
@@ -67,73 +70,39 @@ void gather(const MarkerTake& take, const std::vector<int>& column, int f, std::
 // The robust cold start of a chunk (SolveOptions::cold_start_candidates, cold_start_hierarchical): for
 // each root placement (initial_pose() turned about the lab vertical) a plain whole-body solve and a
 // hierarchical one (stages outward from the root, then the whole body); the lowest cost is kept, the
-// first on ties. Built once per chunk (the stage workspaces allocate there); solve() allocates nothing.
+// first on ties. The root and the stages come from the model (SolveModel::Impl); this holds the stage
+// options and workspaces of one thread, built once per thread (allocation only); solve() allocates nothing.
 class ColdStart {
  public:
-  ColdStart(const Subject& subject, const SolveOptions& options, SolveWorkspace& ws) : s_(subject), o_(options) {
-    SolveWorkspace::Impl& w = ws.impl();
-    const Joint& root = subject.skeleton.joint(0);
-    // Root channels: three unfrozen Euler rotations and three unfrozen translations, or no candidates.
-    int nrot = 0, ntr = 0;
-    bool ok = true;
-    for (int c = 0; c < root.num_channels(); ++c) {
-      const Dof dof = root.channels[static_cast<std::size_t>(c)];
-      const int ch = root.first_channel + c;
-      ok = ok && w.var_of_channel[static_cast<std::size_t>(ch)] >= 0;
-      if (is_rotation(dof)) {
-        if (nrot < 3) {
-          order_[static_cast<std::size_t>(nrot)] = static_cast<Axis>(dof_axis(dof));
-          rot_[nrot] = ch;
-        }
-        ++nrot;
-      } else {
-        if (ntr < 3) tr_[ntr] = ch;
-        ++ntr;
-      }
-    }
-    root_ok_ = ok && nrot == 3 && ntr == 3 && is_valid_euler_order(order_);
-    if (root_ok_) {
-      bool axes[3] = {false, false, false};
-      for (int i = 0; i < 3; ++i) axes[dof_axis(subject.skeleton.channel_dof(tr_[i]))] = true;
-      root_ok_ = axes[0] && axes[1] && axes[2];
-    }
-    // Stages: stage d frees the channels of the joints at most d channelled joints above the root and
-    // fits the markers attached only to such joints (the rest frozen / ignored); the last stage is the
-    // ordinary whole-body solve.
-    const Skeleton& sk = subject.skeleton;
-    std::vector<int> depth(static_cast<std::size_t>(w.nj), 0);
-    for (int j = 1; j < w.nj; ++j)
-      depth[static_cast<std::size_t>(j)] = depth[static_cast<std::size_t>(sk.joint(j).parent)] + (sk.joint(j).num_channels() > 0 ? 1 : 0);
-    std::vector<int> mdepth(static_cast<std::size_t>(w.nm), 0);
-    int max_depth = 0;
-    for (int m = 0; m < w.nm; ++m) {
-      for (const auto& att : subject.layout.markers[static_cast<std::size_t>(m)].attachments)
-        mdepth[static_cast<std::size_t>(m)] = std::max(mdepth[static_cast<std::size_t>(m)], depth[static_cast<std::size_t>(att.joint)]);
-      max_depth = std::max(max_depth, mdepth[static_cast<std::size_t>(m)]);
-    }
+  ColdStart(const SolveModel& model, const SolveOptions& options) : s_(model.subject()), o_(options) {
+    const SolveModel::Impl& m = model.impl();
+    root_ok_ = m.root_ok;
+    order_ = m.root_order;
+    std::copy_n(m.root_rot, 3, rot_);
+    std::copy_n(m.root_tr, 3, tr_);
+    // Stage d (SolveModel::Impl::cold_start_stages) fits the markers attached only to joints at most d
+    // channelled joints below the root, with the caller's weights; stages left with fewer than 3 weighted
+    // markers are skipped.
     if (root_ok_ && options.cold_start_hierarchical) {
-      for (int d = 0; d < max_depth; ++d) {
+      for (const ColdStartStage& stage : m.cold_start_stages()) {
         Stage st;
         st.options = options;
         st.options.smoothness_weight = 0.0;
-        st.options.frozen_channels.clear();
-        for (int c = 0; c < sk.num_channels(); ++c)
-          if (depth[static_cast<std::size_t>(sk.channel_joint(c))] > d || w.var_of_channel[static_cast<std::size_t>(c)] < 0)
-            st.options.frozen_channels.push_back(c);
-        st.options.marker_weights.assign(static_cast<std::size_t>(w.nm), 0.0);
+        st.options.frozen_channels = stage.frozen;
+        st.options.marker_weights.assign(static_cast<std::size_t>(m.nm), 0.0);
         int markers = 0;
-        for (int m = 0; m < w.nm; ++m) {
-          const std::size_t mu = static_cast<std::size_t>(m);
+        for (int i = 0; i < m.nm; ++i) {
+          const std::size_t mu = static_cast<std::size_t>(i);
           const double wm = options.marker_weights.empty() ? 1.0 : options.marker_weights[mu];
-          st.options.marker_weights[mu] = mdepth[mu] <= d ? wm : 0.0;
+          st.options.marker_weights[mu] = stage.markers[mu] ? wm : 0.0;
           markers += st.options.marker_weights[mu] > 0.0 ? 1 : 0;
         }
         if (markers < 3) continue;
-        st.ws = std::make_unique<SolveWorkspace>(subject, st.options);
+        st.ws = std::make_unique<SolveWorkspace>(stage.model);
         stages_.push_back(std::move(st));
       }
     }
-    const std::size_t nc = static_cast<std::size_t>(w.nc);
+    const std::size_t nc = static_cast<std::size_t>(m.nc);
     base_.assign(nc, 0.0);
     cand_.assign(nc, 0.0);
     best_.assign(nc, 0.0);
@@ -230,6 +199,10 @@ class ColdStart {
   std::vector<double> base_, cand_, best_;
 };
 
+// Everything solve_take needs after the checks, on a model that fits the options.
+SolveResult solve_take_impl(const SolveModel& model, const MarkerTake& take, const SolveOptions& options,
+                            const Motion* initial, std::chrono::steady_clock::time_point t0);
+
 }  // namespace
 
 SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options) {
@@ -240,7 +213,27 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
                        const Motion* initial) {
   const auto t0 = std::chrono::steady_clock::now();
   options.validate();
-  subject.validate();
+  // Validates the subject and the frozen channels (before the threads start).
+  const SolveModel model(subject, options);
+  return solve_take_impl(model, take, options, initial, t0);
+}
+
+SolveResult solve_take(const SolveModel& model, const MarkerTake& take, const SolveOptions& options,
+                       const Motion* initial) {
+  const auto t0 = std::chrono::steady_clock::now();
+  options.validate();
+  // The subject may have been changed since the model was built (offsets, weights: allowed).
+  model.subject().validate();
+  if (options.frozen_channels != model.frozen_channels())
+    throw Error("solve_take: the model was built with other frozen channels than the options'");
+  return solve_take_impl(model, take, options, initial, t0);
+}
+
+namespace {
+
+SolveResult solve_take_impl(const SolveModel& model, const MarkerTake& take, const SolveOptions& options,
+                            const Motion* initial, std::chrono::steady_clock::time_point t0) {
+  const Subject& subject = model.subject();
   const int nm = subject.layout.num_markers(), nc = subject.skeleton.num_channels();
   if (!options.marker_weights.empty() && options.marker_weights.size() != static_cast<std::size_t>(nm))
     throw Error(fmt::format("solve options: {} marker weights for {} layout markers", options.marker_weights.size(), nm));
@@ -259,8 +252,25 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
   result.iterations.assign(static_cast<std::size_t>(n), 0);
   result.flags.assign(static_cast<std::size_t>(n), 0);
   std::vector<int> valid_count(static_cast<std::size_t>(n), 0);
-  // Fails early (frozen channel range) before the threads start.
-  SolveWorkspace probe(subject, options);
+  // This thread's workspace (chunk handover, bridging, the summary).
+  SolveWorkspace probe(model);
+
+  // Per-thread state, built on a thread's first chunk from the shared model and reused for its later
+  // chunks: no state carries from one chunk to the next (each begins with a cold start or from
+  // `initial`), so the result does not depend on which thread ran which chunk.
+  struct Worker {
+    SolveWorkspace ws;
+    std::optional<ColdStart> cold;  // not with `initial`
+    std::vector<Eigen::Vector3d> obs;
+    std::vector<std::uint8_t> valid;
+    std::vector<double> q;
+    Worker(const SolveModel& model, const SolveOptions& options, bool cold_starts, int nm, int nc)
+        : ws(model), obs(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero()),
+          valid(static_cast<std::size_t>(nm), 0), q(static_cast<std::size_t>(nc), 0.0) {
+      if (cold_starts) cold.emplace(model, options);
+    }
+  };
+  tbb::enumerable_thread_specific<std::unique_ptr<Worker>> workers;
 
   // Fixed chunks: the work of chunk k depends only on k, never on which thread runs it.
   const int chunk = options.chunk_frames;
@@ -268,11 +278,12 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
   auto solve_chunk = [&](int k) {
     const int begin = k * chunk, end = std::min(n, begin + chunk);
     const int start = std::max(0, begin - options.warmup_frames);
-    SolveWorkspace ws(subject, options);
-    ColdStart cold(subject, options, ws);
-    std::vector<Eigen::Vector3d> obs(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
-    std::vector<std::uint8_t> valid(static_cast<std::size_t>(nm), 0);
-    std::vector<double> q(static_cast<std::size_t>(nc), 0.0);
+    std::unique_ptr<Worker>& local = workers.local();
+    if (!local) local = std::make_unique<Worker>(model, options, initial == nullptr, nm, nc);
+    SolveWorkspace& ws = local->ws;
+    std::vector<Eigen::Vector3d>& obs = local->obs;
+    std::vector<std::uint8_t>& valid = local->valid;
+    std::vector<double>& q = local->q;
     bool warm = false;
     for (int f = start; f < end; ++f) {
       gather(take, result.match.take_column, f, obs, valid);
@@ -288,7 +299,7 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
         int count = 0;
         for (std::uint8_t v : valid) count += v;
         if (count >= options.min_valid_markers) {
-          fs = cold.solve(obs, valid, q, ws);
+          fs = local->cold->solve(obs, valid, q, ws);
           warm = fs.solved;
           flags |= kFrameColdStart;
         } else {
@@ -487,5 +498,7 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
   s.seconds = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   return result;
 }
+
+}  // namespace
 
 }  // namespace kinrepair

@@ -32,13 +32,13 @@ inline double robust_loss(RobustLoss loss, double k, double r) {
 
 }  // namespace
 
-SolveWorkspace::Impl::Impl(const Subject& s, const SolveOptions& options) : subject(&s) {
+SolveModel::Impl::Impl(const Subject& s, const std::vector<int>& frozen_channels) : subject(&s) {
   s.validate();
   const Skeleton& sk = s.skeleton;
   nj = sk.num_joints();
   nc = sk.num_channels();
   nm = s.layout.num_markers();
-  frozen = options.frozen_channels;
+  frozen = frozen_channels;
   // Variables: the channels that are not frozen, in channel order.
   var_of_channel.assign(static_cast<std::size_t>(nc), 0);
   for (int c : frozen) {
@@ -138,12 +138,82 @@ SolveWorkspace::Impl::Impl(const Subject& s, const SolveOptions& options) : subj
     }
     anc_start.push_back(static_cast<int>(anc.size()));
   }
+  // The cold start's root: three unfrozen Euler rotations and three unfrozen translations (x, y, z).
+  {
+    const Joint& root = sk.joint(0);
+    int nrot = 0, ntr = 0;
+    bool ok = true;
+    for (int c = 0; c < root.num_channels(); ++c) {
+      const Dof dof = root.channels[static_cast<std::size_t>(c)];
+      const int ch = root.first_channel + c;
+      ok = ok && var_of_channel[static_cast<std::size_t>(ch)] >= 0;
+      if (kinrepair::is_rotation(dof)) {
+        if (nrot < 3) {
+          root_order[static_cast<std::size_t>(nrot)] = static_cast<Axis>(dof_axis(dof));
+          root_rot[nrot] = ch;
+        }
+        ++nrot;
+      } else {
+        if (ntr < 3) root_tr[ntr] = ch;
+        ++ntr;
+      }
+    }
+    root_ok = ok && nrot == 3 && ntr == 3 && is_valid_euler_order(root_order);
+    if (root_ok) {
+      bool axes[3] = {false, false, false};
+      for (int i = 0; i < 3; ++i) axes[dof_axis(sk.channel_dof(root_tr[i]))] = true;
+      root_ok = axes[0] && axes[1] && axes[2];
+    }
+  }
+}
+
+const std::vector<ColdStartStage>& SolveModel::Impl::cold_start_stages() const {
+  std::call_once(stages_once_, [this] {
+    if (!root_ok) return;
+    // Stage d frees the channels of the joints at most d channelled joints below the root and fits the
+    // markers attached only to such joints (the rest held / ignored); the last stage, the ordinary
+    // whole-body solve, is not one of them.
+    const Skeleton& sk = subject->skeleton;
+    std::vector<int> depth(static_cast<std::size_t>(nj), 0);
+    for (int j = 1; j < nj; ++j)
+      depth[static_cast<std::size_t>(j)] =
+          depth[static_cast<std::size_t>(sk.joint(j).parent)] + (sk.joint(j).num_channels() > 0 ? 1 : 0);
+    std::vector<int> mdepth(static_cast<std::size_t>(nm), 0);
+    int max_depth = 0;
+    for (int m = 0; m < nm; ++m) {
+      for (const auto& att : subject->layout.markers[static_cast<std::size_t>(m)].attachments)
+        mdepth[static_cast<std::size_t>(m)] =
+            std::max(mdepth[static_cast<std::size_t>(m)], depth[static_cast<std::size_t>(att.joint)]);
+      max_depth = std::max(max_depth, mdepth[static_cast<std::size_t>(m)]);
+    }
+    for (int d = 0; d < max_depth; ++d) {
+      SolveOptions so;
+      for (int c = 0; c < nc; ++c)
+        if (depth[static_cast<std::size_t>(sk.channel_joint(c))] > d || var_of_channel[static_cast<std::size_t>(c)] < 0)
+          so.frozen_channels.push_back(c);
+      std::vector<std::uint8_t> markers(static_cast<std::size_t>(nm), 0);
+      int count = 0;
+      for (int m = 0; m < nm; ++m) {
+        markers[static_cast<std::size_t>(m)] = mdepth[static_cast<std::size_t>(m)] <= d ? 1 : 0;
+        count += markers[static_cast<std::size_t>(m)];
+      }
+      // Fewer than 3 markers even at full weight: never run (solve_take skips it as well).
+      if (count < 3) continue;
+      SolveModel model(*subject, so);
+      stages_.push_back({std::move(so.frozen_channels), std::move(markers), std::move(model)});
+    }
+  });
+  return stages_;
+}
+
+SolveWorkspace::Impl::Impl(const SolveModel& m) : handle(m), model(m.impl()), subject(model.subject) {
+  const int nj = model.nj, nc = model.nc, nv = model.nv, nm = model.nm;
   // Buffers.
   for (PoseState* st : {&cur, &trial}) {
     st->q.assign(static_cast<std::size_t>(nc), 0.0);
     st->globals.resize(static_cast<std::size_t>(nj));
     st->axis.assign(static_cast<std::size_t>(nc), Eigen::Vector3d::Zero());
-    st->points.assign(att_joint.size(), Eigen::Vector3d::Zero());
+    st->points.assign(model.att_joint.size(), Eigen::Vector3d::Zero());
     st->x.assign(static_cast<std::size_t>(nm), Eigen::Vector3d::Zero());
   }
   prior.assign(static_cast<std::size_t>(nc), 0.0);
@@ -166,7 +236,7 @@ SolveWorkspace::Impl::Impl(const Subject& s, const SolveOptions& options) : subj
 void SolveWorkspace::Impl::evaluate(PoseState& st) const {
   const Skeleton& sk = subject->skeleton;
   // FK that also records the world direction of every channel.
-  for (int j = 0; j < nj; ++j) {
+  for (int j = 0; j < model.nj; ++j) {
     const Joint& joint = sk.joint(j);
     const int p = joint.parent;
     const Eigen::Matrix3d rp = p < 0 ? Eigen::Matrix3d::Identity() : st.globals[static_cast<std::size_t>(p)].rotation;
@@ -206,11 +276,11 @@ void SolveWorkspace::Impl::evaluate(PoseState& st) const {
   // Skinning.
   auto& points = st.points;
   auto& x = st.x;
-  for (int m = 0; m < nm; ++m) {
+  for (int m = 0; m < model.nm; ++m) {
     const auto& atts = subject->layout.markers[static_cast<std::size_t>(m)].attachments;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (int k = att_start[static_cast<std::size_t>(m)]; k < att_start[static_cast<std::size_t>(m) + 1]; ++k) {
-      const MarkerAttachment& a = atts[static_cast<std::size_t>(att_marker_index[static_cast<std::size_t>(k)])];
+    for (int k = model.att_start[static_cast<std::size_t>(m)]; k < model.att_start[static_cast<std::size_t>(m) + 1]; ++k) {
+      const MarkerAttachment& a = atts[static_cast<std::size_t>(model.att_marker_index[static_cast<std::size_t>(k)])];
       const RigidTransform& gj = st.globals[static_cast<std::size_t>(a.joint)];
       Eigen::Vector3d& pt = points[static_cast<std::size_t>(k)];
       pt.noalias() = gj.rotation * a.offset;
@@ -225,16 +295,16 @@ double SolveWorkspace::Impl::cost(const PoseState& st, const SolveOptions& o, bo
   const double s = subject->lab.scale;
   const bool weighted = !o.marker_weights.empty();
   double e = 0.0;
-  for (int m = 0; m < nm; ++m) {
+  for (int m = 0; m < model.nm; ++m) {
     if (!valid[static_cast<std::size_t>(m)]) continue;
     const double wm = weighted ? o.marker_weights[static_cast<std::size_t>(m)] : 1.0;
     const double r = s * (st.x[static_cast<std::size_t>(m)] - obs[static_cast<std::size_t>(m)]).norm();
     e += wm * robust_loss(o.loss, o.loss_scale, r);
   }
   if (use_prior && o.smoothness_weight > 0.0) {
-    for (int v = 0; v < nv; ++v) {
-      const int c = channel_of_var[static_cast<std::size_t>(v)];
-      const double k = is_translation[static_cast<std::size_t>(c)] ? s : 1.0;
+    for (int v = 0; v < model.nv; ++v) {
+      const int c = model.channel_of_var[static_cast<std::size_t>(v)];
+      const double k = model.is_translation[static_cast<std::size_t>(c)] ? s : 1.0;
       const double d = k * (st.q[static_cast<std::size_t>(c)] - prior[static_cast<std::size_t>(c)]);
       e += o.smoothness_weight * d * d;
     }
@@ -247,20 +317,20 @@ void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool us
   const bool weighted = !o.marker_weights.empty();
   std::fill(H.begin(), H.end(), 0.0);
   std::fill(g.begin(), g.end(), 0.0);
-  const std::size_t n = static_cast<std::size_t>(nv);
+  const std::size_t n = static_cast<std::size_t>(model.nv);
   double* jx = jsoa.data();
-  double* jy = jx + nc;
-  double* jz = jy + nc;
+  double* jy = jx + model.nc;
+  double* jz = jy + model.nc;
   // Markers with the same chain share one dense local block, scattered into H once.
-  for (std::size_t cg = 0; cg + 1 < cgroup_start.size(); ++cg) {
-    const int* vars = cgroup_vars.data() + cgroup_var_start[cg];
-    const int k = cgroup_var_start[cg + 1] - cgroup_var_start[cg];
+  for (std::size_t cg = 0; cg + 1 < model.cgroup_start.size(); ++cg) {
+    const int* vars = model.cgroup_vars.data() + model.cgroup_var_start[cg];
+    const int k = model.cgroup_var_start[cg + 1] - model.cgroup_var_start[cg];
     if (k == 0) continue;
     const std::size_t ku = static_cast<std::size_t>(k);
     std::fill(hloc.begin(), hloc.begin() + static_cast<std::ptrdiff_t>(ku * ku), 0.0);
     bool any = false;
-    for (int idx = cgroup_start[cg]; idx < cgroup_start[cg + 1]; ++idx) {
-      const int m = cgroup_markers[static_cast<std::size_t>(idx)];
+    for (int idx = model.cgroup_start[cg]; idx < model.cgroup_start[cg + 1]; ++idx) {
+      const int m = model.cgroup_markers[static_cast<std::size_t>(idx)];
       const std::size_t mu = static_cast<std::size_t>(m);
       if (!valid[mu]) continue;
       const Eigen::Vector3d e = cur.x[mu] - obs[mu];
@@ -272,22 +342,22 @@ void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool us
       // This marker's Jacobian columns (structure of arrays), one per chain variable.
       int col = 0;
       const auto& atts = subject->layout.markers[mu].attachments;
-      for (int gi = group_start[mu]; gi < group_start[mu + 1]; ++gi) {
+      for (int gi = model.group_start[mu]; gi < model.group_start[mu + 1]; ++gi) {
         const std::size_t gu = static_cast<std::size_t>(gi);
         Eigen::Vector3d pw = Eigen::Vector3d::Zero();
         double ww = 0.0;
-        for (int q = gatt_start[gu]; q < gatt_start[gu + 1]; ++q) {
-          const int ka = gatt[static_cast<std::size_t>(q)];
-          const double wa = atts[static_cast<std::size_t>(att_marker_index[static_cast<std::size_t>(ka)])].weight;
+        for (int q = model.gatt_start[gu]; q < model.gatt_start[gu + 1]; ++q) {
+          const int ka = model.gatt[static_cast<std::size_t>(q)];
+          const double wa = atts[static_cast<std::size_t>(model.att_marker_index[static_cast<std::size_t>(ka)])].weight;
           pw += wa * cur.points[static_cast<std::size_t>(ka)];
           ww += wa;
         }
-        const Eigen::Vector3d lever = pw - ww * cur.globals[static_cast<std::size_t>(group_joint[gu])].translation;
-        for (int q = gch_start[gu]; q < gch_start[gu + 1]; ++q) {
-          const std::size_t c = static_cast<std::size_t>(chain_channel[static_cast<std::size_t>(q)]);
-          if (var_of_channel[c] < 0) continue;
+        const Eigen::Vector3d lever = pw - ww * cur.globals[static_cast<std::size_t>(model.group_joint[gu])].translation;
+        for (int q = model.gch_start[gu]; q < model.gch_start[gu + 1]; ++q) {
+          const std::size_t c = static_cast<std::size_t>(model.chain_channel[static_cast<std::size_t>(q)]);
+          if (model.var_of_channel[c] < 0) continue;
           const Eigen::Vector3d& ax = cur.axis[c];
-          const Eigen::Vector3d jc = is_translation[c] ? Eigen::Vector3d(ww * ax) : Eigen::Vector3d(ax.cross(lever));
+          const Eigen::Vector3d jc = model.is_translation[c] ? Eigen::Vector3d(ww * ax) : Eigen::Vector3d(ax.cross(lever));
           jx[col] = jc.x();
           jy[col] = jc.y();
           jz[col] = jc.z();
@@ -310,9 +380,9 @@ void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool us
     }
   }
   if (use_prior && o.smoothness_weight > 0.0) {
-    for (int v = 0; v < nv; ++v) {
-      const std::size_t c = static_cast<std::size_t>(channel_of_var[static_cast<std::size_t>(v)]);
-      const double k2 = is_translation[c] ? s * s : 1.0;
+    for (int v = 0; v < model.nv; ++v) {
+      const std::size_t c = static_cast<std::size_t>(model.channel_of_var[static_cast<std::size_t>(v)]);
+      const double k2 = model.is_translation[c] ? s * s : 1.0;
       H[static_cast<std::size_t>(v) * n + static_cast<std::size_t>(v)] += o.smoothness_weight * k2;
       g[static_cast<std::size_t>(v)] += o.smoothness_weight * k2 * (cur.q[c] - prior[c]);
     }
@@ -320,24 +390,24 @@ void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool us
 }
 
 bool SolveWorkspace::Impl::factor() {
-  const std::size_t n = static_cast<std::size_t>(nv);
+  const std::size_t n = static_cast<std::size_t>(model.nv);
   // Leaves first: eliminating a variable only touches pairs of its ancestors, which already couple.
-  for (int j = nv - 1; j >= 0; --j) {
+  for (int j = model.nv - 1; j >= 0; --j) {
     const std::size_t ju = static_cast<std::size_t>(j);
     double d = A[ju * n + ju];
     if (!(d > 0.0) || !std::isfinite(d)) return false;
     d = std::sqrt(d);
     A[ju * n + ju] = d;
-    const int b = anc_start[ju], e = anc_start[ju + 1];
+    const int b = model.anc_start[ju], e = model.anc_start[ju + 1];
     double* row_j = A.data() + ju * n;
-    for (int a = b; a < e; ++a) row_j[anc[static_cast<std::size_t>(a)]] /= d;
+    for (int a = b; a < e; ++a) row_j[model.anc[static_cast<std::size_t>(a)]] /= d;
     for (int a = b; a < e; ++a) {
-      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
+      const std::size_t i = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(a)]);
       const double ui = row_j[i];
       if (ui == 0.0) continue;
       double* row_i = A.data() + i * n;
       for (int c = b; c <= a; ++c) {
-        const std::size_t k = static_cast<std::size_t>(anc[static_cast<std::size_t>(c)]);
+        const std::size_t k = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(c)]);
         row_i[k] -= ui * row_j[k];
       }
     }
@@ -346,23 +416,23 @@ bool SolveWorkspace::Impl::factor() {
 }
 
 void SolveWorkspace::Impl::back_substitute() {
-  const std::size_t n = static_cast<std::size_t>(nv);
+  const std::size_t n = static_cast<std::size_t>(model.nv);
   // U y = rhs (rhs becomes y), from the leaves up.
-  for (int j = nv - 1; j >= 0; --j) {
+  for (int j = model.nv - 1; j >= 0; --j) {
     const std::size_t ju = static_cast<std::size_t>(j);
     const double y = rhs[ju] / A[ju * n + ju];
     rhs[ju] = y;
-    for (int a = anc_start[ju]; a < anc_start[ju + 1]; ++a) {
-      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
+    for (int a = model.anc_start[ju]; a < model.anc_start[ju + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(a)]);
       rhs[i] -= A[ju * n + i] * y;
     }
   }
   // U^T delta = y, from the root down.
-  for (int j = 0; j < nv; ++j) {
+  for (int j = 0; j < model.nv; ++j) {
     const std::size_t ju = static_cast<std::size_t>(j);
     double sum = rhs[ju];
-    for (int a = anc_start[ju]; a < anc_start[ju + 1]; ++a) {
-      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
+    for (int a = model.anc_start[ju]; a < model.anc_start[ju + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(a)]);
       sum -= A[ju * n + i] * delta[i];
     }
     delta[ju] = sum / A[ju * n + ju];
@@ -371,13 +441,13 @@ void SolveWorkspace::Impl::back_substitute() {
 
 void SolveWorkspace::Impl::sym_multiply(const std::vector<double>& x, std::vector<double>& y,
                                         bool off_diagonal_only) const {
-  const std::size_t n = static_cast<std::size_t>(nv);
+  const std::size_t n = static_cast<std::size_t>(model.nv);
   for (std::size_t j = 0; j < n; ++j) y[j] = off_diagonal_only ? 0.0 : H[j * n + j] * x[j];
   for (std::size_t j = 0; j < n; ++j) {
     const double xj = x[j];
     double sum = 0.0;
-    for (int a = anc_start[j]; a < anc_start[j + 1]; ++a) {
-      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
+    for (int a = model.anc_start[j]; a < model.anc_start[j + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(a)]);
       const double h = H[j * n + i];
       sum += h * x[i];
       y[i] += h * xj;
@@ -390,16 +460,16 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
                             std::span<const std::uint8_t> valid, std::span<const double> initial,
                             std::span<double> solution, const SolveOptions& o, int max_iterations, bool use_prior) {
   const Subject& subject = *w.subject;
-  const std::size_t nc = static_cast<std::size_t>(w.nc), n = static_cast<std::size_t>(w.nv);
+  const std::size_t nc = static_cast<std::size_t>(w.model.nc), n = static_cast<std::size_t>(w.model.nv);
   // Start: the initial pose clamped into the limits (initial may alias solution).
   for (std::size_t c = 0; c < nc; ++c) {
     w.prior[c] = initial[c];
-    const bool var = w.var_of_channel[c] >= 0;
-    w.cur.q[c] = var ? std::clamp(initial[c], w.lo[c], w.hi[c]) : initial[c];
+    const bool var = w.model.var_of_channel[c] >= 0;
+    w.cur.q[c] = var ? std::clamp(initial[c], w.model.lo[c], w.model.hi[c]) : initial[c];
     w.trial.q[c] = w.cur.q[c];
   }
   FrameSolve out;
-  for (int m = 0; m < w.nm; ++m) {
+  for (int m = 0; m < w.model.nm; ++m) {
     const std::size_t mu = static_cast<std::size_t>(m);
     const bool ok = valid[mu] != 0 && observed_lab[mu].allFinite() &&
                     (o.marker_weights.empty() || o.marker_weights[mu] > 0.0);
@@ -423,9 +493,9 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
       for (std::size_t v = 0; v < n; ++v) max_diag = std::max(max_diag, w.H[v * n + v]);
       const double floor = 1e-9 * max_diag + 1e-300;
       for (std::size_t v = 0; v < n; ++v) {
-        const std::size_t c = static_cast<std::size_t>(w.channel_of_var[v]);
+        const std::size_t c = static_cast<std::size_t>(w.model.channel_of_var[v]);
         const double q = w.cur.q[c];
-        w.fixed[v] = (q <= w.lo[c] && w.g[v] > 0.0) || (q >= w.hi[c] && w.g[v] < 0.0);
+        w.fixed[v] = (q <= w.model.lo[c] && w.g[v] > 0.0) || (q >= w.model.hi[c] && w.g[v] < 0.0);
         w.dfix[v] = 0.0;
       }
       // Solve the damped system; channels whose step would cross a bound are moved onto it and held, and
@@ -437,8 +507,8 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
           const double hv = w.H[v * n + v];
           w.A[v * n + v] = w.fixed[v] ? 1.0 : hv + lambda * std::max(hv, floor);
           w.rhs[v] = w.fixed[v] ? w.dfix[v] : -w.g[v] - w.hd[v];
-          for (int a = w.anc_start[v]; a < w.anc_start[v + 1]; ++a) {
-            const std::size_t i = static_cast<std::size_t>(w.anc[static_cast<std::size_t>(a)]);
+          for (int a = w.model.anc_start[v]; a < w.model.anc_start[v + 1]; ++a) {
+            const std::size_t i = static_cast<std::size_t>(w.model.anc[static_cast<std::size_t>(a)]);
             w.A[v * n + i] = (w.fixed[v] || w.fixed[i]) ? 0.0 : w.H[v * n + i];
           }
         }
@@ -447,11 +517,11 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
         bool crossed = false;
         for (std::size_t v = 0; v < n; ++v) {
           if (w.fixed[v]) continue;
-          const std::size_t c = static_cast<std::size_t>(w.channel_of_var[v]);
+          const std::size_t c = static_cast<std::size_t>(w.model.channel_of_var[v]);
           const double q = w.cur.q[c] + w.delta[v];
-          if (q < w.lo[c] || q > w.hi[c]) {
+          if (q < w.model.lo[c] || q > w.model.hi[c]) {
             w.fixed[v] = 1;
-            w.dfix[v] = (q < w.lo[c] ? w.lo[c] : w.hi[c]) - w.cur.q[c];
+            w.dfix[v] = (q < w.model.lo[c] ? w.model.lo[c] : w.model.hi[c]) - w.cur.q[c];
             crossed = true;
           }
         }
@@ -470,10 +540,10 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
       // Projected step.
       double step = 0.0;
       for (std::size_t v = 0; v < n; ++v) {
-        const std::size_t c = static_cast<std::size_t>(w.channel_of_var[v]);
-        const double q = std::clamp(w.cur.q[c] + w.delta[v], w.lo[c], w.hi[c]);
+        const std::size_t c = static_cast<std::size_t>(w.model.channel_of_var[v]);
+        const double q = std::clamp(w.cur.q[c] + w.delta[v], w.model.lo[c], w.model.hi[c]);
         w.trial.q[c] = q;
-        step = std::max(step, std::abs(q - w.cur.q[c]) * (w.is_translation[c] ? s : 1.0));
+        step = std::max(step, std::abs(q - w.cur.q[c]) * (w.model.is_translation[c] ? s : 1.0));
       }
       if (step < o.step_tolerance) {
         out.converged = true;
@@ -508,7 +578,7 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
   // Result and its marker RMS in metres.
   for (std::size_t c = 0; c < nc; ++c) solution[c] = w.cur.q[c];
   double sum = 0.0;
-  for (int m = 0; m < w.nm; ++m)
+  for (int m = 0; m < w.model.nm; ++m)
     if (w.valid[static_cast<std::size_t>(m)])
       sum += (w.cur.x[static_cast<std::size_t>(m)] - w.obs[static_cast<std::size_t>(m)]).squaredNorm();
   out.rms = out.valid_markers > 0 ? s * std::sqrt(sum / out.valid_markers) : 0.0;
@@ -516,23 +586,36 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
   return out;
 }
 
+// ---- SolveModel ----
+
+SolveModel::SolveModel(const Subject& subject, const SolveOptions& options)
+    : impl_(std::make_shared<const Impl>(subject, options.frozen_channels)) {}
+
+const Subject& SolveModel::subject() const { return *impl_->subject; }
+const std::vector<int>& SolveModel::frozen_channels() const { return impl_->frozen; }
+int SolveModel::num_channels() const { return impl_->nc; }
+int SolveModel::num_variables() const { return impl_->nv; }
+int SolveModel::num_markers() const { return impl_->nm; }
+
 // ---- SolveWorkspace ----
 
+SolveWorkspace::SolveWorkspace(const SolveModel& model) : impl_(std::make_unique<Impl>(model)) {}
 SolveWorkspace::SolveWorkspace(const Subject& subject, const SolveOptions& options)
-    : impl_(std::make_unique<Impl>(subject, options)) {}
+    : SolveWorkspace(SolveModel(subject, options)) {}
 SolveWorkspace::~SolveWorkspace() = default;
 SolveWorkspace::SolveWorkspace(SolveWorkspace&&) noexcept = default;
 SolveWorkspace& SolveWorkspace::operator=(SolveWorkspace&&) noexcept = default;
 
 const Subject& SolveWorkspace::subject() const { return *impl_->subject; }
+const SolveModel& SolveWorkspace::model() const { return impl_->handle; }
 
 void SolveWorkspace::evaluate(std::span<const double> pose) {
   Impl& w = *impl_;
-  if (pose.size() != static_cast<std::size_t>(w.nc))
-    throw Error(fmt::format("solver: pose has {} values, the skeleton {} channels", pose.size(), w.nc));
+  if (pose.size() != static_cast<std::size_t>(w.model.nc))
+    throw Error(fmt::format("solver: pose has {} values, the skeleton {} channels", pose.size(), w.model.nc));
   std::copy(pose.begin(), pose.end(), w.cur.q.begin());
   w.evaluate(w.cur);
-  for (int m = 0; m < w.nm; ++m)
+  for (int m = 0; m < w.model.nm; ++m)
     w.lab[static_cast<std::size_t>(m)] = w.subject->lab.to_lab(w.cur.x[static_cast<std::size_t>(m)]);
 }
 
@@ -542,25 +625,25 @@ const Eigen::Vector3d* SolveWorkspace::markers_lab() const { return impl_->lab.d
 void SolveWorkspace::marker_jacobian(std::span<const double> pose, Eigen::MatrixXd& out) {
   evaluate(pose);
   Impl& w = *impl_;
-  out.setZero(3 * w.nm, w.nc);
+  out.setZero(3 * w.model.nm, w.model.nc);
   const Eigen::Matrix3d to_lab = w.subject->lab.scale * w.subject->lab.rotation;
-  for (int m = 0; m < w.nm; ++m) {
+  for (int m = 0; m < w.model.nm; ++m) {
     const auto& atts = w.subject->layout.markers[static_cast<std::size_t>(m)].attachments;
-    for (int gi = w.group_start[static_cast<std::size_t>(m)]; gi < w.group_start[static_cast<std::size_t>(m) + 1]; ++gi) {
+    for (int gi = w.model.group_start[static_cast<std::size_t>(m)]; gi < w.model.group_start[static_cast<std::size_t>(m) + 1]; ++gi) {
       const std::size_t gu = static_cast<std::size_t>(gi);
       Eigen::Vector3d pw = Eigen::Vector3d::Zero();
       double ww = 0.0;
-      for (int q = w.gatt_start[gu]; q < w.gatt_start[gu + 1]; ++q) {
-        const int ka = w.gatt[static_cast<std::size_t>(q)];
-        const double wa = atts[static_cast<std::size_t>(w.att_marker_index[static_cast<std::size_t>(ka)])].weight;
+      for (int q = w.model.gatt_start[gu]; q < w.model.gatt_start[gu + 1]; ++q) {
+        const int ka = w.model.gatt[static_cast<std::size_t>(q)];
+        const double wa = atts[static_cast<std::size_t>(w.model.att_marker_index[static_cast<std::size_t>(ka)])].weight;
         pw += wa * w.cur.points[static_cast<std::size_t>(ka)];
         ww += wa;
       }
-      const Eigen::Vector3d lever = pw - ww * w.cur.globals[static_cast<std::size_t>(w.group_joint[gu])].translation;
-      for (int q = w.gch_start[gu]; q < w.gch_start[gu + 1]; ++q) {
-        const int c = w.chain_channel[static_cast<std::size_t>(q)];
+      const Eigen::Vector3d lever = pw - ww * w.cur.globals[static_cast<std::size_t>(w.model.group_joint[gu])].translation;
+      for (int q = w.model.gch_start[gu]; q < w.model.gch_start[gu + 1]; ++q) {
+        const int c = w.model.chain_channel[static_cast<std::size_t>(q)];
         const Eigen::Vector3d& ax = w.cur.axis[static_cast<std::size_t>(c)];
-        const Eigen::Vector3d col = w.is_translation[static_cast<std::size_t>(c)] ? Eigen::Vector3d(ww * ax)
+        const Eigen::Vector3d col = w.model.is_translation[static_cast<std::size_t>(c)] ? Eigen::Vector3d(ww * ax)
                                                                                   : Eigen::Vector3d(ax.cross(lever));
         out.block<3, 1>(3 * m, c) = to_lab * col;
       }
@@ -581,22 +664,22 @@ void initial_pose(const Subject& subject, std::span<const Eigen::Vector3d> obser
                   std::span<const std::uint8_t> valid, std::span<double> out, SolveWorkspace& workspace) {
   SolveWorkspace::Impl& w = workspace.impl();
   if (&subject != w.subject) throw Error("initial_pose: the workspace was built for another subject");
-  if (observed_lab.size() != static_cast<std::size_t>(w.nm) || valid.size() != static_cast<std::size_t>(w.nm) ||
-      out.size() != static_cast<std::size_t>(w.nc))
+  if (observed_lab.size() != static_cast<std::size_t>(w.model.nm) || valid.size() != static_cast<std::size_t>(w.model.nm) ||
+      out.size() != static_cast<std::size_t>(w.model.nc))
     throw Error("initial_pose: observed / valid / out sizes do not match the subject");
-  const std::size_t nc = static_cast<std::size_t>(w.nc);
+  const std::size_t nc = static_cast<std::size_t>(w.model.nc);
   // Rest pose within the limits.
-  for (std::size_t c = 0; c < nc; ++c) w.cur.q[c] = std::clamp(0.0, w.lo[c], w.hi[c]);
+  for (std::size_t c = 0; c < nc; ++c) w.cur.q[c] = std::clamp(0.0, w.model.lo[c], w.model.hi[c]);
   w.evaluate(w.cur);
   // Weighted rigid fit of the rest markers onto the observed ones (skeleton space).
   double wsum = 0.0;
   Eigen::Vector3d ca = Eigen::Vector3d::Zero(), cb = Eigen::Vector3d::Zero();
   int count = 0;
-  for (int m = 0; m < w.nm; ++m) {
+  for (int m = 0; m < w.model.nm; ++m) {
     const std::size_t mu = static_cast<std::size_t>(m);
     if (!valid[mu] || !observed_lab[mu].allFinite()) continue;
     w.obs[mu] = subject.lab.to_skeleton(observed_lab[mu]);
-    const double wm = 1.0 / ((1.0 + w.marker_depth[mu]) * (1.0 + w.marker_depth[mu]));
+    const double wm = 1.0 / ((1.0 + w.model.marker_depth[mu]) * (1.0 + w.model.marker_depth[mu]));
     w.omega[mu] = wm;
     ca += wm * w.cur.x[mu];
     cb += wm * w.obs[mu];
@@ -609,7 +692,7 @@ void initial_pose(const Subject& subject, std::span<const Eigen::Vector3d> obser
     Eigen::Matrix3d rot = Eigen::Matrix3d::Identity();
     if (count >= 3) {
       Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-      for (int m = 0; m < w.nm; ++m) {
+      for (int m = 0; m < w.model.nm; ++m) {
         const std::size_t mu = static_cast<std::size_t>(m);
         if (!valid[mu] || !observed_lab[mu].allFinite()) continue;
         cov += w.omega[mu] * (w.cur.x[mu] - ca) * (w.obs[mu] - cb).transpose();
@@ -633,7 +716,7 @@ void initial_pose(const Subject& subject, std::span<const Eigen::Vector3d> obser
         rot_channels[nrot] = root.first_channel + c;
       }
       ++nrot;
-      frozen = frozen || w.var_of_channel[static_cast<std::size_t>(root.first_channel + c)] < 0;
+      frozen = frozen || w.model.var_of_channel[static_cast<std::size_t>(root.first_channel + c)] < 0;
     }
     const RigidTransform& g0 = w.cur.globals[0];
     if (count >= 3 && nrot == 3 && !frozen && is_valid_euler_order(order)) {
@@ -651,10 +734,10 @@ void initial_pose(const Subject& subject, std::span<const Eigen::Vector3d> obser
     for (int c = 0; c < root.num_channels(); ++c) {
       const Dof dof = root.channels[static_cast<std::size_t>(c)];
       const std::size_t ch = static_cast<std::size_t>(root.first_channel + c);
-      if (is_translation(dof) && w.var_of_channel[ch] >= 0) w.cur.q[ch] += origin[dof_axis(dof)] - g0.translation[dof_axis(dof)];
+      if (is_translation(dof) && w.model.var_of_channel[ch] >= 0) w.cur.q[ch] += origin[dof_axis(dof)] - g0.translation[dof_axis(dof)];
     }
   }
-  for (std::size_t c = 0; c < nc; ++c) out[c] = std::clamp(w.cur.q[c], w.lo[c], w.hi[c]);
+  for (std::size_t c = 0; c < nc; ++c) out[c] = std::clamp(w.cur.q[c], w.model.lo[c], w.model.hi[c]);
 }
 
 // ---- solve_frame ----
@@ -664,17 +747,17 @@ FrameSolve solve_frame(const Subject& subject, std::span<const Eigen::Vector3d> 
                        std::span<double> solution, const SolveOptions& options, SolveWorkspace& workspace) {
   SolveWorkspace::Impl& w = workspace.impl();
   if (&subject != w.subject) throw Error("solve_frame: the workspace was built for another subject");
-  if (options.frozen_channels != w.frozen)
+  if (options.frozen_channels != w.model.frozen)
     throw Error("solve_frame: the workspace was built with other frozen channels");
-  if (observed_lab.size() != static_cast<std::size_t>(w.nm) || valid.size() != static_cast<std::size_t>(w.nm))
+  if (observed_lab.size() != static_cast<std::size_t>(w.model.nm) || valid.size() != static_cast<std::size_t>(w.model.nm))
     throw Error(fmt::format("solve_frame: {} observed positions and {} flags for {} layout markers",
-                            observed_lab.size(), valid.size(), w.nm));
-  if (initial.size() != static_cast<std::size_t>(w.nc) || solution.size() != static_cast<std::size_t>(w.nc))
+                            observed_lab.size(), valid.size(), w.model.nm));
+  if (initial.size() != static_cast<std::size_t>(w.model.nc) || solution.size() != static_cast<std::size_t>(w.model.nc))
     throw Error(fmt::format("solve_frame: initial ({}) and solution ({}) must have {} channels", initial.size(),
-                            solution.size(), w.nc));
-  if (!options.marker_weights.empty() && options.marker_weights.size() != static_cast<std::size_t>(w.nm))
+                            solution.size(), w.model.nc));
+  if (!options.marker_weights.empty() && options.marker_weights.size() != static_cast<std::size_t>(w.model.nm))
     throw Error(fmt::format("solve_frame: {} marker weights for {} layout markers", options.marker_weights.size(),
-                            w.nm));
+                            w.model.nm));
   return solve_frame_impl(w, observed_lab, valid, initial, solution, options, options.max_iterations, true);
 }
 

@@ -1,8 +1,10 @@
-// Internals of SolveWorkspace shared by the solver sources (not installed).
+// Internals of SolveModel and SolveWorkspace shared by the solver sources (not installed).
 #pragma once
 
+#include <mutex>
 #include <vector>
 
+#include "kinrepair/skeleton/euler.h"
 #include "kinrepair/solve/solver.h"
 
 namespace kinrepair {
@@ -18,7 +20,16 @@ struct PoseState {
   double cost = 0.0;
 };
 
-struct SolveWorkspace::Impl {
+// One stage of the hierarchical cold start (solve_take): the channels it holds and the markers it fits.
+struct ColdStartStage {
+  std::vector<int> frozen;            // channel indices held in this stage (incl. the model's own)
+  std::vector<std::uint8_t> markers;  // per layout marker: 1 when fitted in this stage
+  SolveModel model;                   // built for `frozen`
+};
+
+// The constant analysis of a subject (SolveModel). Never changed after construction except the cold
+// start's stages, built once on first use under a once_flag.
+struct SolveModel::Impl {
   const Subject* subject = nullptr;
   int nj = 0, nc = 0, nv = 0, nm = 0;
   std::vector<int> frozen;          // as given in the options (compared by solve_frame)
@@ -44,7 +55,28 @@ struct SolveWorkspace::Impl {
   std::vector<int> marker_depth;
   // Chain groups: markers [cgroup_start[i], cgroup_start[i+1]) of cgroup_markers share the variable list
   // [cgroup_var_start[i], cgroup_var_start[i+1]) of cgroup_vars (ascending).
-  std::vector<int> cgroup_start, cgroup_markers, cgroup_var_start, cgroup_vars;  // rotating joints between the root and the first attachment's joint
+  std::vector<int> cgroup_start, cgroup_markers, cgroup_var_start, cgroup_vars;
+
+  // The cold start's root (solve_take): three unfrozen Euler rotations (order, channels) and three
+  // unfrozen translations covering x, y, z; root_ok false otherwise (no candidates, no stages).
+  bool root_ok = false;
+  EulerOrder root_order{};
+  int root_rot[3] = {-1, -1, -1}, root_tr[3] = {-1, -1, -1};
+
+  Impl(const Subject& s, const std::vector<int>& frozen_channels);
+
+  // The hierarchical cold start's stages (empty unless root_ok), built on first use (thread-safe).
+  const std::vector<ColdStartStage>& cold_start_stages() const;
+
+ private:
+  mutable std::once_flag stages_once_;
+  mutable std::vector<ColdStartStage> stages_;
+};
+
+struct SolveWorkspace::Impl {
+  SolveModel handle;  // keeps the analysis alive
+  const SolveModel::Impl& model;  // = *handle.impl_
+  const Subject* subject = nullptr;  // = model.subject
 
   PoseState cur, trial;
   std::vector<double> prior;
@@ -57,7 +89,7 @@ struct SolveWorkspace::Impl {
   std::vector<double> hloc;  // dense block of one chain group
   std::vector<Eigen::Vector3d> lab;  // markers_lab() output
 
-  Impl(const Subject& s, const SolveOptions& options);
+  explicit Impl(const SolveModel& model);
   void evaluate(PoseState& st) const;
   // Data + smoothness cost of st (evaluate first); also sets omega when `weights` is true.
   double cost(const PoseState& st, const SolveOptions& options, bool use_prior);

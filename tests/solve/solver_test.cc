@@ -4,6 +4,7 @@
 #include <functional>
 #include <numbers>
 #include <random>
+#include <thread>
 
 #include <gtest/gtest.h>
 
@@ -470,6 +471,114 @@ TEST(SolveTake, IsBitIdenticalForAnyThreadCount) {
     EXPECT_EQ(results[0].iterations, results[k].iterations);
     EXPECT_EQ(std::memcmp(results[0].rms.data(), results[k].rms.data(), results[0].rms.size() * sizeof(double)), 0);
   }
+}
+
+// One SolveModel shared by every chunk, thread and concurrent call gives, bit for bit, what a model of
+// each call's own gives (solve_take(subject, ...)), with the hierarchical cold start, the handover and
+// the started solve.
+TEST(SolveModel, SharedAcrossThreadsGivesTheResultOfPerThreadModels) {
+  const Subject s = make_subject(small_humanoid(), 59, true);
+  MarkerTake take = synthetic_take(s, 300, 5, nullptr);
+  std::mt19937 rng(2);
+  std::normal_distribution<double> n(0.0, 0.002);
+  for (int f = 0; f < take.num_frames(); ++f)
+    for (int m = 0; m < take.num_markers(); ++m) {
+      take.position(f, m) += Eigen::Vector3d(n(rng), n(rng), n(rng));
+      if ((f * 5 + m * 3) % 19 == 0) take.set_valid(f, m, false);
+    }
+  SolveOptions o;
+  o.chunk_frames = 30;
+  o.num_threads = 1;
+  const SolveResult own = solve_take(s, take, o);
+  const SolveResult own_started = solve_take(s, take, o, &own.motion);
+  auto same = [](const SolveResult& a, const SolveResult& b) {
+    return a.motion.values.size() == b.motion.values.size() &&
+           std::memcmp(a.motion.values.data(), b.motion.values.data(), a.motion.values.size() * sizeof(double)) == 0 &&
+           a.rms.size() == b.rms.size() &&
+           std::memcmp(a.rms.data(), b.rms.data(), a.rms.size() * sizeof(double)) == 0 &&
+           a.iterations == b.iterations && a.flags == b.flags && a.summary.handovers == b.summary.handovers;
+  };
+  const SolveModel model(s, o);
+  EXPECT_EQ(&model.subject(), &s);
+  EXPECT_EQ(model.num_channels(), s.skeleton.num_channels());
+  EXPECT_EQ(model.num_markers(), s.layout.num_markers());
+  // Within one call: the model's chunks on 1, 2 and 4 threads.
+  for (int threads : {1, 2, 4}) {
+    SolveOptions t = o;
+    t.num_threads = threads;
+    EXPECT_TRUE(same(solve_take(model, take, t), own)) << threads << " threads";
+    EXPECT_TRUE(same(solve_take(model, take, t, &own.motion), own_started)) << threads << " threads";
+  }
+  // Concurrent calls: four threads on the one model (its cold-start stages built by whichever comes
+  // first), against four threads each with a model of its own.
+  const SolveModel fresh(s, o);
+  std::vector<SolveResult> shared(4), separate(4);
+  {
+    std::vector<std::thread> pool;
+    for (int i = 0; i < 4; ++i) {
+      pool.emplace_back([&, i] {
+        SolveOptions t = o;
+        t.num_threads = 1 + i % 2;
+        shared[static_cast<std::size_t>(i)] = solve_take(fresh, take, t);
+        separate[static_cast<std::size_t>(i)] = solve_take(s, take, t);
+      });
+    }
+    for (auto& th : pool) th.join();
+  }
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_TRUE(same(shared[static_cast<std::size_t>(i)], own)) << i;
+    EXPECT_TRUE(same(separate[static_cast<std::size_t>(i)], own)) << i;
+  }
+  // Frame by frame: workspaces of one model on several threads, against a workspace with its own model.
+  const int nm = s.layout.num_markers(), nc = s.skeleton.num_channels();
+  auto solve_frames = [&](SolveWorkspace& ws) {
+    std::vector<double> out;
+    std::vector<double> q(own.motion.frame(0), own.motion.frame(0) + nc);
+    std::vector<std::uint8_t> valid(static_cast<std::size_t>(nm));
+    for (int f = 1; f < take.num_frames(); ++f) {
+      for (int m = 0; m < nm; ++m) valid[static_cast<std::size_t>(m)] = take.valid(f, m) ? 1 : 0;
+      solve_frame(s, std::span<const Eigen::Vector3d>(&take.position(f, 0), static_cast<std::size_t>(nm)), valid, q,
+                  q, o, ws);
+      out.insert(out.end(), q.begin(), q.end());
+    }
+    return out;
+  };
+  SolveWorkspace alone(s, o);
+  const std::vector<double> expected = solve_frames(alone);
+  std::vector<std::vector<double>> got(3);
+  {
+    std::vector<std::thread> pool;
+    for (int i = 0; i < 3; ++i) {
+      pool.emplace_back([&, i] {
+        SolveWorkspace ws(model);
+        got[static_cast<std::size_t>(i)] = solve_frames(ws);
+      });
+    }
+    for (auto& th : pool) th.join();
+  }
+  for (const auto& g : got) {
+    ASSERT_EQ(g.size(), expected.size());
+    EXPECT_EQ(std::memcmp(g.data(), expected.data(), g.size() * sizeof(double)), 0);
+  }
+}
+
+TEST(SolveModel, OptionsMustMatchItsFrozenChannels) {
+  const Subject s = make_subject(small_humanoid(), 61, false);
+  const MarkerTake take = synthetic_take(s, 10, 1, nullptr);
+  SolveOptions frozen;
+  frozen.frozen_channels = {6};
+  const SolveModel model(s, frozen);
+  EXPECT_EQ(model.frozen_channels(), (std::vector<int>{6}));
+  EXPECT_EQ(model.num_variables(), s.skeleton.num_channels() - 1);
+  EXPECT_THROW(solve_take(model, take, SolveOptions{}), Error);
+  EXPECT_NO_THROW(solve_take(model, take, frozen));
+  // A workspace of the model keeps it alive and knows its subject.
+  SolveWorkspace ws(model);
+  EXPECT_EQ(&ws.subject(), &s);
+  EXPECT_EQ(ws.model().frozen_channels(), model.frozen_channels());
+  SolveOptions bad;
+  bad.frozen_channels = {s.skeleton.num_channels()};
+  EXPECT_THROW(SolveModel(s, bad), Error);
 }
 
 // Real take 135_02 with the shipped template: the plain cold start of the chunks at 4096 and 4352 lands in a

@@ -118,20 +118,58 @@ struct FrameSolve {
   double cost = 0.0;        // final E
 };
 
-// Preallocated state for solving frames of one subject (FK buffers, normal equations, the tree
-// structure of the Cholesky). Build one per thread and reuse it: solve_frame allocates nothing.
-// It keeps a reference to the subject, which must outlive it. Built from the skeleton topology, the
-// attachment joints and options.frozen_channels; offsets, weights, bone offsets and the lab transform
-// are read at each call, so calibration may change them between calls (not the topology).
-class SolveWorkspace {
+// The solver's constant analysis of one subject, built once and shared (the model of Pinocchio's
+// Model / Data split; SolveWorkspace is the data). It holds what follows from the topology alone: the
+// variables (channels not in options.frozen_channels, in channel order) and each channel's limits, the
+// flattened attachments with every marker's chain (the channels on the root paths of its attachment
+// joints) and the markers grouped by chain, the sparsity of J^T J with the order of the Cholesky
+// elimination (leaves first along the tree: a variable couples only with its ancestors, so there is no
+// fill-in; a marker blended across branches makes it dense), and for solve_take's cold start the
+// root's Euler order and the stages of the hierarchical cold start (each a model of its own, built on
+// first use). Of the options only frozen_channels is read: one model serves solves with any other
+// options (loss, weights, tolerances, threads...) and the same frozen channels.
+//
+// Immutable after construction and safe to share between threads: every const member, and any number
+// of SolveWorkspaces built from it, may be used concurrently (the lazy cold-start stages are built
+// under a once_flag). Copies are cheap and share one analysis. It keeps a pointer to the subject, which
+// must outlive it and every copy and workspace. Offsets, attachment weights, bone offsets and the lab
+// transform are read at each solve, so calibration may change them between solves; the topology
+// (joints, channels and their dof, markers and their attachment joints) and the channel limits, which
+// are copied here, must not change while the model is in use.
+class SolveModel {
  public:
   // Throws kinrepair::Error when the subject is invalid or a frozen channel is out of range.
+  explicit SolveModel(const Subject& subject, const SolveOptions& options = {});
+
+  const Subject& subject() const;
+  const std::vector<int>& frozen_channels() const;  // as given in the options
+  int num_channels() const;
+  int num_variables() const;  // channels that are not frozen
+  int num_markers() const;
+
+  struct Impl;
+  const Impl& impl() const { return *impl_; }
+
+ private:
+  std::shared_ptr<const Impl> impl_;
+};
+
+// Per-thread mutable state for solving frames of one subject (the data of the model above: the FK
+// buffers of the current and trial pose, the normal equations and their factor). Build one per thread
+// from a shared SolveModel (cheap: allocation only) and reuse it: solve_frame allocates nothing. Not
+// safe for concurrent use; no state carries from one solve_frame call to the next (the result of a call
+// depends only on its arguments). It keeps its model alive; the subject must outlive it.
+class SolveWorkspace {
+ public:
+  explicit SolveWorkspace(const SolveModel& model);
+  // Builds a model of its own: SolveWorkspace(SolveModel(subject, options)). Throws as that does.
   explicit SolveWorkspace(const Subject& subject, const SolveOptions& options = {});
   ~SolveWorkspace();
   SolveWorkspace(SolveWorkspace&&) noexcept;
   SolveWorkspace& operator=(SolveWorkspace&&) noexcept;
 
   const Subject& subject() const;
+  const SolveModel& model() const;
 
   // FK + skinning at `pose` (num_channels values); then globals() (skeleton units) and markers_lab()
   // (metres, one per layout marker) describe it. No allocation.
@@ -218,5 +256,12 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
 // The smoothness prior, when on, pulls toward that initial pose. No chunk handover.
 SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options,
                        const Motion* initial);
+
+// Both of the above on a prebuilt model (SolveModel above) of the subject: the same result, bit for bit,
+// without analysing the subject again, for callers that solve one subject several times. The model is
+// shared by all the chunks and threads. initial may be null (the first form). Throws as those do, and
+// kinrepair::Error when options.frozen_channels differ from the model's.
+SolveResult solve_take(const SolveModel& model, const MarkerTake& take, const SolveOptions& options = {},
+                       const Motion* initial = nullptr);
 
 }  // namespace kinrepair
