@@ -348,7 +348,9 @@ TemplateCalibration calibrate_from_markers(const MarkerTake& take, const Subject
   }
   Subject work = tmpl;
   if (!options.name.empty()) work.name = options.name;
-  SolveWorkspace ws(work, options.solve);
+  // One analysis of the subject for every solve below (calibration changes only offsets, not topology).
+  const SolveModel model(work, options.solve);
+  SolveWorkspace ws(model);
 
   // Round 0: the solver's robust cold start on every sample frame (chunks of one frame).
   {
@@ -361,7 +363,7 @@ TemplateCalibration calibrate_from_markers(const MarkerTake& take, const Subject
     so.chunk_frames = 1;
     so.warmup_frames = 0;
     so.allow_missing_markers = true;
-    s.poses = solve_take(work, sub, so).motion.values;
+    s.poses = solve_take(model, sub, so).motion.values;
   }
   s.cost = total_cost(p, s, ws);
   report.cost.push_back(s.cost);

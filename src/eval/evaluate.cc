@@ -70,8 +70,10 @@ CleanReference make_clean_reference(const MarkerTake& clean, const Subject* subj
   // pull away counts. Started cold, such a degree of freedom wanders along the warm-start chain and
   // adds tenths of a degree of noise between otherwise equal repairs. The clean solve itself goes
   // through the same step, so that the clean markers score exactly 0.
-  const SolveResult cold = solve_take(*subject, clean, scoring_solve_options(options));
-  const SolveResult solve = solve_take(*subject, clean, started_scoring_solve_options(options), &cold.motion);
+  // Both solves share one model of the subject (same frozen channels).
+  const SolveModel model(*subject, options.solve);
+  const SolveResult cold = solve_take(model, clean, scoring_solve_options(options));
+  const SolveResult solve = solve_take(model, clean, started_scoring_solve_options(options), &cold.motion);
   ref.globals = forward_kinematics(subject->skeleton, solve.motion);
   ref.motion = solve.motion;
   ref.seconds = cold.summary.seconds + solve.summary.seconds;
