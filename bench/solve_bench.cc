@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cstdio>
+#include <filesystem>
 #include <random>
 
 #include "kinrepair/calibrate/template.h"
@@ -165,6 +166,54 @@ BENCHMARK(BM_SolveTakeReal)
     ->Unit(benchmark::kMillisecond)
     ->UseRealTime()
     ->MinTime(2.0);
+
+// The solve of the calibration's first round (calibrate/from_markers.h): every 26th frame of the real
+// take 135_02 (201 frames) solved with chunks of one frame, no warm-up, each frame a robust cold start,
+// on 2 threads with the cmu41 template. Per-chunk setup weighs most here.
+void BM_SolveTakeRealSampled(benchmark::State& state) {
+  static const MarkerTake take = [] {
+    try {
+      const MarkerTake full =
+          c3d::to_marker_take(c3d::read(std::filesystem::path(KINREPAIR_DATA_DIR) / "takes/cmu-135_02/135_02.c3d"));
+      const int n = (full.num_frames() + 25) / 26;
+      MarkerTake t(n, full.num_markers());
+      t.labels = full.labels;
+      for (int i = 0; i < n; ++i)
+        for (int c = 0; c < full.num_markers(); ++c)
+          if (full.valid(26 * i, c)) t.set(i, c, full.position(26 * i, c));
+      return t;
+    } catch (const std::exception&) {
+      return MarkerTake();
+    }
+  }();
+  if (take.num_frames() == 0) return state.SkipWithError("no data");
+  static const Subject subject = load_template("cmu41");
+  SolveOptions o;
+  o.num_threads = 2;
+  o.chunk_frames = 1;
+  o.warmup_frames = 0;
+  o.allow_missing_markers = true;
+  SolveSummary last;
+  for (auto _ : state) {
+    const SolveResult r = solve_take(subject, take, o);
+    last = r.summary;
+    benchmark::DoNotOptimize(r.motion.values.data());
+  }
+  state.counters["frames"] = take.num_frames();
+  state.counters["rms_mm"] = last.marker_rms * 1e3;
+}
+BENCHMARK(BM_SolveTakeRealSampled)->Unit(benchmark::kMillisecond)->UseRealTime()->MinTime(2.0);
+
+// Building a workspace for the cmu41 template from the subject (the whole analysis included).
+void BM_SolveWorkspaceBuild(benchmark::State& state) {
+  const Subject subject = load_template("cmu41");
+  const SolveOptions o;
+  for (auto _ : state) {
+    SolveWorkspace ws(subject, o);
+    benchmark::DoNotOptimize(&ws);
+  }
+}
+BENCHMARK(BM_SolveWorkspaceBuild)->Unit(benchmark::kMicrosecond);
 
 // Frame by frame with one workspace, warm-started from the previous frame (one thread, no chunks).
 void BM_SolveFrameWarm(benchmark::State& state) {
