@@ -234,9 +234,14 @@ SolveWorkspace::Impl::Impl(const SolveModel& m) : handle(m), model(m.impl()), su
 }
 
 void SolveWorkspace::Impl::evaluate(PoseState& st) const {
+  // The model's constants as locals (loads hoisted out of the loops).
+  const int nj = model.nj;
+  const int nm = model.nm;
+  const auto* const att_start = model.att_start.data();
+  const auto* const att_marker_index = model.att_marker_index.data();
   const Skeleton& sk = subject->skeleton;
   // FK that also records the world direction of every channel.
-  for (int j = 0; j < model.nj; ++j) {
+  for (int j = 0; j < nj; ++j) {
     const Joint& joint = sk.joint(j);
     const int p = joint.parent;
     const Eigen::Matrix3d rp = p < 0 ? Eigen::Matrix3d::Identity() : st.globals[static_cast<std::size_t>(p)].rotation;
@@ -276,11 +281,11 @@ void SolveWorkspace::Impl::evaluate(PoseState& st) const {
   // Skinning.
   auto& points = st.points;
   auto& x = st.x;
-  for (int m = 0; m < model.nm; ++m) {
+  for (int m = 0; m < nm; ++m) {
     const auto& atts = subject->layout.markers[static_cast<std::size_t>(m)].attachments;
     Eigen::Vector3d sum = Eigen::Vector3d::Zero();
-    for (int k = model.att_start[static_cast<std::size_t>(m)]; k < model.att_start[static_cast<std::size_t>(m) + 1]; ++k) {
-      const MarkerAttachment& a = atts[static_cast<std::size_t>(model.att_marker_index[static_cast<std::size_t>(k)])];
+    for (int k = att_start[static_cast<std::size_t>(m)]; k < att_start[static_cast<std::size_t>(m) + 1]; ++k) {
+      const MarkerAttachment& a = atts[static_cast<std::size_t>(att_marker_index[static_cast<std::size_t>(k)])];
       const RigidTransform& gj = st.globals[static_cast<std::size_t>(a.joint)];
       Eigen::Vector3d& pt = points[static_cast<std::size_t>(k)];
       pt.noalias() = gj.rotation * a.offset;
@@ -292,19 +297,24 @@ void SolveWorkspace::Impl::evaluate(PoseState& st) const {
 }
 
 double SolveWorkspace::Impl::cost(const PoseState& st, const SolveOptions& o, bool use_prior) {
+  // The model's constants as locals (loads hoisted out of the loops).
+  const int nm = model.nm;
+  const int nv = model.nv;
+  const auto* const channel_of_var = model.channel_of_var.data();
+  const auto* const is_translation = model.is_translation.data();
   const double s = subject->lab.scale;
   const bool weighted = !o.marker_weights.empty();
   double e = 0.0;
-  for (int m = 0; m < model.nm; ++m) {
+  for (int m = 0; m < nm; ++m) {
     if (!valid[static_cast<std::size_t>(m)]) continue;
     const double wm = weighted ? o.marker_weights[static_cast<std::size_t>(m)] : 1.0;
     const double r = s * (st.x[static_cast<std::size_t>(m)] - obs[static_cast<std::size_t>(m)]).norm();
     e += wm * robust_loss(o.loss, o.loss_scale, r);
   }
   if (use_prior && o.smoothness_weight > 0.0) {
-    for (int v = 0; v < model.nv; ++v) {
-      const int c = model.channel_of_var[static_cast<std::size_t>(v)];
-      const double k = model.is_translation[static_cast<std::size_t>(c)] ? s : 1.0;
+    for (int v = 0; v < nv; ++v) {
+      const int c = channel_of_var[static_cast<std::size_t>(v)];
+      const double k = is_translation[static_cast<std::size_t>(c)] ? s : 1.0;
       const double d = k * (st.q[static_cast<std::size_t>(c)] - prior[static_cast<std::size_t>(c)]);
       e += o.smoothness_weight * d * d;
     }
@@ -313,24 +323,41 @@ double SolveWorkspace::Impl::cost(const PoseState& st, const SolveOptions& o, bo
 }
 
 void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool use_prior) {
+  // The model's constants as locals (loads hoisted out of the loops).
+  const int nv = model.nv;
+  const int nc = model.nc;
+  const auto* const cgroup_vars = model.cgroup_vars.data();
+  const auto* const cgroup_var_start = model.cgroup_var_start.data();
+  const auto* const cgroup_start = model.cgroup_start.data();
+  const auto* const cgroup_markers = model.cgroup_markers.data();
+  const auto* const group_start = model.group_start.data();
+  const auto* const gatt_start = model.gatt_start.data();
+  const auto* const gatt = model.gatt.data();
+  const auto* const att_marker_index = model.att_marker_index.data();
+  const auto* const group_joint = model.group_joint.data();
+  const auto* const gch_start = model.gch_start.data();
+  const auto* const chain_channel = model.chain_channel.data();
+  const auto* const var_of_channel = model.var_of_channel.data();
+  const auto* const is_translation = model.is_translation.data();
+  const auto* const channel_of_var = model.channel_of_var.data();
   const double s = subject->lab.scale;
   const bool weighted = !o.marker_weights.empty();
   std::fill(H.begin(), H.end(), 0.0);
   std::fill(g.begin(), g.end(), 0.0);
-  const std::size_t n = static_cast<std::size_t>(model.nv);
+  const std::size_t n = static_cast<std::size_t>(nv);
   double* jx = jsoa.data();
-  double* jy = jx + model.nc;
-  double* jz = jy + model.nc;
+  double* jy = jx + nc;
+  double* jz = jy + nc;
   // Markers with the same chain share one dense local block, scattered into H once.
   for (std::size_t cg = 0; cg + 1 < model.cgroup_start.size(); ++cg) {
-    const int* vars = model.cgroup_vars.data() + model.cgroup_var_start[cg];
-    const int k = model.cgroup_var_start[cg + 1] - model.cgroup_var_start[cg];
+    const int* vars = cgroup_vars + cgroup_var_start[cg];
+    const int k = cgroup_var_start[cg + 1] - cgroup_var_start[cg];
     if (k == 0) continue;
     const std::size_t ku = static_cast<std::size_t>(k);
     std::fill(hloc.begin(), hloc.begin() + static_cast<std::ptrdiff_t>(ku * ku), 0.0);
     bool any = false;
-    for (int idx = model.cgroup_start[cg]; idx < model.cgroup_start[cg + 1]; ++idx) {
-      const int m = model.cgroup_markers[static_cast<std::size_t>(idx)];
+    for (int idx = cgroup_start[cg]; idx < cgroup_start[cg + 1]; ++idx) {
+      const int m = cgroup_markers[static_cast<std::size_t>(idx)];
       const std::size_t mu = static_cast<std::size_t>(m);
       if (!valid[mu]) continue;
       const Eigen::Vector3d e = cur.x[mu] - obs[mu];
@@ -342,22 +369,22 @@ void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool us
       // This marker's Jacobian columns (structure of arrays), one per chain variable.
       int col = 0;
       const auto& atts = subject->layout.markers[mu].attachments;
-      for (int gi = model.group_start[mu]; gi < model.group_start[mu + 1]; ++gi) {
+      for (int gi = group_start[mu]; gi < group_start[mu + 1]; ++gi) {
         const std::size_t gu = static_cast<std::size_t>(gi);
         Eigen::Vector3d pw = Eigen::Vector3d::Zero();
         double ww = 0.0;
-        for (int q = model.gatt_start[gu]; q < model.gatt_start[gu + 1]; ++q) {
-          const int ka = model.gatt[static_cast<std::size_t>(q)];
-          const double wa = atts[static_cast<std::size_t>(model.att_marker_index[static_cast<std::size_t>(ka)])].weight;
+        for (int q = gatt_start[gu]; q < gatt_start[gu + 1]; ++q) {
+          const int ka = gatt[static_cast<std::size_t>(q)];
+          const double wa = atts[static_cast<std::size_t>(att_marker_index[static_cast<std::size_t>(ka)])].weight;
           pw += wa * cur.points[static_cast<std::size_t>(ka)];
           ww += wa;
         }
-        const Eigen::Vector3d lever = pw - ww * cur.globals[static_cast<std::size_t>(model.group_joint[gu])].translation;
-        for (int q = model.gch_start[gu]; q < model.gch_start[gu + 1]; ++q) {
-          const std::size_t c = static_cast<std::size_t>(model.chain_channel[static_cast<std::size_t>(q)]);
-          if (model.var_of_channel[c] < 0) continue;
+        const Eigen::Vector3d lever = pw - ww * cur.globals[static_cast<std::size_t>(group_joint[gu])].translation;
+        for (int q = gch_start[gu]; q < gch_start[gu + 1]; ++q) {
+          const std::size_t c = static_cast<std::size_t>(chain_channel[static_cast<std::size_t>(q)]);
+          if (var_of_channel[c] < 0) continue;
           const Eigen::Vector3d& ax = cur.axis[c];
-          const Eigen::Vector3d jc = model.is_translation[c] ? Eigen::Vector3d(ww * ax) : Eigen::Vector3d(ax.cross(lever));
+          const Eigen::Vector3d jc = is_translation[c] ? Eigen::Vector3d(ww * ax) : Eigen::Vector3d(ax.cross(lever));
           jx[col] = jc.x();
           jy[col] = jc.y();
           jz[col] = jc.z();
@@ -380,9 +407,9 @@ void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool us
     }
   }
   if (use_prior && o.smoothness_weight > 0.0) {
-    for (int v = 0; v < model.nv; ++v) {
-      const std::size_t c = static_cast<std::size_t>(model.channel_of_var[static_cast<std::size_t>(v)]);
-      const double k2 = model.is_translation[c] ? s * s : 1.0;
+    for (int v = 0; v < nv; ++v) {
+      const std::size_t c = static_cast<std::size_t>(channel_of_var[static_cast<std::size_t>(v)]);
+      const double k2 = is_translation[c] ? s * s : 1.0;
       H[static_cast<std::size_t>(v) * n + static_cast<std::size_t>(v)] += o.smoothness_weight * k2;
       g[static_cast<std::size_t>(v)] += o.smoothness_weight * k2 * (cur.q[c] - prior[c]);
     }
@@ -390,24 +417,28 @@ void SolveWorkspace::Impl::build_normal_equations(const SolveOptions& o, bool us
 }
 
 bool SolveWorkspace::Impl::factor() {
-  const std::size_t n = static_cast<std::size_t>(model.nv);
+  // The model's constants as locals (loads hoisted out of the loops).
+  const int nv = model.nv;
+  const auto* const anc_start = model.anc_start.data();
+  const auto* const anc = model.anc.data();
+  const std::size_t n = static_cast<std::size_t>(nv);
   // Leaves first: eliminating a variable only touches pairs of its ancestors, which already couple.
-  for (int j = model.nv - 1; j >= 0; --j) {
+  for (int j = nv - 1; j >= 0; --j) {
     const std::size_t ju = static_cast<std::size_t>(j);
     double d = A[ju * n + ju];
     if (!(d > 0.0) || !std::isfinite(d)) return false;
     d = std::sqrt(d);
     A[ju * n + ju] = d;
-    const int b = model.anc_start[ju], e = model.anc_start[ju + 1];
+    const int b = anc_start[ju], e = anc_start[ju + 1];
     double* row_j = A.data() + ju * n;
-    for (int a = b; a < e; ++a) row_j[model.anc[static_cast<std::size_t>(a)]] /= d;
+    for (int a = b; a < e; ++a) row_j[anc[static_cast<std::size_t>(a)]] /= d;
     for (int a = b; a < e; ++a) {
-      const std::size_t i = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(a)]);
+      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
       const double ui = row_j[i];
       if (ui == 0.0) continue;
       double* row_i = A.data() + i * n;
       for (int c = b; c <= a; ++c) {
-        const std::size_t k = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(c)]);
+        const std::size_t k = static_cast<std::size_t>(anc[static_cast<std::size_t>(c)]);
         row_i[k] -= ui * row_j[k];
       }
     }
@@ -416,23 +447,27 @@ bool SolveWorkspace::Impl::factor() {
 }
 
 void SolveWorkspace::Impl::back_substitute() {
-  const std::size_t n = static_cast<std::size_t>(model.nv);
+  // The model's constants as locals (loads hoisted out of the loops).
+  const int nv = model.nv;
+  const auto* const anc_start = model.anc_start.data();
+  const auto* const anc = model.anc.data();
+  const std::size_t n = static_cast<std::size_t>(nv);
   // U y = rhs (rhs becomes y), from the leaves up.
-  for (int j = model.nv - 1; j >= 0; --j) {
+  for (int j = nv - 1; j >= 0; --j) {
     const std::size_t ju = static_cast<std::size_t>(j);
     const double y = rhs[ju] / A[ju * n + ju];
     rhs[ju] = y;
-    for (int a = model.anc_start[ju]; a < model.anc_start[ju + 1]; ++a) {
-      const std::size_t i = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(a)]);
+    for (int a = anc_start[ju]; a < anc_start[ju + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
       rhs[i] -= A[ju * n + i] * y;
     }
   }
   // U^T delta = y, from the root down.
-  for (int j = 0; j < model.nv; ++j) {
+  for (int j = 0; j < nv; ++j) {
     const std::size_t ju = static_cast<std::size_t>(j);
     double sum = rhs[ju];
-    for (int a = model.anc_start[ju]; a < model.anc_start[ju + 1]; ++a) {
-      const std::size_t i = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(a)]);
+    for (int a = anc_start[ju]; a < anc_start[ju + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
       sum -= A[ju * n + i] * delta[i];
     }
     delta[ju] = sum / A[ju * n + ju];
@@ -441,13 +476,17 @@ void SolveWorkspace::Impl::back_substitute() {
 
 void SolveWorkspace::Impl::sym_multiply(const std::vector<double>& x, std::vector<double>& y,
                                         bool off_diagonal_only) const {
-  const std::size_t n = static_cast<std::size_t>(model.nv);
+  // The model's constants as locals (loads hoisted out of the loops).
+  const int nv = model.nv;
+  const auto* const anc_start = model.anc_start.data();
+  const auto* const anc = model.anc.data();
+  const std::size_t n = static_cast<std::size_t>(nv);
   for (std::size_t j = 0; j < n; ++j) y[j] = off_diagonal_only ? 0.0 : H[j * n + j] * x[j];
   for (std::size_t j = 0; j < n; ++j) {
     const double xj = x[j];
     double sum = 0.0;
-    for (int a = model.anc_start[j]; a < model.anc_start[j + 1]; ++a) {
-      const std::size_t i = static_cast<std::size_t>(model.anc[static_cast<std::size_t>(a)]);
+    for (int a = anc_start[j]; a < anc_start[j + 1]; ++a) {
+      const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
       const double h = H[j * n + i];
       sum += h * x[i];
       y[i] += h * xj;
@@ -459,13 +498,21 @@ void SolveWorkspace::Impl::sym_multiply(const std::vector<double>& x, std::vecto
 FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vector3d> observed_lab,
                             std::span<const std::uint8_t> valid, std::span<const double> initial,
                             std::span<double> solution, const SolveOptions& o, int max_iterations, bool use_prior) {
+  // The model's constants as locals (loads hoisted out of the loops).
+  const auto* const var_of_channel = w.model.var_of_channel.data();
+  const auto* const lo = w.model.lo.data();
+  const auto* const hi = w.model.hi.data();
+  const auto* const channel_of_var = w.model.channel_of_var.data();
+  const auto* const anc_start = w.model.anc_start.data();
+  const auto* const anc = w.model.anc.data();
+  const auto* const is_translation = w.model.is_translation.data();
   const Subject& subject = *w.subject;
   const std::size_t nc = static_cast<std::size_t>(w.model.nc), n = static_cast<std::size_t>(w.model.nv);
   // Start: the initial pose clamped into the limits (initial may alias solution).
   for (std::size_t c = 0; c < nc; ++c) {
     w.prior[c] = initial[c];
-    const bool var = w.model.var_of_channel[c] >= 0;
-    w.cur.q[c] = var ? std::clamp(initial[c], w.model.lo[c], w.model.hi[c]) : initial[c];
+    const bool var = var_of_channel[c] >= 0;
+    w.cur.q[c] = var ? std::clamp(initial[c], lo[c], hi[c]) : initial[c];
     w.trial.q[c] = w.cur.q[c];
   }
   FrameSolve out;
@@ -493,9 +540,9 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
       for (std::size_t v = 0; v < n; ++v) max_diag = std::max(max_diag, w.H[v * n + v]);
       const double floor = 1e-9 * max_diag + 1e-300;
       for (std::size_t v = 0; v < n; ++v) {
-        const std::size_t c = static_cast<std::size_t>(w.model.channel_of_var[v]);
+        const std::size_t c = static_cast<std::size_t>(channel_of_var[v]);
         const double q = w.cur.q[c];
-        w.fixed[v] = (q <= w.model.lo[c] && w.g[v] > 0.0) || (q >= w.model.hi[c] && w.g[v] < 0.0);
+        w.fixed[v] = (q <= lo[c] && w.g[v] > 0.0) || (q >= hi[c] && w.g[v] < 0.0);
         w.dfix[v] = 0.0;
       }
       // Solve the damped system; channels whose step would cross a bound are moved onto it and held, and
@@ -507,8 +554,8 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
           const double hv = w.H[v * n + v];
           w.A[v * n + v] = w.fixed[v] ? 1.0 : hv + lambda * std::max(hv, floor);
           w.rhs[v] = w.fixed[v] ? w.dfix[v] : -w.g[v] - w.hd[v];
-          for (int a = w.model.anc_start[v]; a < w.model.anc_start[v + 1]; ++a) {
-            const std::size_t i = static_cast<std::size_t>(w.model.anc[static_cast<std::size_t>(a)]);
+          for (int a = anc_start[v]; a < anc_start[v + 1]; ++a) {
+            const std::size_t i = static_cast<std::size_t>(anc[static_cast<std::size_t>(a)]);
             w.A[v * n + i] = (w.fixed[v] || w.fixed[i]) ? 0.0 : w.H[v * n + i];
           }
         }
@@ -517,11 +564,11 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
         bool crossed = false;
         for (std::size_t v = 0; v < n; ++v) {
           if (w.fixed[v]) continue;
-          const std::size_t c = static_cast<std::size_t>(w.model.channel_of_var[v]);
+          const std::size_t c = static_cast<std::size_t>(channel_of_var[v]);
           const double q = w.cur.q[c] + w.delta[v];
-          if (q < w.model.lo[c] || q > w.model.hi[c]) {
+          if (q < lo[c] || q > hi[c]) {
             w.fixed[v] = 1;
-            w.dfix[v] = (q < w.model.lo[c] ? w.model.lo[c] : w.model.hi[c]) - w.cur.q[c];
+            w.dfix[v] = (q < lo[c] ? lo[c] : hi[c]) - w.cur.q[c];
             crossed = true;
           }
         }
@@ -540,10 +587,10 @@ FrameSolve solve_frame_impl(SolveWorkspace::Impl& w, std::span<const Eigen::Vect
       // Projected step.
       double step = 0.0;
       for (std::size_t v = 0; v < n; ++v) {
-        const std::size_t c = static_cast<std::size_t>(w.model.channel_of_var[v]);
-        const double q = std::clamp(w.cur.q[c] + w.delta[v], w.model.lo[c], w.model.hi[c]);
+        const std::size_t c = static_cast<std::size_t>(channel_of_var[v]);
+        const double q = std::clamp(w.cur.q[c] + w.delta[v], lo[c], hi[c]);
         w.trial.q[c] = q;
-        step = std::max(step, std::abs(q - w.cur.q[c]) * (w.model.is_translation[c] ? s : 1.0));
+        step = std::max(step, std::abs(q - w.cur.q[c]) * (is_translation[c] ? s : 1.0));
       }
       if (step < o.step_tolerance) {
         out.converged = true;
