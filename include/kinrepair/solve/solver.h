@@ -158,7 +158,7 @@ class SolveModel {
 // buffers of the current and trial pose, the normal equations and their factor). Build one per thread
 // from a shared SolveModel (cheap: allocation only) and reuse it: solve_frame allocates nothing. Not
 // safe for concurrent use; no state carries from one solve_frame call to the next (the result of a call
-// depends only on its arguments). It keeps its model alive; the subject must outlive it.
+// depends only on its arguments and the subject). It keeps its model alive; the subject must outlive it.
 class SolveWorkspace {
  public:
   explicit SolveWorkspace(const SolveModel& model);
