@@ -488,9 +488,15 @@ long interpolate_unobserved_joints(const Subject& subject, const std::vector<std
     const int p = skeleton.joint(i).parent;
     return p < 0 ? g[i] : g[p].inverse().compose(g[i]);
   };
-  // New local transforms of the unobserved runs, applied frame by frame afterwards.
-  std::vector<RigidTransform> locals(static_cast<std::size_t>(n) * j);
-  std::vector<std::uint8_t> changed(static_cast<std::size_t>(n) * j, 0);
+  // The unobserved runs of each joint with their borders' local transforms (taken before any frame is
+  // changed), applied frame by frame afterwards: per run, not per (frame, joint), so that a long take
+  // holds no second trajectory of locals.
+  struct Run {
+    int first, last, b0, b1;
+    Eigen::Quaterniond q0, q1;
+    Eigen::Vector3d t0, t1;
+  };
+  std::vector<std::vector<Run>> runs(static_cast<std::size_t>(j));
   long count = 0;
   for (int i = 0; i < j; ++i) {
     for (int f = 0; f < n;) {
@@ -503,25 +509,36 @@ long interpolate_unobserved_joints(const Subject& subject, const std::vector<std
       const int b0 = f - 1, b1 = e + 1;
       if (b0 >= 0 || b1 < n) {
         const RigidTransform l0 = local(b0 >= 0 ? b0 : b1, i), l1 = local(b1 < n ? b1 : b0, i);
-        const Eigen::Quaterniond q0(l0.rotation), q1(l1.rotation);
-        for (int g = f; g <= e; ++g) {
-          const double u = (b0 >= 0 && b1 < n) ? static_cast<double>(g - b0) / (b1 - b0) : 0.0;
-          RigidTransform& l = locals[static_cast<std::size_t>(g) * j + i];
-          l.rotation = q0.slerp(u, q1).normalized().toRotationMatrix();
-          l.translation = (1 - u) * l0.translation + u * l1.translation;
-          changed[static_cast<std::size_t>(g) * j + i] = 1;
-          ++count;
-        }
+        runs[i].push_back({f, e, b0, b1, Eigen::Quaterniond(l0.rotation), Eigen::Quaterniond(l1.rotation),
+                           l0.translation, l1.translation});
+        count += e - f + 1;
       }
       f = e + 1;
     }
   }
+  std::vector<std::size_t> next(static_cast<std::size_t>(j), 0);  // per joint, its first run not yet past
+  std::vector<RigidTransform> l(static_cast<std::size_t>(j));
+  std::vector<std::uint8_t> row(static_cast<std::size_t>(j));
   for (int f = 0; f < n; ++f) {
-    const std::uint8_t* row = changed.data() + static_cast<std::size_t>(f) * j;
-    if (std::find(row, row + j, 1) == row + j) continue;
+    bool any = false;
+    for (int i = 0; i < j; ++i) {
+      const std::vector<Run>& ri = runs[i];
+      while (next[i] < ri.size() && ri[next[i]].last < f) ++next[i];
+      row[i] = next[i] < ri.size() && ri[next[i]].first <= f;
+      any = any || row[i];
+    }
+    if (!any) continue;
     RigidTransform* g = trajectory.frame(f);
-    std::vector<RigidTransform> l(static_cast<std::size_t>(j));
-    for (int i = 0; i < j; ++i) l[i] = row[i] ? locals[static_cast<std::size_t>(f) * j + i] : local(f, i);
+    for (int i = 0; i < j; ++i) {
+      if (!row[i]) {
+        l[i] = local(f, i);
+        continue;
+      }
+      const Run& r = runs[i][next[i]];
+      const double u = (r.b0 >= 0 && r.b1 < n) ? static_cast<double>(f - r.b0) / (r.b1 - r.b0) : 0.0;
+      l[i].rotation = r.q0.slerp(u, r.q1).normalized().toRotationMatrix();
+      l[i].translation = (1 - u) * r.t0 + u * r.t1;
+    }
     for (int i = 0; i < j; ++i) {
       const int p = skeleton.joint(i).parent;
       g[i] = p < 0 ? l[i] : g[p].compose(l[i]);
