@@ -646,6 +646,9 @@ ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerT
           std::copy(again.motion.frame(i), again.motion.frame(i) + nc, robust.motion.frame(frames[static_cast<std::size_t>(i)]));
     }
   }
+  // Only the cleaned take's validity is read from here on: its positions (24 B per layout marker and
+  // frame) are not held beside the trajectory.
+  std::vector<Eigen::Vector3d>().swap(cleaned.positions());
   result.globals = joint_trajectory(subject.skeleton, robust.motion);
   if (options_.interpolate_unobserved) interpolate_unobserved_joints(subject, cleaned.valid_mask(), result.globals);
   smooth_trajectory(result.globals, options_.smoothing_window);
