@@ -636,8 +636,11 @@ ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerT
           if (cleaned.valid(f, k)) part.set(i, k, cleaned.position(f, k));
         std::copy(prior.frame(f), prior.frame(f) + nc, start.frame(i));
       }
+      prior = Motion();  // its poses of these frames are in `start`
       if (options_.hidden_fill_max_s > 0 && options_.hidden_fill_min_own_markers > 0)
         fill_hidden_markers(subject, cleaned, frames, options_.hidden_fill_min_own_markers, options_, part);
+      // The cleaned positions of these frames are in `part` now: not held through the solve.
+      std::vector<Eigen::Vector3d>().swap(cleaned.positions());
       SolveOptions po = so;
       po.smoothness_weight = options_.prior_weight;
       const SolveResult again = solve_take(subject, part, po, &start);
