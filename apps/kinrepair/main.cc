@@ -5,10 +5,25 @@
 #include <filesystem>
 
 #include <fmt/format.h>
+#if defined(__has_include)
+#if __has_include(<malloc.h>)
+#include <malloc.h>
+#endif
+#endif
 
 #include "commands.h"
 
 int main(int argc, char** argv) {
+#if defined(__GLIBC__) && defined(M_MMAP_THRESHOLD)
+  // Buffers of 1 MiB and more (a take's per-frame arrays) always come from mmap, so one freed goes back
+  // to the system at once. glibc's default threshold rises to the size of each mmapped buffer freed, and
+  // the next ones of that size then stay in the heap after they are freed: the repair's peak RSS was
+  // 135 MB on a 12,000-frame take whose heap peaked at ~108 MB (113 MB with this; docs/notes/memory.md).
+  // A fixed mmap threshold also fixes the heap's trim threshold at 128 KiB, and trimming and faulting
+  // the heap's top back in cost the repair 6x the system time: 16 MiB of free top are kept instead.
+  mallopt(M_MMAP_THRESHOLD, 1 << 20);
+  mallopt(M_TRIM_THRESHOLD, 16 << 20);
+#endif
   CLI::App app{"kinrepair: repair optical motion-capture marker data (C3D, TRC, BVH, ASF/AMC)"};
   app.set_version_flag("--version", std::string("kinrepair ") + KINREPAIR_VERSION);
   app.require_subcommand(1);
