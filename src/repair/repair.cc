@@ -117,6 +117,10 @@ void rebuild_from_reference(RepairState& s) {
 
 void resolve_reference(RepairState& s, const MarkerTake& markers, double tolerance) {
   RunContext run{s.options.run.num_threads, s.progress.next(s.frames)};
+  // Neither the old trajectory nor X̂ is read again: not held through the solve (2976 + 984 B per frame
+  // for cmu41).
+  s.ref.globals = JointTrajectory();
+  s.rebuilt.release();
   ReferenceSolve again = s.reference.resolve(s.subject, markers, s.ref.channels, tolerance, run);
   s.ref.globals = std::move(again.globals);
   s.ref.channels = std::move(again.channels);
