@@ -3,6 +3,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "kinrepair/skeleton/forward_kinematics.h"
 #include "repair/fill_steps.h"
 #include "repair/repair_state.h"
 
@@ -24,8 +25,9 @@ FrameGrid<std::uint8_t> joint_disagreement(const RepairState& s) {
   const double pos_bar = d.joint_position_threshold_m / s.subject.lab.scale;  // skeleton units
   const double rot_bar = d.joint_rotation_threshold_deg * std::numbers::pi / 180.0;
   FrameGrid<std::uint8_t> out(s.frames, s.joints, 0);
+  std::vector<RigidTransform> y(static_cast<std::size_t>(s.joints));  // Y of frame f (the same FK as joint_trajectory)
   for (int f = 0; f < s.frames; ++f) {
-    const RigidTransform* y = s.ordinary.frame(f);
+    forward_kinematics(s.subject.skeleton, s.ordinary->frame(f), y.data());
     const RigidTransform* yh = s.ref.globals.frame(f);
     for (int i = 0; i < s.joints; ++i) {
       if (!joint_used[i]) continue;

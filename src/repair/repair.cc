@@ -83,7 +83,8 @@ void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& resu
   SolveResult y = solve_take(s.subject, s.input, plain);
   result.input_solve = y.summary;
   if (user_solve == nullptr) {
-    s.ordinary = joint_trajectory(s.subject.skeleton, y.motion);
+    s.ordinary_channels = std::move(y.motion);
+    s.ordinary = &s.ordinary_channels;
     return;
   }
   if (user_solve->num_frames != s.frames || user_solve->num_channels != s.subject.skeleton.num_channels()) {
@@ -91,12 +92,16 @@ void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& resu
                             user_solve->num_frames, user_solve->num_channels, s.frames,
                             s.subject.skeleton.num_channels()));
   }
-  s.ordinary = joint_trajectory(s.subject.skeleton, *user_solve);
+  s.ordinary = user_solve;
 }
 
 void solve_reference(RepairState& s) {
   RunContext run{s.options.run.num_threads, s.progress.next(s.frames)};
-  s.ref = s.reference.solve(s.subject, s.input, s.match, &s.ordinary, run);
+  {
+    // Y's trajectory only while the reference reads it (2976 B/frame for cmu41).
+    const JointTrajectory ordinary = joint_trajectory(s.subject.skeleton, *s.ordinary);
+    s.ref = s.reference.solve(s.subject, s.input, s.match, &ordinary, run);
+  }
   if (s.ref.globals.num_frames != s.frames || s.ref.globals.num_joints != s.joints)
     throw Error(fmt::format("repair: the reference \"{}\" returned {} frames x {} joints for a take of {} frames and a "
                             "skeleton of {} joints",

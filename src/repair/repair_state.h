@@ -56,7 +56,10 @@ struct RepairState {
   int frames = 0, markers = 0, joints = 0;
   ProgressParts progress;              // frames solved over every solve of the repair
 
-  JointTrajectory ordinary;            // Y
+  // Y as channels (its trajectory is built only for the reference's solve; detection does FK per frame):
+  // the ordinary solve's own, or the user's solve.
+  Motion ordinary_channels;
+  const Motion* ordinary = nullptr;
   ReferenceSolve ref;                  // Ŷ (its globals), its channels and rejected samples
   FrameGrid<Eigen::Vector3d> rebuilt;  // X̂ = LBS(Ŷ, Z)
   Marks marks;
@@ -67,7 +70,7 @@ struct RepairState {
 };
 
 // Stages, in the order repair_take runs them.
-// Y: the ordinary solve (or the user's own), into s.ordinary; result.input_solve.
+// Y: the ordinary solve (or the user's own), as s.ordinary; result.input_solve.
 void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& result);
 // Ŷ from the reference, and X̂.
 void solve_reference(RepairState& s);
