@@ -164,6 +164,13 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   refine_reference(s);
   find_intervals(s, result);
   result.seconds.detect = since(t0);
+  // Read by detection only: not held through the fill.
+  s.marks.reason.release();
+  s.marks.observed.release();
+  s.ref.rejected.release();
+  s.relabelled.path_span.release();
+  s.ordinary_channels = Motion();
+  s.ordinary = nullptr;
 
   t0 = Clock::now();
   fill_intervals(s, result);
