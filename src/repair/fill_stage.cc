@@ -52,10 +52,12 @@ void load_column(const RepairState& s, int k, std::vector<Eigen::Vector3d>& rebu
 }
 
 // One fill pass over `intervals` into `out` (a copy of X); `refill` picks the intervals filled again
-// in a refill pass (null in the first pass: all), the others taking `previous` and `previous_intervals`.
+// in a refill pass (null in the first pass: all), the others taking `previous_intervals` and their
+// samples `kept_fill` (in interval order).
 template <typename Refilled>
 void fill_pass(const RepairState& s, const CheckInputs* checks, std::vector<RepairInterval>& intervals, bool first_pass,
-               Refilled refilled, const MarkerTake& previous, const std::vector<RepairInterval>& previous_intervals,
+               Refilled refilled, const std::vector<Eigen::Vector3d>& kept_fill,
+               const std::vector<RepairInterval>& previous_intervals,
                MarkerTake& out) {
   const IntervalFillOptions& o = s.options.fill;
   const MarkerTake& x = s.take();
@@ -90,11 +92,12 @@ void fill_pass(const RepairState& s, const CheckInputs* checks, std::vector<Repa
   std::vector<Eigen::Matrix3d> rotation_column;
   if (o.blend_in_joint_frame) rotation_column.resize(static_cast<std::size_t>(n));
   int current = -1;
+  std::size_t kept_at = 0;
   for (std::size_t i = 0; i < intervals.size(); ++i) {
     RepairInterval& iv = intervals[i];
     if (!first_pass && !refilled(iv)) {
       iv = previous_intervals[i];
-      for (int f = iv.first; f <= iv.last; ++f) out.set(f, iv.marker, previous.position(f, iv.marker));
+      for (int f = iv.first; f <= iv.last; ++f) out.set(f, iv.marker, kept_fill[kept_at++]);
       continue;
     }
     const int k = s.layout_of_column[iv.marker];
@@ -153,19 +156,25 @@ void fill_intervals(RepairState& s, RepairResult& result) {
       std::any_of(detected.begin(), detected.end(), refilled))
     passes += o.refill_passes;
   result.refill_passes = passes - 1;
-  MarkerTake previous;  // the previous pass's output and intervals
+  // The previous pass's intervals, and its output in those it does not fill again (in interval order):
+  // not a whole copy of the take.
   std::vector<RepairInterval> previous_intervals;
+  std::vector<Eigen::Vector3d> kept_fill;
   for (int pass = 0; pass < passes; ++pass) {
     if (pass > 0) {
       const auto t1 = std::chrono::steady_clock::now();
       resolve_reference(s, result.repaired, o.refill_tolerance);
       result.seconds.refill_solve += std::chrono::duration<double>(std::chrono::steady_clock::now() - t1).count();
-      previous = std::move(result.repaired);
+      kept_fill.clear();
+      for (std::size_t i = 0; i < detected.size(); ++i)
+        if (!refilled(detected[i]))
+          for (int f = result.intervals[i].first; f <= result.intervals[i].last; ++f)
+            kept_fill.push_back(result.repaired.position(f, result.intervals[i].marker));
       previous_intervals = std::move(result.intervals);
       result.intervals = detected;
     }
     result.repaired = s.take();
-    fill_pass(s, checks ? &*checks : nullptr, result.intervals, pass == 0, refilled, previous, previous_intervals,
+    fill_pass(s, checks ? &*checks : nullptr, result.intervals, pass == 0, refilled, kept_fill, previous_intervals,
               result.repaired);
   }
 }
