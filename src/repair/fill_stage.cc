@@ -18,15 +18,26 @@ namespace {
 // spike), the layout's take columns, each column's main joint, the root's own markers.
 struct CheckInputs {
   MarkerTake unmarked;
+  // X's validity, when the relabelled take itself became `unmarked` (it is not held twice: the fills read
+  // X only where a sample is observed and unmarked, where the two agree).
+  std::vector<std::uint8_t> x_valid;
+  bool unmarked_is_x = false;
   std::vector<int> layout_columns;
   std::vector<int> joint_of_column;  // main joint of each take column (-1: not in the layout)
   std::vector<int> root_markers;     // the root's own layout markers (the limb check's hidden-pelvis rule)
 };
 
-CheckInputs check_inputs(const RepairState& s) {
+CheckInputs check_inputs(RepairState& s) {
   CheckInputs in;
-  const MarkerTake& x = s.take();
-  in.unmarked = x;
+  if (s.relabelled.take.num_frames() > 0) {  // moved, not copied; the stages after the fill read the input
+    in.x_valid = s.relabelled.take.valid_mask();
+    in.unmarked = std::move(s.relabelled.take);
+    s.relabelled.take = MarkerTake();
+    in.unmarked_is_x = true;
+  } else {
+    in.unmarked = s.input;
+  }
+  const MarkerTake& x = in.unmarked;
   for (int f = 0; f < s.frames; ++f)
     for (int k = 0; k < s.markers; ++k)
       if (s.match.take_column[k] >= 0 && s.marks.bad(f, k)) in.unmarked.set_valid(f, s.match.take_column[k], false);
@@ -55,12 +66,11 @@ void load_column(const RepairState& s, int k, std::vector<Eigen::Vector3d>& rebu
 // in a refill pass (null in the first pass: all), the others taking `previous_intervals` and their
 // samples `kept_fill` (in interval order).
 template <typename Refilled>
-void fill_pass(const RepairState& s, const CheckInputs* checks, std::vector<RepairInterval>& intervals, bool first_pass,
+void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* checks, std::vector<RepairInterval>& intervals, bool first_pass,
                Refilled refilled, const std::vector<Eigen::Vector3d>& kept_fill,
                const std::vector<RepairInterval>& previous_intervals,
                MarkerTake& out) {
   const IntervalFillOptions& o = s.options.fill;
-  const MarkerTake& x = s.take();
   const Skeleton& skeleton = s.subject.skeleton;
   const int n = s.frames, m = s.markers;
   const bool pose_offsets = o.pose_offset_ridge > 0 && o.blend != BlendKind::kNone;
@@ -148,6 +158,9 @@ void fill_intervals(RepairState& s, RepairResult& result) {
   const RepairOptions& o = s.options;
   std::optional<CheckInputs> checks;
   if (o.fill.donor_check_m > 0 || o.fill.limb_check_factor > 0) checks = check_inputs(s);
+  // What the fills read of X: the relabelled take moved into `unmarked` has the same positions, and the
+  // samples it no longer counts valid (the marked ones) are those the fills skip.
+  const MarkerTake& x = checks && checks->unmarked_is_x ? checks->unmarked : s.take();
   // A refill pass fills again only the intervals this long; the others keep the previous pass's fill.
   auto refilled = [&](const RepairInterval& iv) { return iv.last - iv.first + 1 >= o.refill_min_frames; };
   const std::vector<RepairInterval> detected = result.intervals;
@@ -173,8 +186,9 @@ void fill_intervals(RepairState& s, RepairResult& result) {
       previous_intervals = std::move(result.intervals);
       result.intervals = detected;
     }
-    result.repaired = s.take();
-    fill_pass(s, checks ? &*checks : nullptr, result.intervals, pass == 0, refilled, kept_fill, previous_intervals,
+    result.repaired = x;
+    if (checks && checks->unmarked_is_x) result.repaired.valid_mask() = checks->x_valid;
+    fill_pass(s, x, checks ? &*checks : nullptr, result.intervals, pass == 0, refilled, kept_fill, previous_intervals,
               result.repaired);
   }
 }

@@ -65,7 +65,8 @@ struct RepairState {
   Marks marks;
   Relabelling relabelled;
 
-  // X as the stages after relabelling see it: the input, or the input with swaps given back.
+  // X as the stages after relabelling see it: the input, or the input with swaps given back (until the
+  // fill, which moves the relabelled take into its own unmarked copy: fill_stage.cc).
   const MarkerTake& take() const { return relabelled.take.num_frames() > 0 ? relabelled.take : input; }
 };
 
