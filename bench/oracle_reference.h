@@ -16,7 +16,7 @@ class OracleReference : public KinematicReference {
   explicit OracleReference(JointTrajectory clean) : clean_(std::move(clean)) {}
   std::string name() const override { return "oracle"; }
   ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                       const JointTrajectory* ordinary, const RunContext& run) const override {
+                       const Motion* ordinary, const RunContext& run) const override {
     std::vector<std::uint8_t> rejected;
     remove_take_outliers(subject, take, match, ordinary, RobustSolveOptions{}.outliers, run.num_threads, &rejected,
                          "oracle reference");

@@ -178,7 +178,7 @@ JointTrajectory NeuralReference::solve_markers(const Subject& subject, const std
 }
 
 ReferenceSolve NeuralReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                      const JointTrajectory* ordinary, const RunContext& run) const {
+                                      const Motion* ordinary, const RunContext& run) const {
   std::vector<std::uint8_t> rejected;
   const LayoutMarkers markers =
       remove_take_outliers(subject, take, match, ordinary, options_.outliers, run.num_threads, &rejected, "neural reference");

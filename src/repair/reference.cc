@@ -122,16 +122,18 @@ MarkerTake rebuild_markers(const Subject& subject, const JointTrajectory& trajec
   return out;
 }
 
-MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subject,
-                                                           const JointTrajectory& trajectory) {
+namespace {
+// MarkerDistanceRanges over num_frames poses, `globals(f)` giving frame f's joint transforms.
+template <typename Globals>
+MarkerDistanceRanges distance_ranges(const Subject& subject, int num_frames, Globals globals) {
   const int m = subject.layout.num_markers();
   MarkerDistanceRanges r;
   r.num_markers = m;
   r.lo.assign(static_cast<std::size_t>(m) * m, std::numeric_limits<float>::infinity());
   r.hi.assign(static_cast<std::size_t>(m) * m, -std::numeric_limits<float>::infinity());
   std::vector<Eigen::Vector3d> x(static_cast<std::size_t>(m));
-  for (int f = 0; f < trajectory.num_frames; ++f) {
-    skin_markers(subject, trajectory.frame(f), x.data());
+  for (int f = 0; f < num_frames; ++f) {
+    skin_markers(subject, globals(f), x.data());
     for (int a = 0; a < m; ++a) {
       for (int b = a + 1; b < m; ++b) {
         const float d = static_cast<float>((x[a] - x[b]).norm());
@@ -148,6 +150,19 @@ MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subjec
     }
   }
   return r;
+}
+}  // namespace
+
+MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subject, const JointTrajectory& trajectory) {
+  return distance_ranges(subject, trajectory.num_frames, [&](int f) { return trajectory.frame(f); });
+}
+
+MarkerDistanceRanges MarkerDistanceRanges::from_motion(const Subject& subject, const Motion& motion) {
+  std::vector<RigidTransform> g(static_cast<std::size_t>(subject.skeleton.num_joints()));
+  return distance_ranges(subject, motion.num_frames, [&](int f) {
+    forward_kinematics(subject.skeleton, motion.frame(f), g.data());
+    return static_cast<const RigidTransform*>(g.data());
+  });
 }
 
 std::vector<std::uint8_t> jump_suspects(const Subject& subject, const std::vector<Eigen::Vector3d>& observed,
@@ -548,25 +563,25 @@ long interpolate_unobserved_joints(const Subject& subject, const std::vector<std
 }
 
 LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                   const JointTrajectory* ordinary, const OutlierOptions& options, int num_threads,
+                                   const Motion* ordinary, const OutlierOptions& options, int num_threads,
                                    std::vector<std::uint8_t>* rejected, const char* who) {
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
   if (match.take_column.size() != static_cast<std::size_t>(m)) {
     throw Error(fmt::format("{}: the marker match does not fit the subject's layout", who));
   }
-  JointTrajectory own_ordinary;
+  Motion own_ordinary;
   if (ordinary == nullptr) {
     SolveOptions plain;
     plain.num_threads = num_threads;
     plain.allow_missing_markers = true;
-    own_ordinary = joint_trajectory(subject.skeleton, solve_take(subject, take, plain).motion);
+    own_ordinary = std::move(solve_take(subject, take, plain).motion);
     ordinary = &own_ordinary;
   }
-  if (ordinary->num_frames != n || ordinary->num_joints != subject.skeleton.num_joints()) {
+  if (ordinary->num_frames != n || ordinary->num_channels != subject.skeleton.num_channels()) {
     throw Error(fmt::format("{}: the ordinary solve does not match the take's frames or the skeleton", who));
   }
-  const MarkerDistanceRanges ranges = MarkerDistanceRanges::from_trajectory(subject, *ordinary);
+  const MarkerDistanceRanges ranges = MarkerDistanceRanges::from_motion(subject, *ordinary);
 
   LayoutMarkers out;
   out.observed.assign(static_cast<std::size_t>(n) * m, Eigen::Vector3d::Zero());
@@ -595,7 +610,7 @@ ReferenceSolve KinematicReference::resolve(const Subject&, const MarkerTake&, co
 }
 
 ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                           const JointTrajectory* ordinary, const RunContext& run) const {
+                                           const Motion* ordinary, const RunContext& run) const {
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
   const int num_threads = run.num_threads;

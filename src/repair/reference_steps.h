@@ -22,6 +22,9 @@ struct MarkerDistanceRanges {
   // From the skinned markers of every frame of `trajectory` (e.g. the ordinary solve of the take:
   // where a swap pulls it, the skinned markers still keep the skeleton's own distances).
   static MarkerDistanceRanges from_trajectory(const Subject& subject, const JointTrajectory& trajectory);
+  // The same from a motion's channels, FK frame by frame (the same bits as from_trajectory of
+  // joint_trajectory(skeleton, motion), without holding the trajectory).
+  static MarkerDistanceRanges from_motion(const Subject& subject, const Motion& motion);
 };
 
 // Run-time outlier removal (OutlierOptions, reference.h): in each frame, while some valid marker pair

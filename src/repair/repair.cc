@@ -97,11 +97,7 @@ void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& resu
 
 void solve_reference(RepairState& s) {
   RunContext run{s.options.run.num_threads, s.progress.next(s.frames)};
-  {
-    // Y's trajectory only while the reference reads it (2976 B/frame for cmu41).
-    const JointTrajectory ordinary = joint_trajectory(s.subject.skeleton, *s.ordinary);
-    s.ref = s.reference.solve(s.subject, s.input, s.match, &ordinary, run);
-  }
+  s.ref = s.reference.solve(s.subject, s.input, s.match, s.ordinary, run);
   if (s.ref.globals.num_frames != s.frames || s.ref.globals.num_joints != s.joints)
     throw Error(fmt::format("repair: the reference \"{}\" returned {} frames x {} joints for a take of {} frames and a "
                             "skeleton of {} joints",

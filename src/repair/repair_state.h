@@ -56,8 +56,8 @@ struct RepairState {
   int frames = 0, markers = 0, joints = 0;
   ProgressParts progress;              // frames solved over every solve of the repair
 
-  // Y as channels (its trajectory is built only for the reference's solve; detection does FK per frame):
-  // the ordinary solve's own, or the user's solve.
+  // Y as channels (the reference's distance ranges and detection do FK per frame): the ordinary solve's
+  // own, or the user's solve.
   Motion ordinary_channels;
   const Motion* ordinary = nullptr;
   ReferenceSolve ref;                  // Ŷ (its globals), its channels and rejected samples

@@ -110,7 +110,7 @@ class SilentReference : public KinematicReference {
  public:
   std::string name() const override { return "silent"; }
   ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                       const JointTrajectory* ordinary, const RunContext& run) const override {
+                       const Motion* ordinary, const RunContext& run) const override {
     return RobustSolveReference().solve(subject, take, match, ordinary, {run.num_threads, {}});
   }
 };

@@ -105,6 +105,7 @@ struct SyntheticTake {
   Subject subject;
   MarkerTake take;
   JointTrajectory truth;
+  Motion truth_motion;  // its channels (the reference's `ordinary`)
 };
 
 SyntheticTake synthetic_take(int frames) {
@@ -115,6 +116,7 @@ SyntheticTake synthetic_take(int frames) {
   const Motion motion = synth::make_template_motion(s.subject, o);
   s.take = skin_markers(s.subject, motion);
   s.truth = joint_trajectory(s.subject.skeleton, motion);
+  s.truth_motion = motion;
   return s;
 }
 
@@ -137,7 +139,7 @@ TEST(NeuralReference, CleanSyntheticTake) {
   const SyntheticTake s = synthetic_take(480);
   const NeuralReference ref = NeuralReference::with_default_model("cmu41");
   const MarkerMatch match = match_markers(s.subject.layout, s.take);
-  const JointTrajectory t = ref.solve(s.subject, s.take, match, &s.truth, {2, {}}).globals;
+  const JointTrajectory t = ref.solve(s.subject, s.take, match, &s.truth_motion, {2, {}}).globals;
   ASSERT_EQ(t.num_frames, 480);
   ASSERT_EQ(t.num_joints, s.subject.skeleton.num_joints());
   const MarkerTake rebuilt = rebuild_markers(s.subject, t, s.take.rate);
@@ -167,18 +169,18 @@ TEST(NeuralReference, MissingTorsoAndWrongSubjects) {
   const MarkerMatch match = match_markers(s.subject.layout, s.take);
   for (int f = 100; f < 110; ++f)
     for (const std::string& label : kTorso) s.take.set_valid(f, s.take.find_marker(label), false);
-  const JointTrajectory t = ref.solve(s.subject, s.take, match, &s.truth, {2, {}}).globals;
+  const JointTrajectory t = ref.solve(s.subject, s.take, match, &s.truth_motion, {2, {}}).globals;
   const MarkerTake rebuilt = rebuild_markers(s.subject, t, s.take.rate);
   EXPECT_LT(mean_marker_error(rebuilt, s.take), 0.10);
   for (const RigidTransform& g : t.globals) ASSERT_TRUE(g.translation.allFinite());
 
   Subject renamed = s.subject;
   renamed.layout.markers[0].label = "XXXX";
-  EXPECT_THROW(ref.solve(renamed, s.take, match_markers(renamed.layout, s.take, {true}), &s.truth, {2, {}}), Error);
+  EXPECT_THROW(ref.solve(renamed, s.take, match_markers(renamed.layout, s.take, {true}), &s.truth_motion, {2, {}}), Error);
   MarkerTake no_torso = s.take;
   for (int f = 0; f < no_torso.num_frames(); ++f)
     for (const std::string& label : kTorso) no_torso.set_valid(f, no_torso.find_marker(label), false);
-  EXPECT_THROW(ref.solve(s.subject, no_torso, match, &s.truth, {2, {}}), Error);
+  EXPECT_THROW(ref.solve(s.subject, no_torso, match, &s.truth_motion, {2, {}}), Error);
 }
 
 }  // namespace

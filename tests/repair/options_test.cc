@@ -114,7 +114,7 @@ class PosesOnlyReference : public KinematicReference {
  public:
   explicit PosesOnlyReference(const Motion& truth) : truth_(truth) {}
   std::string name() const override { return "poses-only"; }
-  ReferenceSolve solve(const Subject& subject, const MarkerTake&, const MarkerMatch&, const JointTrajectory*,
+  ReferenceSolve solve(const Subject& subject, const MarkerTake&, const MarkerMatch&, const Motion*,
                        const RunContext&) const override {
     ReferenceSolve out;
     out.globals = joint_trajectory(subject.skeleton, truth_);

@@ -487,7 +487,7 @@ class HeadTurnedReference : public KinematicReference {
  public:
   HeadTurnedReference(const Motion& truth, int first, int last) : truth_(truth), first_(first), last_(last) {}
   std::string name() const override { return "head-turned"; }
-  ReferenceSolve solve(const Subject& subject, const MarkerTake&, const MarkerMatch&, const JointTrajectory*,
+  ReferenceSolve solve(const Subject& subject, const MarkerTake&, const MarkerMatch&, const Motion*,
                        const RunContext&) const override {
     ReferenceSolve out;
     out.globals = joint_trajectory(subject.skeleton, truth_);

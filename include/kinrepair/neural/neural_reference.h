@@ -41,7 +41,7 @@ class NeuralReference : public KinematicReference {
   // enough valid torso markers. The result has no channels (the network gives transforms only), so
   // the repair neither refines nor refills from it (can_resolve() is false).
   ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                       const JointTrajectory* ordinary, const RunContext& run) const override;
+                       const Motion* ordinary, const RunContext& run) const override;
 
   // The network alone on markers in layout order (frame-major, subject.layout.num_markers() per frame,
   // lab metres, with validity): no outlier removal, no filter. Exposed for tests and the evaluation.

@@ -59,8 +59,8 @@ struct OutlierOptions {
   void validate() const;
 };
 // Both references' first step: the take's markers in layout order with Holden 2018's run-time outlier
-// removal applied, the distance ranges taken from `ordinary` (the take's ordinary solve; solved here
-// with default SolveOptions when null). `rejected`, when not null, gets 1 per frame and layout marker
+// removal applied, the distance ranges taken from `ordinary` (the channels of the take's ordinary solve;
+// solved here with default SolveOptions when null). `rejected`, when not null, gets 1 per frame and layout marker
 // where an observed sample was dropped. `who` names the caller in errors (a match that does not fit the
 // layout, an ordinary solve of the wrong size).
 struct LayoutMarkers {
@@ -68,7 +68,7 @@ struct LayoutMarkers {
   std::vector<std::uint8_t> valid;        // observed and not rejected
 };
 LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                   const JointTrajectory* ordinary, const OutlierOptions& options, int num_threads,
+                                   const Motion* ordinary, const OutlierOptions& options, int num_threads,
                                    std::vector<std::uint8_t>* rejected, const char* who);
 
 // What a reference solve gives: Ŷ, and what the repair may use beside it.
@@ -88,11 +88,11 @@ class KinematicReference {
   virtual ~KinematicReference() = default;
   virtual std::string name() const = 0;
   // Robust joint transforms for every frame of `take` (layout marker k in column match.take_column[k],
-  // -1 when absent). `ordinary` is the ordinary solve of the same take when the caller has one (a
-  // reference may use it, e.g. for distance ranges), else null. Threads and progress (in frames) from
+  // -1 when absent). `ordinary` is the ordinary solve of the same take (its channels) when the caller has
+  // one (a reference may use it, e.g. for distance ranges), else null. Threads and progress (in frames) from
   // `run`. Throws kinrepair::Error when the take or subject do not fit the reference.
   virtual ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                               const JointTrajectory* ordinary, const RunContext& run) const = 0;
+                               const Motion* ordinary, const RunContext& run) const = 0;
   // Whether resolve() is available: the repair's refinement, its re-solve of swapped spans and its refill
   // passes need it, and are skipped for a reference without it.
   virtual bool can_resolve() const { return false; }
@@ -176,7 +176,7 @@ class RobustSolveReference : public KinematicReference {
   explicit RobustSolveReference(RobustSolveOptions options = {}) : options_(std::move(options)) {}
   std::string name() const override { return "robust-solve"; }
   ReferenceSolve solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                       const JointTrajectory* ordinary, const RunContext& run) const override;
+                       const Motion* ordinary, const RunContext& run) const override;
   // solve_take of `markers` with options.solve from `start`, then the same smoothing; no outlier removal
   // or priors (the caller has taken out what it found wrong).
   bool can_resolve() const override { return true; }
