@@ -122,16 +122,18 @@ MarkerTake rebuild_markers(const Subject& subject, const JointTrajectory& trajec
   return out;
 }
 
-MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subject,
-                                                           const JointTrajectory& trajectory) {
+namespace {
+// MarkerDistanceRanges over num_frames poses, `globals(f)` giving frame f's joint transforms.
+template <typename Globals>
+MarkerDistanceRanges distance_ranges(const Subject& subject, int num_frames, Globals globals) {
   const int m = subject.layout.num_markers();
   MarkerDistanceRanges r;
   r.num_markers = m;
   r.lo.assign(static_cast<std::size_t>(m) * m, std::numeric_limits<float>::infinity());
   r.hi.assign(static_cast<std::size_t>(m) * m, -std::numeric_limits<float>::infinity());
   std::vector<Eigen::Vector3d> x(static_cast<std::size_t>(m));
-  for (int f = 0; f < trajectory.num_frames; ++f) {
-    skin_markers(subject, trajectory.frame(f), x.data());
+  for (int f = 0; f < num_frames; ++f) {
+    skin_markers(subject, globals(f), x.data());
     for (int a = 0; a < m; ++a) {
       for (int b = a + 1; b < m; ++b) {
         const float d = static_cast<float>((x[a] - x[b]).norm());
@@ -148,6 +150,19 @@ MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subjec
     }
   }
   return r;
+}
+}  // namespace
+
+MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subject, const JointTrajectory& trajectory) {
+  return distance_ranges(subject, trajectory.num_frames, [&](int f) { return trajectory.frame(f); });
+}
+
+MarkerDistanceRanges MarkerDistanceRanges::from_motion(const Subject& subject, const Motion& motion) {
+  std::vector<RigidTransform> g(static_cast<std::size_t>(subject.skeleton.num_joints()));
+  return distance_ranges(subject, motion.num_frames, [&](int f) {
+    forward_kinematics(subject.skeleton, motion.frame(f), g.data());
+    return static_cast<const RigidTransform*>(g.data());
+  });
 }
 
 std::vector<std::uint8_t> jump_suspects(const Subject& subject, const std::vector<Eigen::Vector3d>& observed,
@@ -488,9 +503,15 @@ long interpolate_unobserved_joints(const Subject& subject, const std::vector<std
     const int p = skeleton.joint(i).parent;
     return p < 0 ? g[i] : g[p].inverse().compose(g[i]);
   };
-  // New local transforms of the unobserved runs, applied frame by frame afterwards.
-  std::vector<RigidTransform> locals(static_cast<std::size_t>(n) * j);
-  std::vector<std::uint8_t> changed(static_cast<std::size_t>(n) * j, 0);
+  // The unobserved runs of each joint with their borders' local transforms (taken before any frame is
+  // changed), applied frame by frame afterwards: per run, not per (frame, joint), so that a long take
+  // holds no second trajectory of locals.
+  struct Run {
+    int first, last, b0, b1;
+    Eigen::Quaterniond q0, q1;
+    Eigen::Vector3d t0, t1;
+  };
+  std::vector<std::vector<Run>> runs(static_cast<std::size_t>(j));
   long count = 0;
   for (int i = 0; i < j; ++i) {
     for (int f = 0; f < n;) {
@@ -503,25 +524,36 @@ long interpolate_unobserved_joints(const Subject& subject, const std::vector<std
       const int b0 = f - 1, b1 = e + 1;
       if (b0 >= 0 || b1 < n) {
         const RigidTransform l0 = local(b0 >= 0 ? b0 : b1, i), l1 = local(b1 < n ? b1 : b0, i);
-        const Eigen::Quaterniond q0(l0.rotation), q1(l1.rotation);
-        for (int g = f; g <= e; ++g) {
-          const double u = (b0 >= 0 && b1 < n) ? static_cast<double>(g - b0) / (b1 - b0) : 0.0;
-          RigidTransform& l = locals[static_cast<std::size_t>(g) * j + i];
-          l.rotation = q0.slerp(u, q1).normalized().toRotationMatrix();
-          l.translation = (1 - u) * l0.translation + u * l1.translation;
-          changed[static_cast<std::size_t>(g) * j + i] = 1;
-          ++count;
-        }
+        runs[i].push_back({f, e, b0, b1, Eigen::Quaterniond(l0.rotation), Eigen::Quaterniond(l1.rotation),
+                           l0.translation, l1.translation});
+        count += e - f + 1;
       }
       f = e + 1;
     }
   }
+  std::vector<std::size_t> next(static_cast<std::size_t>(j), 0);  // per joint, its first run not yet past
+  std::vector<RigidTransform> l(static_cast<std::size_t>(j));
+  std::vector<std::uint8_t> row(static_cast<std::size_t>(j));
   for (int f = 0; f < n; ++f) {
-    const std::uint8_t* row = changed.data() + static_cast<std::size_t>(f) * j;
-    if (std::find(row, row + j, 1) == row + j) continue;
+    bool any = false;
+    for (int i = 0; i < j; ++i) {
+      const std::vector<Run>& ri = runs[i];
+      while (next[i] < ri.size() && ri[next[i]].last < f) ++next[i];
+      row[i] = next[i] < ri.size() && ri[next[i]].first <= f;
+      any = any || row[i];
+    }
+    if (!any) continue;
     RigidTransform* g = trajectory.frame(f);
-    std::vector<RigidTransform> l(static_cast<std::size_t>(j));
-    for (int i = 0; i < j; ++i) l[i] = row[i] ? locals[static_cast<std::size_t>(f) * j + i] : local(f, i);
+    for (int i = 0; i < j; ++i) {
+      if (!row[i]) {
+        l[i] = local(f, i);
+        continue;
+      }
+      const Run& r = runs[i][next[i]];
+      const double u = (r.b0 >= 0 && r.b1 < n) ? static_cast<double>(f - r.b0) / (r.b1 - r.b0) : 0.0;
+      l[i].rotation = r.q0.slerp(u, r.q1).normalized().toRotationMatrix();
+      l[i].translation = (1 - u) * r.t0 + u * r.t1;
+    }
     for (int i = 0; i < j; ++i) {
       const int p = skeleton.joint(i).parent;
       g[i] = p < 0 ? l[i] : g[p].compose(l[i]);
@@ -531,25 +563,25 @@ long interpolate_unobserved_joints(const Subject& subject, const std::vector<std
 }
 
 LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                   const JointTrajectory* ordinary, const OutlierOptions& options, int num_threads,
+                                   const Motion* ordinary, const OutlierOptions& options, int num_threads,
                                    std::vector<std::uint8_t>* rejected, const char* who) {
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
   if (match.take_column.size() != static_cast<std::size_t>(m)) {
     throw Error(fmt::format("{}: the marker match does not fit the subject's layout", who));
   }
-  JointTrajectory own_ordinary;
+  Motion own_ordinary;
   if (ordinary == nullptr) {
     SolveOptions plain;
     plain.num_threads = num_threads;
     plain.allow_missing_markers = true;
-    own_ordinary = joint_trajectory(subject.skeleton, solve_take(subject, take, plain).motion);
+    own_ordinary = std::move(solve_take(subject, take, plain).motion);
     ordinary = &own_ordinary;
   }
-  if (ordinary->num_frames != n || ordinary->num_joints != subject.skeleton.num_joints()) {
+  if (ordinary->num_frames != n || ordinary->num_channels != subject.skeleton.num_channels()) {
     throw Error(fmt::format("{}: the ordinary solve does not match the take's frames or the skeleton", who));
   }
-  const MarkerDistanceRanges ranges = MarkerDistanceRanges::from_trajectory(subject, *ordinary);
+  const MarkerDistanceRanges ranges = MarkerDistanceRanges::from_motion(subject, *ordinary);
 
   LayoutMarkers out;
   out.observed.assign(static_cast<std::size_t>(n) * m, Eigen::Vector3d::Zero());
@@ -578,7 +610,7 @@ ReferenceSolve KinematicReference::resolve(const Subject&, const MarkerTake&, co
 }
 
 ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
-                                           const JointTrajectory* ordinary, const RunContext& run) const {
+                                           const Motion* ordinary, const RunContext& run) const {
   const int n = take.num_frames();
   const int m = subject.layout.num_markers();
   const int num_threads = run.num_threads;
@@ -619,8 +651,11 @@ ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerT
           if (cleaned.valid(f, k)) part.set(i, k, cleaned.position(f, k));
         std::copy(prior.frame(f), prior.frame(f) + nc, start.frame(i));
       }
+      prior = Motion();  // its poses of these frames are in `start`
       if (options_.hidden_fill_max_s > 0 && options_.hidden_fill_min_own_markers > 0)
         fill_hidden_markers(subject, cleaned, frames, options_.hidden_fill_min_own_markers, options_, part);
+      // The cleaned positions of these frames are in `part` now: not held through the solve.
+      std::vector<Eigen::Vector3d>().swap(cleaned.positions());
       SolveOptions po = so;
       po.smoothness_weight = options_.prior_weight;
       const SolveResult again = solve_take(subject, part, po, &start);
@@ -629,6 +664,9 @@ ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerT
           std::copy(again.motion.frame(i), again.motion.frame(i) + nc, robust.motion.frame(frames[static_cast<std::size_t>(i)]));
     }
   }
+  // Only the cleaned take's validity is read from here on: its positions (24 B per layout marker and
+  // frame) are not held beside the trajectory.
+  std::vector<Eigen::Vector3d>().swap(cleaned.positions());
   result.globals = joint_trajectory(subject.skeleton, robust.motion);
   if (options_.interpolate_unobserved) interpolate_unobserved_joints(subject, cleaned.valid_mask(), result.globals);
   smooth_trajectory(result.globals, options_.smoothing_window);

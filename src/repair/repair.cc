@@ -83,7 +83,8 @@ void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& resu
   SolveResult y = solve_take(s.subject, s.input, plain);
   result.input_solve = y.summary;
   if (user_solve == nullptr) {
-    s.ordinary = joint_trajectory(s.subject.skeleton, y.motion);
+    s.ordinary_channels = std::move(y.motion);
+    s.ordinary = &s.ordinary_channels;
     return;
   }
   if (user_solve->num_frames != s.frames || user_solve->num_channels != s.subject.skeleton.num_channels()) {
@@ -91,12 +92,12 @@ void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& resu
                             user_solve->num_frames, user_solve->num_channels, s.frames,
                             s.subject.skeleton.num_channels()));
   }
-  s.ordinary = joint_trajectory(s.subject.skeleton, *user_solve);
+  s.ordinary = user_solve;
 }
 
 void solve_reference(RepairState& s) {
   RunContext run{s.options.run.num_threads, s.progress.next(s.frames)};
-  s.ref = s.reference.solve(s.subject, s.input, s.match, &s.ordinary, run);
+  s.ref = s.reference.solve(s.subject, s.input, s.match, s.ordinary, run);
   if (s.ref.globals.num_frames != s.frames || s.ref.globals.num_joints != s.joints)
     throw Error(fmt::format("repair: the reference \"{}\" returned {} frames x {} joints for a take of {} frames and a "
                             "skeleton of {} joints",
@@ -117,6 +118,10 @@ void rebuild_from_reference(RepairState& s) {
 
 void resolve_reference(RepairState& s, const MarkerTake& markers, double tolerance) {
   RunContext run{s.options.run.num_threads, s.progress.next(s.frames)};
+  // Neither the old trajectory nor X̂ is read again: not held through the solve (2976 + 984 B per frame
+  // for cmu41).
+  s.ref.globals = JointTrajectory();
+  s.rebuilt.release();
   ReferenceSolve again = s.reference.resolve(s.subject, markers, s.ref.channels, tolerance, run);
   s.ref.globals = std::move(again.globals);
   s.ref.channels = std::move(again.channels);
@@ -155,6 +160,13 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   refine_reference(s);
   find_intervals(s, result);
   result.seconds.detect = since(t0);
+  // Read by detection only: not held through the fill.
+  s.marks.reason.release();
+  s.marks.observed.release();
+  s.ref.rejected.release();
+  s.relabelled.path_span.release();
+  s.ordinary_channels = Motion();
+  s.ordinary = nullptr;
 
   t0 = Clock::now();
   fill_intervals(s, result);

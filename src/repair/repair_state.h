@@ -56,18 +56,22 @@ struct RepairState {
   int frames = 0, markers = 0, joints = 0;
   ProgressParts progress;              // frames solved over every solve of the repair
 
-  JointTrajectory ordinary;            // Y
+  // Y as channels (the reference's distance ranges and detection do FK per frame): the ordinary solve's
+  // own, or the user's solve.
+  Motion ordinary_channels;
+  const Motion* ordinary = nullptr;
   ReferenceSolve ref;                  // Ŷ (its globals), its channels and rejected samples
   FrameGrid<Eigen::Vector3d> rebuilt;  // X̂ = LBS(Ŷ, Z)
   Marks marks;
   Relabelling relabelled;
 
-  // X as the stages after relabelling see it: the input, or the input with swaps given back.
+  // X as the stages after relabelling see it: the input, or the input with swaps given back (until the
+  // fill, which moves the relabelled take into its own unmarked copy: fill_stage.cc).
   const MarkerTake& take() const { return relabelled.take.num_frames() > 0 ? relabelled.take : input; }
 };
 
 // Stages, in the order repair_take runs them.
-// Y: the ordinary solve (or the user's own), into s.ordinary; result.input_solve.
+// Y: the ordinary solve (or the user's own), as s.ordinary; result.input_solve.
 void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& result);
 // Ŷ from the reference, and X̂.
 void solve_reference(RepairState& s);
