@@ -158,14 +158,14 @@ int main(int argc, char** argv) {
         if (per_joint) add_per_joint(0, p, clip.subject, clip.truth, ordinary);
 
         t0 = std::chrono::steady_clock::now();
-        const JointTrajectory rob = robust.solve(clip.subject, take, match, &ordinary, {threads, {}}).globals;
+        const JointTrajectory rob = robust.solve(clip.subject, take, match, &solved.motion, {threads, {}}).globals;
         seconds[1] += since(t0);
         acc[1][p].add(score_joints(clip.subject, clip.truth, rob, joints));
         if (per_joint) add_per_joint(1, p, clip.subject, clip.truth, rob);
 
         t0 = std::chrono::steady_clock::now();
         try {
-          const JointTrajectory net = neural.solve(clip.subject, take, match, &ordinary, {threads, {}}).globals;
+          const JointTrajectory net = neural.solve(clip.subject, take, match, &solved.motion, {threads, {}}).globals;
           acc[2][p].add(score_joints(clip.subject, clip.truth, net, joints));
           if (per_joint) add_per_joint(2, p, clip.subject, clip.truth, net);
         } catch (const Error& e) {
