@@ -6,11 +6,13 @@
 #include <string>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/core/frame_grid.h"
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/repair/repair.h"
+#include "kinrepair/repair/report.h"
 #include "kinrepair/subject/skinning.h"
 #include "kinrepair/synth/template_motion.h"
 #include "kinrepair/calibrate/template.h"
@@ -144,10 +146,23 @@ TEST(RepairReference, OneWithoutResolveIsNeitherRefinedNorRefilled) {
   double worst = 0;
   for (int f = 60; f < 140; ++f) worst = std::max(worst, (r.repaired.position(f, c) - s.clean.position(f, c)).norm());
   EXPECT_LT(worst, 0.01);
-  // The robust solve can, and reports its settings.
+  // The robust solve can, and reports its settings; the report lists a reference's settings only when
+  // it has some.
   const RobustSolveReference robust;
   EXPECT_TRUE(robust.can_resolve());
   EXPECT_FALSE(robust.settings().empty());
+  const nlohmann::json without = nlohmann::json::parse(repair_report_json(r, s.take, o, {"in.c3d", "out.c3d", "", {}}));
+  EXPECT_FALSE(without["settings"].contains("robust"));
+  EXPECT_EQ(without["settings"]["reference"], "poses-only");
+  EXPECT_FALSE(without.contains("subject"));
+  RepairOptions plain;
+  plain.run.num_threads = 2;
+  const RepairResult d = repair_take(s.subject, s.take, plain);
+  EXPECT_EQ(d.refill_passes, 1);
+  const nlohmann::json with = nlohmann::json::parse(repair_report_json(d, s.take, plain, {"in.c3d", "out.c3d", "cmu41", {}}));
+  EXPECT_EQ(with["settings"]["robust"]["smoothing_window"], 7);
+  EXPECT_EQ(with["settings"]["reference"], "robust-solve");
+  EXPECT_EQ(with["subject"], "cmu41");
 }
 
 TEST(FrameGrid, ShapeIndexingRowsAndRelease) {
@@ -164,6 +179,52 @@ TEST(FrameGrid, ShapeIndexingRowsAndRelease) {
   g.release();
   EXPECT_TRUE(g.empty());
   EXPECT_EQ(g.num_frames(), 0);
+}
+
+}  // namespace
+}  // namespace kinrepair
+
+namespace kinrepair {
+namespace {
+
+// RepairSummary counted by hand from a made-up result: two intervals of marker 0 (missing, 3 frames of
+// which 2 were missing in the input; far, 2 frames), one relabelled interval of marker 1, one gap left.
+TEST(RepairSummaryByHand, CountsReasonsSamplesAndWhatIsLeft) {
+  MarkerTake input(10, 2);
+  input.labels = {"A", "B"};
+  for (int f = 0; f < 10; ++f)
+    for (int c = 0; c < 2; ++c) input.set(f, c, Eigen::Vector3d(f, c, 0));
+  input.set_valid(3, 0, false);
+  input.set_valid(4, 0, false);
+  input.set_valid(8, 1, false);
+  input.set_valid(9, 1, false);
+  RepairResult r;
+  r.repaired = input;
+  r.repaired.set(3, 0, Eigen::Vector3d(3, 0, 0));
+  r.repaired.set(4, 0, Eigen::Vector3d(4, 0, 0));  // filled; B's 8-9 left missing
+  r.intervals = {{0, 2, 4, IntervalReason::kMissing, 2, "kinematic-cubic"},
+                 {0, 6, 7, IntervalReason::kFarFromReference, 0, "kinematic-cubic"},
+                 {1, 1, 1, IntervalReason::kRelabelled, 0, "relabelled"}};
+  r.left_gaps = {{1, 8, 9, IntervalReason::kMissing, 2, ""}};
+  r.changed.assign(20, 0);
+  for (const auto& iv : r.intervals)
+    for (int f = iv.first; f <= iv.last; ++f) r.changed[static_cast<std::size_t>(f) * 2 + iv.marker] = 1;
+  r.input_solve.marker_rms = 0.012;
+  r.seconds.total = 0.5;
+  const RepairSummary s = summarize_repair(r, input);
+  EXPECT_EQ(s.frames, 10);
+  EXPECT_EQ(s.intervals, 3u);
+  EXPECT_EQ(s.by_reason(IntervalReason::kMissing), 1u);
+  EXPECT_EQ(s.by_reason(IntervalReason::kFarFromReference), 1u);
+  EXPECT_EQ(s.by_reason(IntervalReason::kJointDisagreement), 0u);
+  EXPECT_EQ(s.by_reason(IntervalReason::kRelabelled), 1u);
+  EXPECT_EQ(s.filled_samples, 3u + 2u + 1u);
+  EXPECT_EQ(s.filled_missing_samples, 2u);
+  EXPECT_EQ(s.missing_samples_left, 2u);
+  EXPECT_EQ(s.left_gap_samples, 2u);
+  EXPECT_DOUBLE_EQ(s.input_solve_rms_m, 0.012);
+  EXPECT_FALSE(s.output_solve_rms_m.has_value());
+  EXPECT_DOUBLE_EQ(s.frames_per_second, 20.0);
 }
 
 }  // namespace
