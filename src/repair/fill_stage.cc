@@ -148,7 +148,7 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
     if (o.limb_check_factor > 0 && o.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
         iv.fill == blend_name(o.blend))
       check_unobserved_limb(s.subject, s.ref.globals, checks->unmarked, s.match.take_column, k, iv, o,
-                            checks->root_markers, std::max(1, s.options.robust.prior_trunk_min_markers), out);
+                            checks->root_markers, s.reference.traits().guessed_root_below, out);
   }
 }
 

@@ -689,6 +689,10 @@ ReferenceSolve RobustSolveReference::resolve(const Subject& subject, const Marke
   return result;
 }
 
+ReferenceTraits RobustSolveReference::traits() const {
+  return {options_.smoothing_window, std::max(1, options_.prior_trunk_min_markers)};
+}
+
 std::vector<Setting> RobustSolveReference::settings() const {
   const RobustSolveOptions& r = options_;
   return {{"outlier_margin_fraction", r.outliers.margin_fraction},

@@ -115,7 +115,7 @@ void resolve_swapped_spans(RepairState& s) {
   const int n = s.frames, m = s.markers, j = s.joints;
   const Skeleton& skeleton = s.subject.skeleton;
   const MarkerTake& x = s.take();
-  const int margin = std::max(3, s.options.robust.smoothing_window);
+  const int margin = std::max(3, s.reference.traits().smoothing_window);
   std::vector<std::uint8_t> in_span(static_cast<std::size_t>(n), 0);
   for (int f = 0; f < n; ++f) {
     bool far_in_span = false;  // a frame the old reference fails

@@ -150,6 +150,14 @@ TEST(RepairReference, OneWithoutResolveIsNeitherRefinedNorRefilled) {
   // it has some.
   const RobustSolveReference robust;
   EXPECT_TRUE(robust.can_resolve());
+  // Its traits are its own options', not the repair's (a bar of 0 still means the root is guessed
+  // only with none of its markers in view).
+  RobustSolveOptions ro;
+  ro.smoothing_window = 9;
+  ro.prior_trunk_min_markers = 0;
+  EXPECT_EQ(RobustSolveReference(ro).traits().smoothing_window, 9);
+  EXPECT_EQ(RobustSolveReference(ro).traits().guessed_root_below, 1);
+  EXPECT_EQ(reference.traits().guessed_root_below, 2);
   EXPECT_FALSE(robust.settings().empty());
   const nlohmann::json without = nlohmann::json::parse(repair_report_json(r, s.take, o, {"in.c3d", "out.c3d", "", {}}));
   EXPECT_FALSE(without["settings"].contains("robust"));

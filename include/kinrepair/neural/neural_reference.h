@@ -37,6 +37,12 @@ class NeuralReference : public KinematicReference {
                                             NeuralReferenceOptions options = {});
 
   std::string name() const override { return "neural"; }
+  // Its smoothing window; the root is taken as guessed with fewer than 2 of its markers in view.
+  ReferenceTraits traits() const override {
+    ReferenceTraits t;
+    t.smoothing_window = options_.smoothing_window;
+    return t;
+  }
   // Throws kinrepair::Error when the subject lacks a model marker label or joint, or no frame has
   // enough valid torso markers. The result has no channels (the network gives transforms only), so
   // the repair neither refines nor refills from it (can_resolve() is false).

@@ -83,6 +83,18 @@ struct ReferenceSolve {
   bool has_channels() const { return channels.num_frames > 0; }
 };
 
+// How a reference behaves, for the repair's stages that must allow for it (instead of reading one
+// reference's options).
+struct ReferenceTraits {
+  // Frames of the temporal filter on its output (0 or 1: none): solving a frame again changes its
+  // neighbours up to half this far (the margin of the repair's re-solve of swapped spans).
+  int smoothing_window = 0;
+  // With fewer of the root's own markers in view than this, the reference guessed the root's pose
+  // rather than seeing it (the limb check weighs its bridge by that: IntervalFillOptions::
+  // limb_check_hidden_root_factor). At least 1.
+  int guessed_root_below = 2;
+};
+
 class KinematicReference {
  public:
   virtual ~KinematicReference() = default;
@@ -104,6 +116,7 @@ class KinematicReference {
                                  double tolerance, const RunContext& run) const;
   // The reference's own settings for the repair report (name and value), in a fixed order.
   virtual std::vector<Setting> settings() const { return {}; }
+  virtual ReferenceTraits traits() const { return {}; }
 };
 
 struct RobustSolveOptions {
@@ -183,6 +196,8 @@ class RobustSolveReference : public KinematicReference {
   ReferenceSolve resolve(const Subject& subject, const MarkerTake& markers, const Motion& start, double tolerance,
                          const RunContext& run) const override;
   std::vector<Setting> settings() const override;
+  // Its smoothing window, and the trunk prior's bar (prior_trunk_min_markers, at least 1).
+  ReferenceTraits traits() const override;
   const RobustSolveOptions& options() const { return options_; }
 
  private:
