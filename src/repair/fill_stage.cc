@@ -62,8 +62,8 @@ void load_column(const RepairState& s, int k, std::vector<Eigen::Vector3d>& rebu
   }
 }
 
-// One fill pass over `intervals` into `out` (a copy of X); `refill` picks the intervals filled again
-// in a refill pass (null in the first pass: all), the others taking `previous_intervals` and their
+// One fill pass over `intervals` into `out` (a copy of X); `refilled` picks the intervals filled again
+// in a refill pass (the first pass fills all), the others taking `previous_intervals` and their
 // samples `kept_fill` (in interval order).
 template <typename Refilled>
 void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* checks, std::vector<RepairInterval>& intervals, bool first_pass,

@@ -94,7 +94,7 @@ void fill_intervals(RepairState& s, RepairResult& result);
 // The relabelled samples no fill overwrote, as intervals of their own (relabel.cc).
 void add_relabelled_intervals(const RepairState& s, RepairResult& result);
 // What must stay as it was (gaps only, markers kept out) put back bit for bit; result.changed
-// (checks.cc).
+// (restore.cc).
 void restore_kept_samples(const RepairState& s, RepairResult& result);
 
 }  // namespace kinrepair
