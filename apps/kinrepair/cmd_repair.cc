@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <atomic>
 #include <chrono>
+#include <cstdint>
 #include <cstdio>
 #include <filesystem>
 #include <mutex>
@@ -38,6 +39,27 @@ namespace kinrepair::cli {
 namespace {
 
 namespace fs = std::filesystem;
+
+// FNV-1a over the sample blocks of a C3D file (points and analog as stored): the repair does not hold
+// them (see repair_one), so the file read again for writing must be the file that was repaired.
+std::uint64_t sample_digest(const c3d::C3dFile& file) {
+  std::uint64_t h = 14695981039346656037ull;
+  auto add = [&h](const void* data, std::size_t bytes) {
+    const auto* b = static_cast<const unsigned char*>(data);
+    for (std::size_t i = 0; i < bytes; ++i) h = (h ^ b[i]) * 1099511628211ull;
+  };
+  auto add_vector = [&add](const auto& v) {
+    const std::size_t size = v.size();
+    add(&size, sizeof size);
+    add(v.data(), v.size() * sizeof(v[0]));
+  };
+  add_vector(file.points.xyz);
+  add_vector(file.points.residual);
+  add_vector(file.points.cameras);
+  add_vector(file.points.word4);
+  add_vector(file.analog.raw);
+  return h;
+}
 
 struct RepairArgs {
   std::vector<std::string> takes;
@@ -147,11 +169,17 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   c3d::C3dFile file;
   MarkerTake all;  // every point of a TRC input, for writing it out whole
   MarkerTake take;  // the markers only: every other point is written back as read
+  std::uint64_t input_digest = 0;
   if (is_c3d) {
     file = c3d::read(in, &diag);
     c3d::TakeOptions markers_only;
     markers_only.markers_only = true;
     take = c3d::to_marker_take(file, markers_only, &diag);
+    // The repair reads only the take: the file's point and analog blocks (as large as the take again,
+    // and many times that with force plates or EMG) are read again from the input when the repaired
+    // file is written, instead of being held through the repair.
+    input_digest = sample_digest(file);
+    file = c3d::C3dFile();
   } else {
     all = read_marker_take(in, &diag);
     take = marker_columns(all);
@@ -226,6 +254,9 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   OutputSet outputs(inputs);
   // The C3D keeps everything of the input but the repaired points.
   if (is_c3d) {
+    file = c3d::read(in);
+    if (sample_digest(file) != input_digest)
+      throw Error(fmt::format("{}: the file changed while it was being repaired; nothing written", path));
     c3d::replace_points(file, r.repaired, {}, &r.changed);
     outputs.add(out_c3d, c3d::serialize(file));
   } else {
