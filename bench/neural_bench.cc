@@ -76,7 +76,7 @@ void BM_NeuralMarkers(benchmark::State& state) {
   for (auto _ : state) {
     const JointTrajectory t =
         ref.solve_markers(subject, take.positions(), take.valid_mask(), take.num_frames(), static_cast<int>(state.range(0)));
-    benchmark::DoNotOptimize(t.globals.data());
+    benchmark::DoNotOptimize(t.at(0, 0));
   }
   state.SetItemsProcessed(state.iterations() * take.num_frames());
   state.counters["frames/s"] = benchmark::Counter(static_cast<double>(state.iterations()) * take.num_frames(),

@@ -193,21 +193,23 @@ double rotation_angle(const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
 
 JointErrors score_joints(const Subject& subject, const JointTrajectory& truth, const JointTrajectory& estimate,
                          const std::vector<int>& joints) {
-  if (truth.num_frames != estimate.num_frames || truth.num_joints != estimate.num_joints ||
-      truth.num_joints != subject.skeleton.num_joints())
-    throw Error(fmt::format("score_joints: truth {} x {}, estimate {} x {}, skeleton {} joints", truth.num_frames,
-                            truth.num_joints, estimate.num_frames, estimate.num_joints, subject.skeleton.num_joints()));
+  if (truth.num_frames() != estimate.num_frames() || truth.num_joints() != estimate.num_joints() ||
+      truth.num_joints() != subject.skeleton.num_joints())
+    throw Error(fmt::format("score_joints: truth {} x {}, estimate {} x {}, skeleton {} joints", truth.num_frames(),
+                            truth.num_joints(), estimate.num_frames(), estimate.num_joints(), subject.skeleton.num_joints()));
   std::vector<int> part(joints.size());
   for (std::size_t i = 0; i < joints.size(); ++i) {
-    if (joints[i] < 0 || joints[i] >= truth.num_joints) throw Error("score_joints: joint index out of range");
+    if (joints[i] < 0 || joints[i] >= truth.num_joints()) throw Error("score_joints: joint index out of range");
     part[i] = static_cast<int>(joint_body_part(subject.skeleton.joint(joints[i]).name));
   }
   JointErrors e;
-  e.frames = truth.num_frames;
+  e.frames = truth.num_frames();
   const double scale = subject.lab.scale;
-  for (int f = 0; f < truth.num_frames; ++f) {
-    const RigidTransform* t = truth.frame(f);
-    const RigidTransform* x = estimate.frame(f);
+  std::vector<RigidTransform> t(static_cast<std::size_t>(truth.num_joints()));
+  std::vector<RigidTransform> x(t.size());
+  for (int f = 0; f < truth.num_frames(); ++f) {
+    truth.get_frame(f, t.data());
+    estimate.get_frame(f, x.data());
     for (std::size_t i = 0; i < joints.size(); ++i) {
       const int j = joints[i];
       JointErrorSums one;

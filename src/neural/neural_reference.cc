@@ -43,7 +43,8 @@ NeuralReference NeuralReference::with_default_model(const std::string& marker_se
 }
 
 JointTrajectory NeuralReference::solve_markers(const Subject& subject, const std::vector<Eigen::Vector3d>& observed,
-                                               const std::vector<std::uint8_t>& valid, int n, int num_threads) const {
+                                               const std::vector<std::uint8_t>& valid, int n, int num_threads,
+                                               bool compact) const {
   const NeuralModel& model = *model_;
   const Skeleton& sk = subject.skeleton;
   const int lm_count = subject.layout.num_markers();
@@ -150,14 +151,12 @@ JointTrajectory NeuralReference::solve_markers(const Subject& subject, const std
   });
   model.forward(in.data(), n, out.data(), num_threads);
 
-  JointTrajectory traj;
-  traj.num_frames = n;
-  traj.num_joints = sk.num_joints();
-  traj.globals.resize(static_cast<std::size_t>(n) * sk.num_joints());
+  JointTrajectory traj(n, sk.num_joints(), compact);
   const LabTransform& lab = subject.lab;
   parallel_frames(n, num_threads, [&](int first, int last) {
+    std::vector<RigidTransform> row(static_cast<std::size_t>(sk.num_joints()));
     for (int f = first; f < last; ++f) {
-      RigidTransform* g = traj.frame(f);
+      RigidTransform* g = row.data();
       const float* y = out.data() + static_cast<std::size_t>(f) * no;
       for (int j = 0; j < sk.num_joints(); ++j) {
         const int mj = model_joint_of_skeleton[j];
@@ -172,6 +171,12 @@ JointTrajectory NeuralReference::solve_markers(const Subject& subject, const std
         g[j].rotation = lab.rotation.transpose() * in_lab.rotation;
         g[j].translation = lab.to_skeleton(in_lab.translation);
       }
+      for (int j = 0; j < sk.num_joints(); ++j) {
+        if (compact)
+          traj.set(f, j, Eigen::Quaterniond(g[j].rotation), g[j].translation);
+        else
+          traj.set(f, j, g[j]);
+      }
     }
   });
   return traj;
@@ -184,7 +189,8 @@ ReferenceSolve NeuralReference::solve(const Subject& subject, const MarkerTake& 
       remove_take_outliers(subject, take, match, ordinary, options_.outliers, run.num_threads, &rejected, "neural reference");
   const int n = take.num_frames();
   ReferenceSolve out;
-  out.globals = solve_markers(subject, markers.observed, markers.valid, n, run.num_threads);
+  out.globals = solve_markers(subject, markers.observed, markers.valid, n, run.num_threads,
+                              smooth_trajectory_rewrites(options_.smoothing_window, n));
   smooth_trajectory(out.globals, options_.smoothing_window);
   out.rejected = FrameGrid<std::uint8_t>(n, subject.layout.num_markers(), std::move(rejected));
   return out;

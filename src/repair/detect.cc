@@ -28,11 +28,11 @@ FrameGrid<std::uint8_t> joint_disagreement(const RepairState& s) {
   std::vector<RigidTransform> y(static_cast<std::size_t>(s.joints));  // Y of frame f (the same FK as joint_trajectory)
   for (int f = 0; f < s.frames; ++f) {
     forward_kinematics(s.subject.skeleton, s.ordinary->frame(f), y.data());
-    const RigidTransform* yh = s.ref.globals.frame(f);
     for (int i = 0; i < s.joints; ++i) {
       if (!joint_used[i]) continue;
-      out(f, i) = (yh[i].translation - y[i].translation).norm() >= pos_bar ||
-                  rotation_angle(yh[i].rotation, y[i].rotation) >= rot_bar;
+      const RigidTransform yh = s.ref.globals.at(f, i);
+      out(f, i) = (yh.translation - y[i].translation).norm() >= pos_bar ||
+                  rotation_angle(yh.rotation, y[i].rotation) >= rot_bar;
     }
   }
   return out;

@@ -189,11 +189,9 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
     if (a < 0) continue;
     const int b = a + length - 1;
     // The bridge on [a, b]: the reference's poses from a - 1 to b + 1 with the hidden markers unused inside.
-    JointTrajectory window;
-    window.num_frames = length + 2;
-    window.num_joints = nj;
-    window.globals.assign(reference.frame(a - 1), reference.frame(b + 1) + nj);
-    std::vector<std::uint8_t> used(static_cast<std::size_t>(window.num_frames) * m, 0);
+    JointTrajectory window(length + 2, nj);
+    for (int f = a - 1; f <= b + 1; ++f) reference.get_frame(f, window.whole_frame(f - a + 1));
+    std::vector<std::uint8_t> used(static_cast<std::size_t>(window.num_frames()) * m, 0);
     for (int f = a - 1; f <= b + 1; ++f)
       for (int q = 0; q < m; ++q) {
         const int col = take_column[q];
@@ -203,7 +201,7 @@ bool check_unobserved_limb(const Subject& subject, const JointTrajectory& refere
       }
     interpolate_unobserved_joints(subject, used, window);
     auto rebuilt_k = [&](int f) {
-      skin_markers(subject, window.frame(f - a + 1), skinned.data());
+      skin_markers(subject, window.whole_frame(f - a + 1), skinned.data());
       return skinned[k];
     };
     const Eigen::Vector3d p0 = rebuilt_k(a - 1) - unmarked.position(a - 1, c);

@@ -58,7 +58,7 @@ void load_column(const RepairState& s, int k, std::vector<Eigen::Vector3d>& rebu
   for (int f = 0; f < s.frames; ++f) {
     rebuilt_k[f] = s.rebuilt(f, k);
     bad_k[f] = s.marks.bad(f, k);
-    if (!rotation_k.empty()) rotation_k[f] = s.subject.lab.rotation * s.ref.globals.frame(f)[s.main_joint[k]].rotation;
+    if (!rotation_k.empty()) rotation_k[f] = s.subject.lab.rotation * s.ref.globals.at(f, s.main_joint[k]).rotation;
   }
 }
 
@@ -101,6 +101,7 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
   // The reference's rotation of each marker's main joint, in lab axes (IntervalFillOptions::blend_in_joint_frame).
   std::vector<Eigen::Matrix3d> rotation_column;
   if (o.blend_in_joint_frame) rotation_column.resize(static_cast<std::size_t>(n));
+  std::vector<RigidTransform> pose(static_cast<std::size_t>(skeleton.num_joints()));
   int current = -1;
   std::size_t kept_at = 0;
   for (std::size_t i = 0; i < intervals.size(); ++i) {
@@ -129,8 +130,8 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
         const int to = std::min(n - 1, intervals[e].last + margin);
         if (!model.empty())
           for (int f = from; f <= to; ++f) {
-            const RigidTransform* pose = s.ref.globals.frame(f);
-            rebuilt_column[f] += s.subject.lab.rotation * pose[s.main_joint[k]].rotation * model.local_offset(skeleton, pose);
+            s.ref.globals.get_frame(f, pose.data());
+            rebuilt_column[f] += s.subject.lab.rotation * pose[s.main_joint[k]].rotation * model.local_offset(skeleton, pose.data());
           }
         if (align)
           align_to_own_body(x, s.match.take_column, companions, s.rebuilt, s.marks.bad, from, to, o, rebuilt_column,

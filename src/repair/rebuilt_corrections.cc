@@ -96,9 +96,11 @@ PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTraje
   if (joints.empty()) return model;
   const int p = 1 + 9 * static_cast<int>(joints.size());
   Eigen::MatrixXd a(t, p), b(t, 3);
+  std::vector<RigidTransform> pose(static_cast<std::size_t>(reference.num_joints()));
   for (int i = 0; i < t; ++i) {
     const int f = train[static_cast<std::size_t>(i)];
-    pose_features(skeleton, joints, reference.frame(f), a.row(i));
+    reference.get_frame(f, pose.data());
+    pose_features(skeleton, joints, pose.data(), a.row(i));
     b.row(i) = (joint_rotation[f].transpose() * (input.position(f, column) - rebuilt[f])).transpose();
   }
   // Ridge least squares on the rows [lo, hi) of the training frames.
@@ -146,8 +148,11 @@ bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& re
   const PoseOffsetModel model =
       fit_pose_offset_model(skeleton, reference, joint, joint_rotation, input, column, bad_column, rebuilt, ridge, reach);
   if (model.empty()) return false;
-  for (int f = 0; f < input.num_frames(); ++f)
-    rebuilt[f] += joint_rotation[f] * model.local_offset(skeleton, reference.frame(f));
+  std::vector<RigidTransform> pose(static_cast<std::size_t>(reference.num_joints()));
+  for (int f = 0; f < input.num_frames(); ++f) {
+    reference.get_frame(f, pose.data());
+    rebuilt[f] += joint_rotation[f] * model.local_offset(skeleton, pose.data());
+  }
   return true;
 }
 

@@ -102,21 +102,36 @@ void parallel_frames(int n, int threads, Body&& body) {
 
 }  // namespace
 
-JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion) {
-  JointTrajectory t;
-  t.num_frames = motion.num_frames;
-  t.num_joints = skeleton.num_joints();
-  t.globals = forward_kinematics(skeleton, motion);
+JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion, bool compact) {
+  const int nj = skeleton.num_joints();
+  if (!compact) {
+    JointTrajectory t(motion.num_frames, nj);
+    const std::vector<RigidTransform> globals = forward_kinematics(skeleton, motion);
+    for (int f = 0; f < motion.num_frames; ++f)
+      std::copy_n(globals.data() + static_cast<std::size_t>(f) * nj, nj, t.whole_frame(f));
+    return t;
+  }
+  if (motion.num_channels != skeleton.num_channels())
+    throw Error(fmt::format("joint_trajectory: the motion has {} channels, the skeleton {}", motion.num_channels,
+                            skeleton.num_channels()));
+  JointTrajectory t(motion.num_frames, nj, true);
+  std::vector<RigidTransform> row(static_cast<std::size_t>(nj));
+  for (int f = 0; f < motion.num_frames; ++f) {
+    forward_kinematics(skeleton, motion.frame(f), row.data());
+    for (int j = 0; j < nj; ++j) t.set(f, j, Eigen::Quaterniond(row[j].rotation), row[j].translation);
+  }
   return t;
 }
 
 MarkerTake rebuild_markers(const Subject& subject, const JointTrajectory& trajectory, double rate) {
   const int m = subject.layout.num_markers();
-  MarkerTake out(trajectory.num_frames, m);
+  MarkerTake out(trajectory.num_frames(), m);
   for (int k = 0; k < m; ++k) out.labels[k] = subject.layout.markers[static_cast<std::size_t>(k)].label;
   out.rate = rate;
-  for (int f = 0; f < trajectory.num_frames; ++f) {
-    skin_markers(subject, trajectory.frame(f), &out.position(f, 0));
+  std::vector<RigidTransform> row(static_cast<std::size_t>(trajectory.num_joints()));
+  for (int f = 0; f < trajectory.num_frames(); ++f) {
+    trajectory.get_frame(f, row.data());
+    skin_markers(subject, row.data(), &out.position(f, 0));
   }
   std::fill(out.valid_mask().begin(), out.valid_mask().end(), std::uint8_t{1});
   return out;
@@ -154,7 +169,11 @@ MarkerDistanceRanges distance_ranges(const Subject& subject, int num_frames, Glo
 }  // namespace
 
 MarkerDistanceRanges MarkerDistanceRanges::from_trajectory(const Subject& subject, const JointTrajectory& trajectory) {
-  return distance_ranges(subject, trajectory.num_frames, [&](int f) { return trajectory.frame(f); });
+  std::vector<RigidTransform> g(static_cast<std::size_t>(trajectory.num_joints()));
+  return distance_ranges(subject, trajectory.num_frames(), [&](int f) {
+    trajectory.get_frame(f, g.data());
+    return static_cast<const RigidTransform*>(g.data());
+  });
 }
 
 MarkerDistanceRanges MarkerDistanceRanges::from_motion(const Subject& subject, const Motion& motion) {
@@ -323,19 +342,18 @@ Eigen::MatrixXd savitzky_golay_weights(int window) {
 }  // namespace
 
 void smooth_trajectory(JointTrajectory& trajectory, int window) {
-  const int n = trajectory.num_frames;
-  if (window <= 1 || n < window) return;
+  const int n = trajectory.num_frames();
+  if (!smooth_trajectory_rewrites(window, n)) return;
   if (window % 2 == 0) throw Error(fmt::format("smoothing window must be odd, got {}", window));
   const int h = window / 2;
   const Eigen::MatrixXd weights = savitzky_golay_weights(window);
-  const int jn = trajectory.num_joints;
+  const int jn = trajectory.num_joints();
   std::vector<Eigen::Quaterniond> q(static_cast<std::size_t>(n));
   std::vector<Eigen::Vector3d> t(static_cast<std::size_t>(n));
   for (int j = 0; j < jn; ++j) {
     for (int f = 0; f < n; ++f) {
-      const RigidTransform& g = trajectory.frame(f)[j];
-      q[f] = Eigen::Quaterniond(g.rotation);
-      t[f] = g.translation;
+      q[f] = trajectory.rotation_quaternion(f, j);
+      t[f] = trajectory.translation(f, j);
     }
     for (int f = 0; f < n; ++f) {
       const int centre = std::clamp(f, h, n - 1 - h);
@@ -349,10 +367,14 @@ void smooth_trajectory(JointTrajectory& trajectory, int window) {
         acc += w * sign * q[g].coeffs();
         tacc += w * t[g];
       }
-      RigidTransform& out = trajectory.frame(f)[j];
       const double norm = acc.norm();
-      if (norm > 1e-9) out.rotation = Eigen::Quaterniond(acc / norm).toRotationMatrix();
-      out.translation = tacc;
+      if (norm > 1e-9) {
+        trajectory.set(f, j, Eigen::Quaterniond(acc / norm), tacc);
+      } else {  // a vanishing filtered quaternion (never seen) keeps the frame's own rotation
+        RigidTransform g = trajectory.at(f, j);
+        g.translation = tacc;
+        trajectory.set(f, j, g);
+      }
     }
   }
 }
@@ -478,88 +500,162 @@ long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_
   return count;
 }
 
-long interpolate_unobserved_joints(const Subject& subject, const std::vector<std::uint8_t>& used,
-                                   JointTrajectory& trajectory) {
-  const int n = trajectory.num_frames;
-  const int j = trajectory.num_joints;
-  const int m = subject.layout.num_markers();
-  const Skeleton& skeleton = subject.skeleton;
-  if (j != skeleton.num_joints() || used.size() != static_cast<std::size_t>(n) * m) {
-    throw Error("interpolate_unobserved_joints: trajectory or marker mask does not fit the subject");
-  }
-  // seen[f * j + i]: some used marker rides on joint i or below it at frame f.
-  std::vector<std::uint8_t> seen(static_cast<std::size_t>(n) * j, 0);
-  for (int f = 0; f < n; ++f) {
-    std::uint8_t* row = seen.data() + static_cast<std::size_t>(f) * j;
-    for (int k = 0; k < m; ++k) {
-      if (!used[static_cast<std::size_t>(f) * m + k]) continue;
-      for (const auto& a : subject.layout.markers[static_cast<std::size_t>(k)].attachments) row[a.joint] = 1;
+namespace {
+
+// interpolate_unobserved_joints in two steps, so that a trajectory being built frame by frame can take
+// it: the runs of unobserved frames of every joint with their borders' local transforms (read before any
+// frame is changed), then each frame's globals rebuilt from them. Per run, not per (frame, joint): a
+// long take holds no second trajectory of locals.
+class UnobservedRuns {
+ public:
+  // raw_frame(f, out): frame f's globals as they are before any change.
+  template <class RawFrame>
+  UnobservedRuns(const Subject& subject, const std::vector<std::uint8_t>& used, int n, RawFrame&& raw_frame)
+      : skeleton_(subject.skeleton), n_(n), j_(subject.skeleton.num_joints()) {
+    const int m = subject.layout.num_markers();
+    const int j = j_;
+    if (used.size() != static_cast<std::size_t>(n) * m)
+      throw Error("interpolate_unobserved_joints: trajectory or marker mask does not fit the subject");
+    // seen[f * j + i]: some used marker rides on joint i or below it at frame f.
+    std::vector<std::uint8_t> seen(static_cast<std::size_t>(n) * j, 0);
+    for (int f = 0; f < n; ++f) {
+      std::uint8_t* row = seen.data() + static_cast<std::size_t>(f) * j;
+      for (int k = 0; k < m; ++k) {
+        if (!used[static_cast<std::size_t>(f) * m + k]) continue;
+        for (const auto& a : subject.layout.markers[static_cast<std::size_t>(k)].attachments) row[a.joint] = 1;
+      }
+      for (int i = j - 1; i > 0; --i)  // parents come before children: fold each subtree into its parent
+        if (row[i]) row[skeleton_.joint(i).parent] = 1;
     }
-    for (int i = j - 1; i > 0; --i)  // parents come before children: fold each subtree into its parent
-      if (row[i]) row[skeleton.joint(i).parent] = 1;
+    std::vector<RigidTransform> g(static_cast<std::size_t>(j));
+    auto local = [&](int f, int i) {
+      raw_frame(f, g.data());
+      return local_of(g.data(), i);
+    };
+    runs_.resize(static_cast<std::size_t>(j));
+    for (int i = 0; i < j; ++i) {
+      for (int f = 0; f < n;) {
+        if (seen[static_cast<std::size_t>(f) * j + i]) {
+          ++f;
+          continue;
+        }
+        int e = f;
+        while (e + 1 < n && !seen[static_cast<std::size_t>(e + 1) * j + i]) ++e;
+        const int b0 = f - 1, b1 = e + 1;
+        if (b0 >= 0 || b1 < n) {
+          const RigidTransform l0 = local(b0 >= 0 ? b0 : b1, i), l1 = local(b1 < n ? b1 : b0, i);
+          runs_[i].push_back({f, e, b0, b1, Eigen::Quaterniond(l0.rotation), Eigen::Quaterniond(l1.rotation),
+                              l0.translation, l1.translation});
+          count_ += e - f + 1;
+        }
+        f = e + 1;
+      }
+    }
+    next_.assign(static_cast<std::size_t>(j), 0);
+    l_.resize(static_cast<std::size_t>(j));
+    row_.resize(static_cast<std::size_t>(j));
   }
-  auto local = [&](int f, int i) {
-    const RigidTransform* g = trajectory.frame(f);
-    const int p = skeleton.joint(i).parent;
-    return p < 0 ? g[i] : g[p].inverse().compose(g[i]);
-  };
-  // The unobserved runs of each joint with their borders' local transforms (taken before any frame is
-  // changed), applied frame by frame afterwards: per run, not per (frame, joint), so that a long take
-  // holds no second trajectory of locals.
+
+  // (frame, joint) pairs the runs change.
+  long count() const { return count_; }
+
+  // Frame f's globals `g` (as raw_frame gave them) with the joints unobserved there interpolated; false
+  // (g untouched) where no joint is. Frames in increasing order.
+  bool apply(int f, RigidTransform* g) {
+    bool any = false;
+    for (int i = 0; i < j_; ++i) {
+      const std::vector<Run>& ri = runs_[i];
+      while (next_[i] < ri.size() && ri[next_[i]].last < f) ++next_[i];
+      row_[i] = next_[i] < ri.size() && ri[next_[i]].first <= f;
+      any = any || row_[i];
+    }
+    if (!any) return false;
+    for (int i = 0; i < j_; ++i) {
+      if (!row_[i]) {
+        l_[i] = local_of(g, i);
+        continue;
+      }
+      const Run& r = runs_[i][next_[i]];
+      const double u = (r.b0 >= 0 && r.b1 < n_) ? static_cast<double>(f - r.b0) / (r.b1 - r.b0) : 0.0;
+      l_[i].rotation = r.q0.slerp(u, r.q1).normalized().toRotationMatrix();
+      l_[i].translation = (1 - u) * r.t0 + u * r.t1;
+    }
+    for (int i = 0; i < j_; ++i) {
+      const int p = skeleton_.joint(i).parent;
+      g[i] = p < 0 ? l_[i] : g[p].compose(l_[i]);
+    }
+    return true;
+  }
+
+ private:
   struct Run {
     int first, last, b0, b1;
     Eigen::Quaterniond q0, q1;
     Eigen::Vector3d t0, t1;
   };
-  std::vector<std::vector<Run>> runs(static_cast<std::size_t>(j));
-  long count = 0;
-  for (int i = 0; i < j; ++i) {
-    for (int f = 0; f < n;) {
-      if (seen[static_cast<std::size_t>(f) * j + i]) {
-        ++f;
-        continue;
-      }
-      int e = f;
-      while (e + 1 < n && !seen[static_cast<std::size_t>(e + 1) * j + i]) ++e;
-      const int b0 = f - 1, b1 = e + 1;
-      if (b0 >= 0 || b1 < n) {
-        const RigidTransform l0 = local(b0 >= 0 ? b0 : b1, i), l1 = local(b1 < n ? b1 : b0, i);
-        runs[i].push_back({f, e, b0, b1, Eigen::Quaterniond(l0.rotation), Eigen::Quaterniond(l1.rotation),
-                           l0.translation, l1.translation});
-        count += e - f + 1;
-      }
-      f = e + 1;
-    }
+  RigidTransform local_of(const RigidTransform* g, int i) const {
+    const int p = skeleton_.joint(i).parent;
+    return p < 0 ? g[i] : g[p].inverse().compose(g[i]);
   }
-  std::vector<std::size_t> next(static_cast<std::size_t>(j), 0);  // per joint, its first run not yet past
-  std::vector<RigidTransform> l(static_cast<std::size_t>(j));
-  std::vector<std::uint8_t> row(static_cast<std::size_t>(j));
+
+  const Skeleton& skeleton_;
+  int n_, j_;
+  long count_ = 0;
+  std::vector<std::vector<Run>> runs_;
+  std::vector<std::size_t> next_;  // per joint, its first run not yet past
+  std::vector<RigidTransform> l_;
+  std::vector<std::uint8_t> row_;
+};
+
+}  // namespace
+
+long interpolate_unobserved_joints(const Subject& subject, const std::vector<std::uint8_t>& used,
+                                   JointTrajectory& trajectory) {
+  const int n = trajectory.num_frames();
+  const int j = trajectory.num_joints();
+  if (j != subject.skeleton.num_joints())
+    throw Error("interpolate_unobserved_joints: trajectory or marker mask does not fit the subject");
+  UnobservedRuns runs(subject, used, n, [&](int f, RigidTransform* out) { trajectory.get_frame(f, out); });
+  std::vector<RigidTransform> g(static_cast<std::size_t>(j));
   for (int f = 0; f < n; ++f) {
-    bool any = false;
+    trajectory.get_frame(f, g.data());
+    if (!runs.apply(f, g.data())) continue;
+    for (int i = 0; i < j; ++i) trajectory.set(f, i, g[static_cast<std::size_t>(i)]);
+  }
+  return runs.count();
+}
+
+JointTrajectory reference_trajectory(const Subject& subject, const Motion& motion,
+                                     const std::vector<std::uint8_t>* unobserved_from, int smoothing_window) {
+  const Skeleton& skeleton = subject.skeleton;
+  const int n = motion.num_frames, j = skeleton.num_joints();
+  if (unobserved_from == nullptr) {
+    JointTrajectory t = joint_trajectory(skeleton, motion, smooth_trajectory_rewrites(smoothing_window, n));
+    smooth_trajectory(t, smoothing_window);
+    return t;
+  }
+  if (motion.num_channels != skeleton.num_channels())
+    throw Error(fmt::format("reference_trajectory: the motion has {} channels, the skeleton {}", motion.num_channels,
+                            skeleton.num_channels()));
+  // FK frame by frame, the unobserved joints interpolated in each frame's whole row, then the row stored
+  // (compact when the smoother rewrites every rotation next): no whole trajectory is held at any time.
+  UnobservedRuns runs(subject, *unobserved_from, n,
+                      [&](int f, RigidTransform* out) { forward_kinematics(skeleton, motion.frame(f), out); });
+  const bool compact = smooth_trajectory_rewrites(smoothing_window, n);
+  JointTrajectory t(n, j, compact);
+  std::vector<RigidTransform> g(static_cast<std::size_t>(j));
+  for (int f = 0; f < n; ++f) {
+    forward_kinematics(skeleton, motion.frame(f), g.data());
+    runs.apply(f, g.data());
     for (int i = 0; i < j; ++i) {
-      const std::vector<Run>& ri = runs[i];
-      while (next[i] < ri.size() && ri[next[i]].last < f) ++next[i];
-      row[i] = next[i] < ri.size() && ri[next[i]].first <= f;
-      any = any || row[i];
-    }
-    if (!any) continue;
-    RigidTransform* g = trajectory.frame(f);
-    for (int i = 0; i < j; ++i) {
-      if (!row[i]) {
-        l[i] = local(f, i);
-        continue;
-      }
-      const Run& r = runs[i][next[i]];
-      const double u = (r.b0 >= 0 && r.b1 < n) ? static_cast<double>(f - r.b0) / (r.b1 - r.b0) : 0.0;
-      l[i].rotation = r.q0.slerp(u, r.q1).normalized().toRotationMatrix();
-      l[i].translation = (1 - u) * r.t0 + u * r.t1;
-    }
-    for (int i = 0; i < j; ++i) {
-      const int p = skeleton.joint(i).parent;
-      g[i] = p < 0 ? l[i] : g[p].compose(l[i]);
+      if (compact)
+        t.set(f, i, Eigen::Quaterniond(g[static_cast<std::size_t>(i)].rotation), g[static_cast<std::size_t>(i)].translation);
+      else
+        t.set(f, i, g[static_cast<std::size_t>(i)]);
     }
   }
-  return count;
+  smooth_trajectory(t, smoothing_window);
+  return t;
 }
 
 LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& take, const MarkerMatch& match,
@@ -667,9 +763,9 @@ ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerT
   // Only the cleaned take's validity is read from here on: its positions (24 B per layout marker and
   // frame) are not held beside the trajectory.
   std::vector<Eigen::Vector3d>().swap(cleaned.positions());
-  result.globals = joint_trajectory(subject.skeleton, robust.motion);
-  if (options_.interpolate_unobserved) interpolate_unobserved_joints(subject, cleaned.valid_mask(), result.globals);
-  smooth_trajectory(result.globals, options_.smoothing_window);
+  result.globals = reference_trajectory(subject, robust.motion,
+                                        options_.interpolate_unobserved ? &cleaned.valid_mask() : nullptr,
+                                        options_.smoothing_window);
   result.channels = std::move(robust.motion);
   return result;
 }
@@ -683,8 +779,7 @@ ReferenceSolve RobustSolveReference::resolve(const Subject& subject, const Marke
   so.cost_tolerance = std::max(so.cost_tolerance, tolerance);
   SolveResult again = solve_take(subject, markers, so, &start);
   ReferenceSolve result;
-  result.globals = joint_trajectory(subject.skeleton, again.motion);
-  smooth_trajectory(result.globals, options_.smoothing_window);
+  result.globals = reference_trajectory(subject, again.motion, nullptr, options_.smoothing_window);
   result.channels = std::move(again.motion);
   return result;
 }

@@ -60,6 +60,13 @@ long partly_observed_prior(const Subject& subject, const std::vector<std::uint8_
 long interpolate_unobserved_joints(const Subject& subject, const std::vector<std::uint8_t>& used,
                                    JointTrajectory& trajectory);
 
+// Ŷ from a reference's joint channels: FK of every frame, the unobserved joints interpolated
+// (interpolate_unobserved_joints, when `unobserved_from` gives the markers used), then smoothed
+// (smooth_trajectory). Held compact when the smoother rewrites every rotation; the same transforms as
+// those three steps on a whole trajectory, bit for bit.
+JointTrajectory reference_trajectory(const Subject& subject, const Motion& motion,
+                                     const std::vector<std::uint8_t>* unobserved_from, int smoothing_window);
+
 // Savitzky-Golay smoothing (quadratic, `window` frames, odd) of every channel of a motion in place;
 // channels flagged in `is_angle` are unwrapped (2 pi jumps removed) before and wrapped back after.
 // Ends use the nearest full window's fit. window <= 1 or fewer frames than the window: unchanged.

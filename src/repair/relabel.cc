@@ -161,7 +161,7 @@ void resolve_swapped_spans(RepairState& s) {
     for (int f = a; f <= b; ++f)
       for (int i = 0; i < j; ++i) {
         if (!resolved_joint[i]) continue;
-        s.ref.globals.frame(f)[i] = again.globals.frame(f - a)[i];
+        s.ref.globals.copy_from(f, i, again.globals, f - a);
         const int c0 = skeleton.joint(i).first_channel;
         std::copy(again.channels.frame(f - a) + c0, again.channels.frame(f - a) + c0 + skeleton.joint(i).num_channels(),
                   s.ref.channels.frame(f) + c0);

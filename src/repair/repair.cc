@@ -98,10 +98,10 @@ void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& resu
 void solve_reference(RepairState& s) {
   RunContext run{s.options.run.num_threads, s.progress.next(s.frames)};
   s.ref = s.reference.solve(s.subject, s.input, s.match, s.ordinary, run);
-  if (s.ref.globals.num_frames != s.frames || s.ref.globals.num_joints != s.joints)
+  if (s.ref.globals.num_frames() != s.frames || s.ref.globals.num_joints() != s.joints)
     throw Error(fmt::format("repair: the reference \"{}\" returned {} frames x {} joints for a take of {} frames and a "
                             "skeleton of {} joints",
-                            s.reference.name(), s.ref.globals.num_frames, s.ref.globals.num_joints, s.frames, s.joints));
+                            s.reference.name(), s.ref.globals.num_frames(), s.ref.globals.num_joints(), s.frames, s.joints));
   // Channels of another shape are none (the final solve then starts cold).
   if (s.ref.has_channels() &&
       (s.ref.channels.num_frames != s.frames || s.ref.channels.num_channels != s.subject.skeleton.num_channels()))
@@ -113,7 +113,11 @@ void solve_reference(RepairState& s) {
 
 void rebuild_from_reference(RepairState& s) {
   if (s.rebuilt.empty()) s.rebuilt.assign(s.frames, s.markers, Eigen::Vector3d::Zero());
-  for (int f = 0; f < s.frames; ++f) skin_markers(s.subject, s.ref.globals.frame(f), s.rebuilt.row(f));
+  std::vector<RigidTransform> pose(static_cast<std::size_t>(s.joints));
+  for (int f = 0; f < s.frames; ++f) {
+    s.ref.globals.get_frame(f, pose.data());
+    skin_markers(s.subject, pose.data(), s.rebuilt.row(f));
+  }
 }
 
 void resolve_reference(RepairState& s, const MarkerTake& markers, double tolerance) {

@@ -55,8 +55,8 @@ TEST(HeldOutReference, ScoringGivesKnownErrors) {
   ASSERT_GE(femur, 0);
   JointTrajectory moved = truth;
   const Eigen::Matrix3d turn = Eigen::AngleAxisd(M_PI / 6.0, Eigen::Vector3d(1, 2, 2).normalized()).toRotationMatrix();
-  for (int f = 0; f < moved.num_frames; ++f) {
-    RigidTransform& g = moved.frame(f)[femur];
+  for (int f = 0; f < moved.num_frames(); ++f) {
+    RigidTransform& g = moved.whole_frame(f)[femur];
     g.translation += Eigen::Vector3d(0.03, 0.04, 0.0) / subject.lab.scale;
     g.rotation = g.rotation * turn;
   }
@@ -79,9 +79,8 @@ TEST(HeldOutReference, ScoringGivesKnownErrors) {
   EXPECT_NEAR(rotation_angle(r, r * Eigen::AngleAxisd(1e-7, Eigen::Vector3d::UnitZ()).toRotationMatrix()), 1e-7, 1e-15);
   EXPECT_NEAR(rotation_angle(r, r * Eigen::AngleAxisd(M_PI, Eigen::Vector3d::UnitY()).toRotationMatrix()), M_PI, 1e-9);
   // A wrong size is an Error.
-  JointTrajectory shorter = truth;
-  shorter.num_frames -= 1;
-  shorter.globals.resize(shorter.globals.size() - static_cast<std::size_t>(shorter.num_joints));
+  JointTrajectory shorter(truth.num_frames() - 1, truth.num_joints());
+  for (int f = 0; f < shorter.num_frames(); ++f) truth.get_frame(f, shorter.whole_frame(f));
   EXPECT_THROW(score_joints(subject, truth, shorter, joints), Error);
 }
 

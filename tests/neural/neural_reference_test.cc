@@ -140,24 +140,26 @@ TEST(NeuralReference, CleanSyntheticTake) {
   const NeuralReference ref = NeuralReference::with_default_model("cmu41");
   const MarkerMatch match = match_markers(s.subject.layout, s.take);
   const JointTrajectory t = ref.solve(s.subject, s.take, match, &s.truth_motion, {2, {}}).globals;
-  ASSERT_EQ(t.num_frames, 480);
-  ASSERT_EQ(t.num_joints, s.subject.skeleton.num_joints());
+  ASSERT_EQ(t.num_frames(), 480);
+  ASSERT_EQ(t.num_joints(), s.subject.skeleton.num_joints());
   const MarkerTake rebuilt = rebuild_markers(s.subject, t, s.take.rate);
   const double err = mean_marker_error(rebuilt, s.take);
   double joint_err = 0.0;
-  for (int f = 0; f < t.num_frames; ++f)
-    for (int j = 0; j < t.num_joints; ++j)
-      joint_err += (t.frame(f)[j].translation - s.truth.frame(f)[j].translation).norm();
-  joint_err *= s.subject.lab.scale / (t.num_frames * t.num_joints);
+  for (int f = 0; f < t.num_frames(); ++f)
+    for (int j = 0; j < t.num_joints(); ++j)
+      joint_err += (t.at(f, j).translation - s.truth.at(f, j).translation).norm();
+  joint_err *= s.subject.lab.scale / (t.num_frames() * t.num_joints());
   std::printf("neural reference on the clean synthetic take: markers %.2f cm, joints %.2f cm\n", 100 * err,
               100 * joint_err);
   // Regression guards of the shipped (small, CPU-trained) model: measured 7.8 cm and 6.1 cm (docs/neural.md).
   EXPECT_LT(err, 0.10);
   EXPECT_LT(joint_err, 0.08);
-  for (const RigidTransform& g : t.globals) {
-    EXPECT_NEAR(g.rotation.determinant(), 1.0, 1e-6);
-    ASSERT_TRUE(g.translation.allFinite());
-  }
+  for (int f = 0; f < t.num_frames(); ++f)
+    for (int j = 0; j < t.num_joints(); ++j) {
+      const RigidTransform g = t.at(f, j);
+      EXPECT_NEAR(g.rotation.determinant(), 1.0, 1e-6);
+      ASSERT_TRUE(g.translation.allFinite());
+    }
 }
 
 // Frames whose torso markers are all missing take F from the nearest frame; a subject without the
@@ -172,7 +174,8 @@ TEST(NeuralReference, MissingTorsoAndWrongSubjects) {
   const JointTrajectory t = ref.solve(s.subject, s.take, match, &s.truth_motion, {2, {}}).globals;
   const MarkerTake rebuilt = rebuild_markers(s.subject, t, s.take.rate);
   EXPECT_LT(mean_marker_error(rebuilt, s.take), 0.10);
-  for (const RigidTransform& g : t.globals) ASSERT_TRUE(g.translation.allFinite());
+  for (int f = 0; f < t.num_frames(); ++f)
+    for (int j = 0; j < t.num_joints(); ++j) ASSERT_TRUE(t.at(f, j).translation.allFinite());
 
   Subject renamed = s.subject;
   renamed.layout.markers[0].label = "XXXX";

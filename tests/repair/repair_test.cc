@@ -268,19 +268,17 @@ TEST(RepairSmoothing, QuadraticsPassUnchangedAndAnglesAreUnwrapped) {
 
 TEST(RepairSmoothing, TrajectorySmoothingKeepsSmoothMotionAndDampsJitter) {
   // One joint turning about z at 0.04 rad/frame (past pi, where the quaternion of a matrix changes sign) and moving on a parabola, plus alternating jitter.
-  JointTrajectory clean, noisy;
-  clean.num_frames = noisy.num_frames = 100;
-  clean.num_joints = noisy.num_joints = 1;
+  JointTrajectory clean(100, 1), noisy(100, 1);
   for (int f = 0; f < 100; ++f) {
     RigidTransform g;
     g.rotation = Eigen::AngleAxisd(0.04 * f, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     g.translation = Eigen::Vector3d(0.01 * f, 0.001 * f * f, 1.0);
-    clean.globals.push_back(g);
+    clean.set(f, 0, g);
     RigidTransform j = g;
     const double e = (f % 2 ? 1 : -1) * 0.01;
     j.rotation = g.rotation * Eigen::AngleAxisd(e, Eigen::Vector3d::UnitX()).toRotationMatrix();
     j.translation += Eigen::Vector3d(e, -e, e);
-    noisy.globals.push_back(j);
+    noisy.set(f, 0, j);
   }
   auto angle = [](const Eigen::Matrix3d& a, const Eigen::Matrix3d& b) {
     return Eigen::AngleAxisd(a * b.transpose()).angle();
@@ -289,9 +287,10 @@ TEST(RepairSmoothing, TrajectorySmoothingKeepsSmoothMotionAndDampsJitter) {
   smooth_trajectory(s, 7);
   double worst_rot = 0, worst_pos = 0;
   for (int f = 0; f < 100; ++f) {
-    worst_rot = std::max(worst_rot, angle(s.globals[f].rotation, clean.globals[f].rotation));
-    worst_pos = std::max(worst_pos, (s.globals[f].translation - clean.globals[f].translation).norm());
-    EXPECT_NEAR((s.globals[f].rotation.transpose() * s.globals[f].rotation - Eigen::Matrix3d::Identity()).norm(), 0, 1e-12);
+    const RigidTransform a = s.at(f, 0), b = clean.at(f, 0);
+    worst_rot = std::max(worst_rot, angle(a.rotation, b.rotation));
+    worst_pos = std::max(worst_pos, (a.translation - b.translation).norm());
+    EXPECT_NEAR((a.rotation.transpose() * a.rotation - Eigen::Matrix3d::Identity()).norm(), 0, 1e-12);
   }
   // A steady turn is nearly a quadratic in quaternion space over 7 frames (measured 1.6e-5 rad); a sign
   // flip mishandled would show as an error near pi.
@@ -299,7 +298,7 @@ TEST(RepairSmoothing, TrajectorySmoothingKeepsSmoothMotionAndDampsJitter) {
   EXPECT_LT(worst_pos, 1e-12);  // a parabola exactly
   smooth_trajectory(noisy, 7);
   double noisy_err = 0;
-  for (int f = 10; f < 90; ++f) noisy_err = std::max(noisy_err, angle(noisy.globals[f].rotation, clean.globals[f].rotation));
+  for (int f = 10; f < 90; ++f) noisy_err = std::max(noisy_err, angle(noisy.at(f, 0).rotation, clean.at(f, 0).rotation));
   EXPECT_LT(noisy_err, 0.01 * 0.3);  // alternating jitter mostly cancels
   EXPECT_THROW(smooth_trajectory(s, 4), Error);
 }
@@ -366,7 +365,7 @@ PoseDependentTake pose_dependent_take(int frames) {
   p.marker = s.clean.find_marker("LKNE");
   const JointTrajectory t = joint_trajectory(sk, s.motion);
   for (int f = 0; f < frames; ++f) {
-    const RigidTransform* g = t.frame(f);
+    const RigidTransform* g = t.whole_frame(f);
     const Eigen::Matrix3d below = g[p.joint].rotation.transpose() * g[child].rotation;
     p.joint_rotation.push_back(s.subject.lab.rotation * g[p.joint].rotation);
     p.pose_truth.position(f, p.marker) += p.joint_rotation.back() * Eigen::Vector3d(0.1 * below(0, 1), 0.1 * below(1, 2), 0.0);
@@ -495,7 +494,7 @@ class HeadTurnedReference : public KinematicReference {
     const int head = subject.skeleton.find_joint("head");
     for (int f = first_; f <= last_; ++f) {
       const double angle = 0.06 * std::sin(std::numbers::pi * (f - first_) / (last_ - first_));
-      Eigen::Matrix3d& r = t.frame(f)[head].rotation;
+      Eigen::Matrix3d& r = t.whole_frame(f)[head].rotation;
       r = Eigen::AngleAxisd(angle, Eigen::Vector3d(1, 1, 0).normalized()).toRotationMatrix() * r;
     }
     return out;
@@ -833,7 +832,7 @@ TEST(RepairReference, UnobservedLimbsAreInterpolatedBetweenTheirObservedPoses) {
   JointTrajectory t = truth;
   const Eigen::Matrix3d twist = Eigen::AngleAxisd(0.8, Eigen::Vector3d::UnitX()).toRotationMatrix();
   for (int f = 100; f < 140; ++f) {
-    RigidTransform* g = t.frame(f);
+    RigidTransform* g = t.whole_frame(f);
     const RigidTransform hip = g[femur];
     for (int i = 0; i < sk.num_joints(); ++i) {
       if (!below[i]) continue;  // the leg turned about the hip
@@ -863,8 +862,8 @@ TEST(RepairReference, UnobservedLimbsAreInterpolatedBetweenTheirObservedPoses) {
   double worst_pos = 0, worst_rot = 0;
   for (int f = 0; f < 240; ++f)
     for (int i = 0; i < sk.num_joints(); ++i) {
-      const RigidTransform& a = t.frame(f)[i];
-      const RigidTransform& b = truth.frame(f)[i];
+      const RigidTransform a = t.at(f, i);
+      const RigidTransform b = truth.at(f, i);
       if (f < 100 || f >= 140 || !below[i]) {
         ASSERT_LT((a.translation - b.translation).norm(), 1e-9) << f << " " << i;
         ASSERT_LT((a.rotation - b.rotation).norm(), 1e-9) << f << " " << i;
@@ -877,6 +876,79 @@ TEST(RepairReference, UnobservedLimbsAreInterpolatedBetweenTheirObservedPoses) {
   EXPECT_LT(worst_rot, 0.08);
   EXPECT_LT(worst_pos, 0.03);  // metres
   EXPECT_GT(worst_rot, 0.0);
+}
+
+// Both forms of a trajectory give the same transforms after the smoother, bit for bit; a transform set
+// whole into a compact one reads back as set; the compact form is smaller.
+TEST(JointTrajectoryForms, CompactReadsBackTheSameBitsAsWhole) {
+  const int n = 60, nj = 3;
+  JointTrajectory whole(n, nj), compact(n, nj, true);
+  EXPECT_TRUE(compact.compact());
+  EXPECT_FALSE(whole.compact());
+  std::mt19937 rng(7);
+  std::normal_distribution<double> noise(0.0, 0.02);
+  for (int f = 0; f < n; ++f)
+    for (int j = 0; j < nj; ++j) {
+      RigidTransform g;  // a matrix not made from a quaternion: FK's products of axis rotations
+      g.rotation = Eigen::AngleAxisd(0.05 * f + noise(rng), Eigen::Vector3d::UnitZ()).toRotationMatrix() *
+                   Eigen::AngleAxisd(0.3 * j + noise(rng), Eigen::Vector3d::UnitX()).toRotationMatrix();
+      g.translation = Eigen::Vector3d(0.01 * f, j + noise(rng), 1.0);
+      whole.set(f, j, g);
+      compact.set(f, j, Eigen::Quaterniond(g.rotation), g.translation);
+    }
+  smooth_trajectory(whole, 7);
+  smooth_trajectory(compact, 7);
+  for (int f = 0; f < n; ++f)
+    for (int j = 0; j < nj; ++j) {
+      const RigidTransform a = whole.at(f, j), b = compact.at(f, j);
+      ASSERT_TRUE(a.rotation == b.rotation && a.translation == b.translation) << f << " " << j;
+    }
+  // A transform set whole stays exact, and a quaternion set over it again is held as one.
+  RigidTransform odd;
+  odd.rotation = Eigen::AngleAxisd(1.0, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix();
+  odd.translation = Eigen::Vector3d(1, 2, 3);
+  compact.set(5, 1, odd);
+  EXPECT_TRUE(compact.at(5, 1).rotation == odd.rotation);
+  EXPECT_TRUE(compact.translation(5, 1) == odd.translation);
+  EXPECT_TRUE(compact.at(5, 0).rotation == whole.at(5, 0).rotation);  // the frame's other joints as they were
+  JointTrajectory copy(n, nj, true);
+  copy.copy_from(5, 1, compact, 5);
+  copy.copy_from(6, 1, compact, 6);
+  EXPECT_TRUE(copy.at(5, 1).rotation == odd.rotation);
+  EXPECT_TRUE(copy.at(6, 1).rotation == whole.at(6, 1).rotation);
+  const Eigen::Quaterniond q(Eigen::AngleAxisd(0.5, Eigen::Vector3d::UnitY()));
+  compact.set(5, 1, q, Eigen::Vector3d::Zero());
+  EXPECT_TRUE(compact.at(5, 1).rotation == q.toRotationMatrix());
+  EXPECT_THROW(compact.whole_frame(0), Error);
+  EXPECT_LT(static_cast<double>(compact.bytes()), 0.6 * static_cast<double>(whole.bytes()));
+}
+
+// reference_trajectory (FK, interpolation and smoothing frame by frame, held compact) gives the
+// transforms of the three steps on a whole trajectory, bit for bit.
+TEST(RepairReference, ReferenceTrajectoryIsTheThreeStepsBitForBit) {
+  SyntheticTake s = synthetic_take(240);
+  const Skeleton& sk = s.subject.skeleton;
+  const int m = s.subject.layout.num_markers();
+  const int femur = sk.find_joint("lfemur");
+  ASSERT_GE(femur, 0);
+  std::vector<std::uint8_t> used(static_cast<std::size_t>(240) * m, 1);
+  for (int k = 0; k < m; ++k)
+    for (const auto& a : s.subject.layout.markers[k].attachments)
+      if (a.joint >= femur && a.joint <= femur + 3)
+        for (int f = 100; f < 140; ++f) used[static_cast<std::size_t>(f) * m + k] = 0;
+  for (const int window : {1, 7}) {
+    JointTrajectory steps = joint_trajectory(sk, s.motion);
+    const long changed = interpolate_unobserved_joints(s.subject, used, steps);
+    EXPECT_GT(changed, 0);
+    smooth_trajectory(steps, window);
+    const JointTrajectory built = reference_trajectory(s.subject, s.motion, &used, window);
+    EXPECT_EQ(built.compact(), window > 1);
+    for (int f = 0; f < 240; ++f)
+      for (int i = 0; i < sk.num_joints(); ++i) {
+        const RigidTransform a = steps.at(f, i), b = built.at(f, i);
+        ASSERT_TRUE(a.rotation == b.rotation && a.translation == b.translation) << window << " " << f << " " << i;
+      }
+  }
 }
 
 TEST(RepairReference, PartlyObservedLimbJointsGetInterpolatedPriorChannels) {
@@ -997,7 +1069,7 @@ TEST(RepairReference, AHiddenPelvisFollowsItsMarkersValidatedSplines) {
   auto root_error = [&](const RobustSolveOptions& o) {
     const JointTrajectory t = RobustSolveReference(o).solve(s.subject, broken, match, nullptr, {2, {}}).globals;
     double sum = 0;
-    for (int f = 200; f < 260; ++f) sum += (t.frame(f)[0].translation - truth.frame(f)[0].translation).norm();
+    for (int f = 200; f < 260; ++f) sum += (t.at(f, 0).translation - truth.at(f, 0).translation).norm();
     return sum / 60 * s.subject.lab.scale;  // metres
   };
   RobustSolveOptions on, off, unmet;
@@ -1033,7 +1105,7 @@ double reference_rotation_error(const SyntheticTake& s, const MarkerTake& broken
     const int j = s.subject.skeleton.find_joint(name);
     EXPECT_GE(j, 0) << name;
     for (int f = first; f < end && j >= 0; ++f, ++count)
-      sum += Eigen::AngleAxisd(t.frame(f)[j].rotation.transpose() * truth.frame(f)[j].rotation).angle();
+      sum += Eigen::AngleAxisd(t.at(f, j).rotation.transpose() * truth.at(f, j).rotation).angle();
   }
   return count > 0 ? sum / count * 180 / std::numbers::pi : 0.0;
 }

@@ -51,8 +51,10 @@ class NeuralReference : public KinematicReference {
 
   // The network alone on markers in layout order (frame-major, subject.layout.num_markers() per frame,
   // lab metres, with validity): no outlier removal, no filter. Exposed for tests and the evaluation.
+  // `compact`: held as quaternions (JointTrajectory), for a trajectory that is smoothed next.
   JointTrajectory solve_markers(const Subject& subject, const std::vector<Eigen::Vector3d>& observed,
-                                const std::vector<std::uint8_t>& valid, int num_frames, int num_threads) const;
+                                const std::vector<std::uint8_t>& valid, int num_frames, int num_threads,
+                                bool compact = false) const;
 
   const NeuralModel& model() const { return *model_; }
 

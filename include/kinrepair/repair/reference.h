@@ -13,6 +13,7 @@
 #include "kinrepair/core/marker_take.h"
 #include "kinrepair/core/progress.h"
 #include "kinrepair/core/setting.h"
+#include "kinrepair/repair/joint_trajectory.h"
 #include "kinrepair/skeleton/skeleton.h"
 #include "kinrepair/skeleton/transform.h"
 #include "kinrepair/solve/solver.h"
@@ -21,18 +22,10 @@
 
 namespace kinrepair {
 
-// Global joint transforms (skeleton space, skeleton units) per frame, frame-major.
-struct JointTrajectory {
-  int num_frames = 0;
-  int num_joints = 0;
-  std::vector<RigidTransform> globals;  // num_frames * num_joints
-
-  const RigidTransform* frame(int f) const { return globals.data() + static_cast<std::size_t>(f) * num_joints; }
-  RigidTransform* frame(int f) { return globals.data() + static_cast<std::size_t>(f) * num_joints; }
-};
-
-// FK of every frame of a motion (Error when the motion does not fit the skeleton).
-JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion);
+// FK of every frame of a motion (Error when the motion does not fit the skeleton), held whole or
+// compact (JointTrajectory: each rotation then kept as its quaternion, so reads give its matrix only
+// to within rounding: for a trajectory that is smoothed next, which rewrites every rotation from one).
+JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion, bool compact = false);
 
 // Markers rebuilt from a trajectory (X̂ = LBS(Ŷ, Z)) as a take with the layout's labels, every sample
 // valid, lab metres.
@@ -208,6 +201,9 @@ class RobustSolveReference : public KinematicReference {
 // translations filtered directly; rotations as unit quaternions sign-aligned to the window's centre,
 // filtered and renormalised. Working on transforms, not channels, makes it blind to how each frame's
 // Euler angles were chosen (independently cold-started chunks may pick other, equivalent angles).
+// Where smooth_trajectory_rewrites(window, frames), every rotation is written from its filtered
+// quaternion, so the trajectory may be held compact beforehand at no cost in bits.
 void smooth_trajectory(JointTrajectory& trajectory, int window);
+inline bool smooth_trajectory_rewrites(int window, int num_frames) { return window > 1 && num_frames >= window; }
 
 }  // namespace kinrepair
