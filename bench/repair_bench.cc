@@ -96,7 +96,6 @@ void BM_RepairTake(benchmark::State& state) {
     benchmark::DoNotOptimize(r.repaired.positions().data());
     sum.ordinary_solve += r.seconds.ordinary_solve;
     sum.reference += r.seconds.reference;
-    sum.rebuild += r.seconds.rebuild;
     sum.detect += r.seconds.detect;
     sum.fill += r.seconds.fill;
     sum.refill_solve += r.seconds.refill_solve;
@@ -108,7 +107,6 @@ void BM_RepairTake(benchmark::State& state) {
   state.counters["frames_per_s"] = runs * frames / sum.total;
   state.counters["ordinary_s"] = sum.ordinary_solve / runs;
   state.counters["reference_s"] = sum.reference / runs;
-  state.counters["rebuild_s"] = sum.rebuild / runs;
   state.counters["detect_s"] = sum.detect / runs;
   state.counters["fill_s"] = sum.fill / runs;
   state.counters["refill_s"] = sum.refill_solve / runs;

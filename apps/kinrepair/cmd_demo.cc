@@ -105,9 +105,9 @@ void add_demo_command(CLI::App& app) {
       r = repair_take(repair_subject, broken.take, options);
     }
     options.run.progress = nullptr;
-    detail(fmt::format("demo: repair stages: ordinary solve {:.2f} s, reference {:.2f} s, rebuild {:.2f} s, detection "
+    detail(fmt::format("demo: repair stages: ordinary solve {:.2f} s, reference {:.2f} s, detection "
                        "{:.2f} s, fill {:.2f} s, refill solve {:.2f} s, final solve {:.2f} s",
-                       r.seconds.ordinary_solve, r.seconds.reference, r.seconds.rebuild, r.seconds.detect,
+                       r.seconds.ordinary_solve, r.seconds.reference, r.seconds.detect,
                        r.seconds.fill, r.seconds.refill_solve, r.seconds.final_solve));
     c3d::write(dir / "repaired.c3d", c3d::from_marker_take(r.repaired));
     write_bvh(dir / "repaired.bvh", repair_subject.skeleton, r.final->motion);

@@ -284,9 +284,9 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   TakeOutcome o;
   const RepairTimings& ts = r.seconds;
   o.detail = fmt::format("  {}: read {:.2f} s, subject {:.2f} s, ordinary solve {:.2f} s, reference {:.2f} s, "
-                         "rebuild {:.2f} s, detection {:.2f} s, fill {:.2f} s, refill solve {:.2f} s, final solve {:.2f} s, "
+                         "detection {:.2f} s, fill {:.2f} s, refill solve {:.2f} s, final solve {:.2f} s, "
                          "writing {:.2f} s",
-                         path, read_seconds, subject_seconds, ts.ordinary_solve, ts.reference, ts.rebuild, ts.detect,
+                         path, read_seconds, subject_seconds, ts.ordinary_solve, ts.reference, ts.detect,
                          ts.fill, ts.refill_solve, ts.final_solve, write_seconds);
   o.ok = true;
   o.line = fmt::format("{}: {} frames, {} intervals ({} missing, {} far from reference, {} joint disagreement), "

@@ -14,6 +14,7 @@
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/subject/subject.h"
+#include "repair/rebuilt_markers.h"
 
 namespace kinrepair {
 
@@ -90,7 +91,7 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 // per frame and layout marker, `take_column` maps them to `take`'s columns. Frames where too few
 // companions are seen and unmarked, or where their fit misses the bar, are left as they are.
 void align_to_own_body(const MarkerTake& take, const std::vector<int>& take_column, const std::vector<int>& companions,
-                       const FrameGrid<Eigen::Vector3d>& rebuilt, const FrameGrid<std::uint8_t>& bad, int first,
+                       const RebuiltMarkers& rebuilt, const FrameGrid<std::uint8_t>& bad, int first,
                        int last, const IntervalFillOptions& o, std::vector<Eigen::Vector3d>& rebuilt_column,
                        std::vector<Eigen::Matrix3d>& rotation_column);
 

@@ -26,7 +26,7 @@ void pose_features(const Skeleton& skeleton, const std::vector<int>& joints, con
 }  // namespace
 
 void align_to_own_body(const MarkerTake& take, const std::vector<int>& take_column, const std::vector<int>& companions,
-                       const FrameGrid<Eigen::Vector3d>& rebuilt, const FrameGrid<std::uint8_t>& bad, int first,
+                       const RebuiltMarkers& rebuilt, const FrameGrid<std::uint8_t>& bad, int first,
                        int last, const IntervalFillOptions& o, std::vector<Eigen::Vector3d>& rebuilt_column,
                        std::vector<Eigen::Matrix3d>& rotation_column) {
   const auto most = static_cast<Eigen::Index>(companions.size());

@@ -168,7 +168,6 @@ void resolve_swapped_spans(RepairState& s) {
       }
     a = b + 1;
   }
-  rebuild_from_reference(s);
   detect(s);
 }
 

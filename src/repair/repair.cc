@@ -1,7 +1,7 @@
 // The repair (Perepichka et al. 2019; repair/repair.h, docs/repair.md): the paper's method as a
 // sequence of stages over one RepairState (repair_state.h). Each stage lives in its own file:
 //
-//   solve_ordinary, solve_reference   Y, Ŷ and X̂ = LBS(Ŷ, Z)                      (here)
+//   solve_ordinary, solve_reference   Y, Ŷ (X̂ = LBS(Ŷ, Z) follows it)              (here)
 //   detect, relabel_swaps,            Algorithm 1 and the marker tests; label swaps   detect.cc, relabel.cc
 //   resolve_swapped_spans,            given back; Ŷ again where they were wrong
 //   refine_reference
@@ -57,7 +57,8 @@ RepairState::RepairState(const Subject& subject_in, const MarkerTake& input_in, 
       frames(input_in.num_frames()),
       markers(subject_in.layout.num_markers()),
       joints(subject_in.skeleton.num_joints()),
-      progress(options_in.run.progress, progress_total(options_in, input_in.num_frames())) {
+      progress(options_in.run.progress, progress_total(options_in, input_in.num_frames())),
+      rebuilt(subject_in, ref.globals) {
   layout_of_column.assign(static_cast<std::size_t>(input.num_markers()), -1);
   for (int k = 0; k < markers; ++k)
     if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;
@@ -111,25 +112,13 @@ void solve_reference(RepairState& s) {
                             s.reference.name()));
 }
 
-void rebuild_from_reference(RepairState& s) {
-  if (s.rebuilt.empty()) s.rebuilt.assign(s.frames, s.markers, Eigen::Vector3d::Zero());
-  std::vector<RigidTransform> pose(static_cast<std::size_t>(s.joints));
-  for (int f = 0; f < s.frames; ++f) {
-    s.ref.globals.get_frame(f, pose.data());
-    skin_markers(s.subject, pose.data(), s.rebuilt.row(f));
-  }
-}
-
 void resolve_reference(RepairState& s, const MarkerTake& markers, double tolerance) {
   RunContext run{s.options.run.num_threads, s.progress.next(s.frames)};
-  // Neither the old trajectory nor X̂ is read again: not held through the solve (2976 + 984 B per frame
-  // for cmu41).
+  // The old trajectory is not read again: not held through the solve (1736 B per frame for cmu41).
   s.ref.globals = JointTrajectory();
-  s.rebuilt.release();
   ReferenceSolve again = s.reference.resolve(s.subject, markers, s.ref.channels, tolerance, run);
   s.ref.globals = std::move(again.globals);
   s.ref.channels = std::move(again.channels);
-  rebuild_from_reference(s);
 }
 
 RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options,
@@ -151,11 +140,8 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   result.seconds.ordinary_solve = since(t0);
 
   t0 = Clock::now();
-  solve_reference(s);  // Ŷ
+  solve_reference(s);  // Ŷ (and X̂, skinned from it where it is read)
   result.seconds.reference = since(t0);
-  t0 = Clock::now();
-  rebuild_from_reference(s);  // X̂
-  result.seconds.rebuild = since(t0);
 
   t0 = Clock::now();
   detect(s);

@@ -18,6 +18,7 @@
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/subject/marker_layout.h"
 #include "kinrepair/subject/subject.h"
+#include "repair/rebuilt_markers.h"
 
 namespace kinrepair {
 
@@ -61,7 +62,7 @@ struct RepairState {
   Motion ordinary_channels;
   const Motion* ordinary = nullptr;
   ReferenceSolve ref;                  // Ŷ (its globals), its channels and rejected samples
-  FrameGrid<Eigen::Vector3d> rebuilt;  // X̂ = LBS(Ŷ, Z)
+  RebuiltMarkers rebuilt;              // X̂ = LBS(Ŷ, Z), skinned from ref.globals where it is read
   Marks marks;
   Relabelling relabelled;
 
@@ -73,10 +74,9 @@ struct RepairState {
 // Stages, in the order repair_take runs them.
 // Y: the ordinary solve (or the user's own), as s.ordinary; result.input_solve.
 void solve_ordinary(RepairState& s, const Motion* user_solve, RepairResult& result);
-// Ŷ from the reference, and X̂.
+// Ŷ from the reference (X̂ follows it).
 void solve_reference(RepairState& s);
-void rebuild_from_reference(RepairState& s);
-// Ŷ solved again from `markers` with the reference's resolve (each frame from its own pose), and X̂.
+// Ŷ solved again from `markers` with the reference's resolve (each frame from its own pose).
 void resolve_reference(RepairState& s, const MarkerTake& markers, double tolerance);
 // Algorithm 1 and the marker tests: s.marks from Y, Ŷ, X̂ and X (detect.cc).
 void detect(RepairState& s);

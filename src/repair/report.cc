@@ -141,9 +141,9 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
   s["input_solve_rms_mm"] = summary.input_solve_rms_m * 1000.0;
   if (summary.output_solve_rms_m) s["output_solve_rms_mm"] = *summary.output_solve_rms_m * 1000.0;
   s["seconds"] = {{"ordinary_solve", result.seconds.ordinary_solve}, {"reference", result.seconds.reference},
-                  {"rebuild", result.seconds.rebuild},               {"detect", result.seconds.detect},
-                  {"fill", result.seconds.fill},                     {"refill_solve", result.seconds.refill_solve},
-                  {"final_solve", result.seconds.final_solve},       {"total", result.seconds.total}};
+                  {"detect", result.seconds.detect},                 {"fill", result.seconds.fill},
+                  {"refill_solve", result.seconds.refill_solve},     {"final_solve", result.seconds.final_solve},
+                  {"total", result.seconds.total}};
   s["refill_passes"] = result.refill_passes;
   // Invented data (invented.h): filled samples with no observation near them, per marker.
   s["invented_samples"] = summary.invented.samples;

@@ -9,11 +9,8 @@ namespace kinrepair {
 
 void skin_markers_skeleton(const Subject& subject, const RigidTransform* globals, Eigen::Vector3d* out) {
   const auto& markers = subject.layout.markers;
-  for (std::size_t m = 0; m < markers.size(); ++m) {
-    Eigen::Vector3d x = Eigen::Vector3d::Zero();
-    for (const MarkerAttachment& a : markers[m].attachments) x += a.weight * globals[a.joint].apply(a.offset);
-    out[m] = x;
-  }
+  for (std::size_t m = 0; m < markers.size(); ++m)
+    out[m] = skin_marker_skeleton(markers[m], [globals](int j) -> const RigidTransform& { return globals[j]; });
 }
 
 void skin_markers(const Subject& subject, const RigidTransform* globals, Eigen::Vector3d* out_positions_lab) {

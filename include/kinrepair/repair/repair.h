@@ -253,9 +253,9 @@ struct RepairInterval {
 };
 
 struct RepairTimings {
-  // fill: every fill pass; refill_solve: the reference's solves for the refill passes.
-  double ordinary_solve = 0, reference = 0, rebuild = 0, detect = 0, fill = 0, refill_solve = 0, final_solve = 0,
-         total = 0;
+  // fill: every fill pass; refill_solve: the reference's solves for the refill passes. X̂ is skinned
+  // where it is read: its cost is in detect and fill.
+  double ordinary_solve = 0, reference = 0, detect = 0, fill = 0, refill_solve = 0, final_solve = 0, total = 0;
 };
 
 struct RepairResult {
