@@ -700,7 +700,7 @@ LayoutMarkers remove_take_outliers(const Subject& subject, const MarkerTake& tak
   return out;
 }
 
-ReferenceSolve KinematicReference::resolve(const Subject&, const MarkerTake&, const Motion&, double,
+ReferenceSolve KinematicReference::resolve(const Subject&, const MarkerTake&, Motion, double,
                                            const RunContext&) const {
   throw Error("the reference \"" + name() + "\" cannot be solved again from its own poses (can_resolve() is false)");
 }
@@ -770,14 +770,14 @@ ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerT
   return result;
 }
 
-ReferenceSolve RobustSolveReference::resolve(const Subject& subject, const MarkerTake& markers, const Motion& start,
+ReferenceSolve RobustSolveReference::resolve(const Subject& subject, const MarkerTake& markers, Motion start,
                                              double tolerance, const RunContext& run) const {
   SolveOptions so = options_.solve;
   so.num_threads = run.num_threads;
   so.progress = run.progress;
   so.step_tolerance = std::max(so.step_tolerance, tolerance);
   so.cost_tolerance = std::max(so.cost_tolerance, tolerance);
-  SolveResult again = solve_take(subject, markers, so, &start);
+  SolveResult again = solve_take(subject, markers, so, std::move(start));
   ReferenceSolve result;
   result.globals = reference_trajectory(subject, again.motion, nullptr, options_.smoothing_window);
   result.channels = std::move(again.motion);

@@ -157,7 +157,7 @@ void resolve_swapped_spans(RepairState& s) {
         if (s.marks.bad(f, k) && !s.marks.is(f, k, IntervalReason::kJointDisagreement) && !r.path_span(f, k))
           window.set_valid(f - a, s.match.take_column[k], false);
     }
-    const ReferenceSolve again = s.reference.resolve(s.subject, window, start, 0.0, run);
+    const ReferenceSolve again = s.reference.resolve(s.subject, window, std::move(start), 0.0, run);
     for (int f = a; f <= b; ++f)
       for (int i = 0; i < j; ++i) {
         if (!resolved_joint[i]) continue;

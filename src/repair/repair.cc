@@ -114,9 +114,10 @@ void solve_reference(RepairState& s) {
 
 void resolve_reference(RepairState& s, const MarkerTake& markers, double tolerance) {
   RunContext run{s.options.run.num_threads, s.progress.next(s.frames)};
-  // The old trajectory is not read again: not held through the solve (1736 B per frame for cmu41).
+  // The old trajectory is not read again, and the old channels are the new solve's start, solved in
+  // place: neither is held through the solve beside the new one (1736 + 496 B per frame for cmu41).
   s.ref.globals = JointTrajectory();
-  ReferenceSolve again = s.reference.resolve(s.subject, markers, s.ref.channels, tolerance, run);
+  ReferenceSolve again = s.reference.resolve(s.subject, markers, std::move(s.ref.channels), tolerance, run);
   s.ref.globals = std::move(again.globals);
   s.ref.channels = std::move(again.channels);
 }

@@ -201,7 +201,8 @@ class ColdStart {
 
 // Everything solve_take needs after the checks, on a model that fits the options.
 SolveResult solve_take_impl(const SolveModel& model, const MarkerTake& take, const SolveOptions& options,
-                            const Motion* initial, std::chrono::steady_clock::time_point t0);
+                            const Motion* initial, std::chrono::steady_clock::time_point t0,
+                            Motion* in_place = nullptr);
 
 }  // namespace
 
@@ -218,6 +219,14 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
   return solve_take_impl(model, take, options, initial, t0);
 }
 
+SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options,
+                       Motion&& initial) {
+  const auto t0 = std::chrono::steady_clock::now();
+  options.validate();
+  const SolveModel model(subject, options);
+  return solve_take_impl(model, take, options, &initial, t0, &initial);
+}
+
 SolveResult solve_take(const SolveModel& model, const MarkerTake& take, const SolveOptions& options,
                        const Motion* initial) {
   const auto t0 = std::chrono::steady_clock::now();
@@ -232,7 +241,7 @@ SolveResult solve_take(const SolveModel& model, const MarkerTake& take, const So
 namespace {
 
 SolveResult solve_take_impl(const SolveModel& model, const MarkerTake& take, const SolveOptions& options,
-                            const Motion* initial, std::chrono::steady_clock::time_point t0) {
+                            const Motion* initial, std::chrono::steady_clock::time_point t0, Motion* in_place) {
   const Subject& subject = model.subject();
   const int nm = subject.layout.num_markers(), nc = subject.skeleton.num_channels();
   if (!options.marker_weights.empty() && options.marker_weights.size() != static_cast<std::size_t>(nm))
@@ -247,7 +256,13 @@ SolveResult solve_take_impl(const SolveModel& model, const MarkerTake& take, con
                             "{} x {}",
                             initial->num_frames, initial->num_channels, n, nc));
   }
-  result.motion = Motion(n, nc, take.rate > 0.0 ? 1.0 / take.rate : 0.0);
+  if (in_place != nullptr) {  // `initial` is *in_place: each frame's start is read from the frame itself
+    result.motion = std::move(*in_place);
+    result.motion.frame_time = take.rate > 0.0 ? 1.0 / take.rate : 0.0;
+    initial = &result.motion;
+  } else {
+    result.motion = Motion(n, nc, take.rate > 0.0 ? 1.0 / take.rate : 0.0);
+  }
   result.rms.assign(static_cast<std::size_t>(n), 0.0);
   result.iterations.assign(static_cast<std::size_t>(n), 0);
   result.flags.assign(static_cast<std::size_t>(n), 0);

@@ -562,6 +562,42 @@ TEST(SolveModel, SharedAcrossThreadsGivesTheResultOfPerThreadModels) {
   }
 }
 
+// Solving in the start motion's own storage gives the result of solving from a copy of it, bridged
+// frames included, on any thread count.
+TEST(SolveTake, InPlaceStartGivesTheResultOfAConstStart) {
+  const Subject s = make_subject(small_humanoid(), 59, true);
+  MarkerTake take = synthetic_take(s, 240, 5, nullptr);
+  std::mt19937 rng(3);
+  std::normal_distribution<double> n(0.0, 0.003);
+  for (int f = 0; f < take.num_frames(); ++f)
+    for (int m = 0; m < take.num_markers(); ++m) {
+      take.position(f, m) += Eigen::Vector3d(n(rng), n(rng), n(rng));
+      if ((f >= 100 && f < 110) || (f * 7 + m) % 23 == 0) take.set_valid(f, m, false);
+    }
+  SolveOptions o;
+  o.chunk_frames = 40;
+  o.num_threads = 1;
+  Motion start = solve_take(s, take, o).motion;
+  for (double& v : start.values) v += n(rng);  // not the solution: every frame has work to do
+  for (int threads : {1, 2}) {
+    o.num_threads = threads;
+    const SolveResult from_const = solve_take(s, take, o, &start);
+    Motion moved = start;
+    const SolveResult in_place = solve_take(s, take, o, std::move(moved));
+    ASSERT_EQ(in_place.motion.values.size(), from_const.motion.values.size());
+    EXPECT_EQ(std::memcmp(in_place.motion.values.data(), from_const.motion.values.data(),
+                          from_const.motion.values.size() * sizeof(double)), 0) << threads << " threads";
+    EXPECT_EQ(in_place.motion.frame_time, from_const.motion.frame_time);
+    EXPECT_EQ(in_place.flags, from_const.flags);
+    EXPECT_EQ(in_place.iterations, from_const.iterations);
+    int bridged = 0;
+    for (auto f : in_place.flags) bridged += (f & kFrameBridged) != 0;
+    EXPECT_GE(bridged, 10);
+  }
+  Motion wrong(10, start.num_channels, start.frame_time);
+  EXPECT_THROW(solve_take(s, take, o, std::move(wrong)), Error);
+}
+
 TEST(SolveModel, OptionsMustMatchItsFrozenChannels) {
   const Subject s = make_subject(small_humanoid(), 61, false);
   const MarkerTake take = synthetic_take(s, 10, 1, nullptr);

@@ -103,9 +103,10 @@ class KinematicReference {
   virtual bool can_resolve() const { return false; }
   // The reference solved again from `markers` (the take's columns, any subset of frames), each frame
   // starting from the pose `start` gives it (same number of frames, the skeleton's channels), with the
-  // solve's step and cost tolerances loosened to at least `tolerance`. The default throws
+  // solve's step and cost tolerances loosened to at least `tolerance`. `start` is taken by value so that
+  // a caller done with it can move it in (the robust solve solves in its storage). The default throws
   // kinrepair::Error (a reference with can_resolve() false).
-  virtual ReferenceSolve resolve(const Subject& subject, const MarkerTake& markers, const Motion& start,
+  virtual ReferenceSolve resolve(const Subject& subject, const MarkerTake& markers, Motion start,
                                  double tolerance, const RunContext& run) const;
   // The reference's own settings for the repair report (name and value), in a fixed order.
   virtual std::vector<Setting> settings() const { return {}; }
@@ -186,7 +187,7 @@ class RobustSolveReference : public KinematicReference {
   // solve_take of `markers` with options.solve from `start`, then the same smoothing; no outlier removal
   // or priors (the caller has taken out what it found wrong).
   bool can_resolve() const override { return true; }
-  ReferenceSolve resolve(const Subject& subject, const MarkerTake& markers, const Motion& start, double tolerance,
+  ReferenceSolve resolve(const Subject& subject, const MarkerTake& markers, Motion start, double tolerance,
                          const RunContext& run) const override;
   std::vector<Setting> settings() const override;
   // Its smoothing window, and the trunk prior's bar (prior_trunk_min_markers, at least 1).

@@ -257,6 +257,12 @@ SolveResult solve_take(const Subject& subject, const MarkerTake& take, const Sol
 SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options,
                        const Motion* initial);
 
+// Same as the form above, solved in `initial`'s own storage: the result's motion is `initial` moved in
+// and each frame overwritten by its solve (a frame's start is read before the frame is written, and no
+// frame reads another's start), so a long take's motion is not held twice. The same result, bit for bit.
+SolveResult solve_take(const Subject& subject, const MarkerTake& take, const SolveOptions& options,
+                       Motion&& initial);
+
 // Both of the above on a prebuilt model (SolveModel above) of the subject: the same result, bit for bit,
 // without analysing the subject again, for callers that solve one subject several times. The model is
 // shared by all the chunks and threads. initial may be null (the first form). Throws as those do, and
