@@ -220,7 +220,8 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
       progress.emplace("repair", 0, "frames");
       options.run.progress = progress->callback();
     }
-    r = repair_take(subject, take, options, neural.get(), user ? &*user : nullptr);
+    // Lent: the fill works in the take's own storage (one copy of a long take less), and gives it back.
+    r = repair_take_lent(subject, take, options, neural.get(), user ? &*user : nullptr);
   }
   options.run.progress = nullptr;
   t0 = Clock::now();

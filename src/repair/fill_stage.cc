@@ -4,6 +4,8 @@
 // long intervals again from it (RepairOptions::refill_passes).
 #include <algorithm>
 #include <chrono>
+#include <cstring>
+#include <optional>
 
 #include <tbb/parallel_for.h>
 #include <tbb/task_arena.h>
@@ -14,12 +16,45 @@
 namespace kinrepair {
 namespace {
 
+// The lent input (repair_take_lent) made the fill's `unmarked` take in its own storage: X's positions
+// and validity (the relabelled take's, when swaps were given back) written over it, then its marked
+// samples invalid; what was changed is kept to give the input back, bit for bit, when this goes (also
+// when the fill throws).
+class LentWorkingCopy {
+ public:
+  LentWorkingCopy(MarkerTake& input, const MarkerTake* relabelled) : take_(&input), valid_(input.valid_mask()) {
+    if (relabelled == nullptr) return;
+    auto& pos = input.positions();
+    const auto& from = relabelled->positions();
+    for (std::size_t i = 0; i < pos.size(); ++i)
+      if (std::memcmp(pos[i].data(), from[i].data(), sizeof(double) * 3) != 0) {
+        positions_.emplace_back(i, pos[i]);
+        pos[i] = from[i];
+      }
+    input.valid_mask() = relabelled->valid_mask();
+  }
+  LentWorkingCopy(const LentWorkingCopy&) = delete;
+  LentWorkingCopy& operator=(const LentWorkingCopy&) = delete;
+  ~LentWorkingCopy() {
+    take_->valid_mask() = std::move(valid_);
+    for (const auto& [i, p] : positions_) take_->positions()[i] = p;
+  }
+
+ private:
+  MarkerTake* take_;
+  std::vector<std::uint8_t> valid_;                              // the input's own validity
+  std::vector<std::pair<std::size_t, Eigen::Vector3d>> positions_;  // its own positions where X's differ
+};
+
 // What the checks read, built once: the take without its marked samples (no donor carries a swap or a
 // spike), the layout's take columns, each column's main joint, the root's own markers.
 struct CheckInputs {
-  MarkerTake unmarked;
-  // X's validity, when the relabelled take itself became `unmarked` (it is not held twice: the fills read
-  // X only where a sample is observed and unmarked, where the two agree).
+  MarkerTake own_unmarked;
+  const MarkerTake* lent = nullptr;  // the lent input, when it is `unmarked`
+  const MarkerTake& unmarked() const { return lent != nullptr ? *lent : own_unmarked; }
+  // X's validity, when X's positions are read from `unmarked` (the relabelled take moved into it, or the
+  // lent input): the take is not held twice, and the fills read X only where a sample is observed and
+  // unmarked, where the two agree.
   std::vector<std::uint8_t> x_valid;
   bool unmarked_is_x = false;
   std::vector<int> layout_columns;
@@ -27,20 +62,31 @@ struct CheckInputs {
   std::vector<int> root_markers;     // the root's own layout markers (the limb check's hidden-pelvis rule)
 };
 
-CheckInputs check_inputs(RepairState& s) {
+CheckInputs check_inputs(RepairState& s, std::optional<LentWorkingCopy>& lent_copy) {
   CheckInputs in;
-  if (s.relabelled.take.num_frames() > 0) {  // moved, not copied; the stages after the fill read the input
-    in.x_valid = s.relabelled.take.valid_mask();
-    in.unmarked = std::move(s.relabelled.take);
+  const bool relabelled = s.relabelled.take.num_frames() > 0;
+  MarkerTake* target = nullptr;
+  if (s.lent != nullptr) {  // written over the input (given back at the end of the fill stage)
+    in.x_valid = relabelled ? s.relabelled.take.valid_mask() : s.lent->valid_mask();
+    lent_copy.emplace(*s.lent, relabelled ? &s.relabelled.take : nullptr);
     s.relabelled.take = MarkerTake();
+    target = s.lent;
+    in.lent = s.lent;
+    in.unmarked_is_x = true;
+  } else if (relabelled) {  // moved, not copied; the stages after the fill read the input
+    in.x_valid = s.relabelled.take.valid_mask();
+    in.own_unmarked = std::move(s.relabelled.take);
+    s.relabelled.take = MarkerTake();
+    target = &in.own_unmarked;
     in.unmarked_is_x = true;
   } else {
-    in.unmarked = s.input;
+    in.own_unmarked = s.input;
+    target = &in.own_unmarked;
   }
-  const MarkerTake& x = in.unmarked;
+  const MarkerTake& x = *target;
   for (int f = 0; f < s.frames; ++f)
     for (int k = 0; k < s.markers; ++k)
-      if (s.match.take_column[k] >= 0 && s.marks.bad(f, k)) in.unmarked.set_valid(f, s.match.take_column[k], false);
+      if (s.match.take_column[k] >= 0 && s.marks.bad(f, k)) target->set_valid(f, s.match.take_column[k], false);
   in.joint_of_column.assign(static_cast<std::size_t>(x.num_markers()), -1);
   for (int k = 0; k < s.markers; ++k) {
     if (s.match.take_column[k] >= 0) {
@@ -145,10 +191,10 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
     iv.fill = blend_name(o.blend);
     if (checks == nullptr) continue;
     if (o.donor_check_m > 0 && o.blend != BlendKind::kNone)
-      check_fill_against_donors(checks->unmarked, checks->layout_columns, iv, o, out, &checks->joint_of_column);
+      check_fill_against_donors(checks->unmarked(), checks->layout_columns, iv, o, out, &checks->joint_of_column);
     if (o.limb_check_factor > 0 && o.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
         iv.fill == blend_name(o.blend))
-      check_unobserved_limb(s.subject, s.ref.globals, checks->unmarked, s.match.take_column, k, iv, o,
+      check_unobserved_limb(s.subject, s.ref.globals, checks->unmarked(), s.match.take_column, k, iv, o,
                             checks->root_markers, s.reference.traits().guessed_root_below, out);
   }
 }
@@ -157,11 +203,12 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
 
 void fill_intervals(RepairState& s, RepairResult& result) {
   const RepairOptions& o = s.options;
+  std::optional<LentWorkingCopy> lent_copy;  // declared first: gives the input back after `checks` goes
   std::optional<CheckInputs> checks;
-  if (o.fill.donor_check_m > 0 || o.fill.limb_check_factor > 0) checks = check_inputs(s);
-  // What the fills read of X: the relabelled take moved into `unmarked` has the same positions, and the
-  // samples it no longer counts valid (the marked ones) are those the fills skip.
-  const MarkerTake& x = checks && checks->unmarked_is_x ? checks->unmarked : s.take();
+  if (o.fill.donor_check_m > 0 || o.fill.limb_check_factor > 0) checks = check_inputs(s, lent_copy);
+  // What the fills read of X: `unmarked` has X's positions when it was made from X, and the samples it
+  // no longer counts valid (the marked ones) are those the fills skip.
+  const MarkerTake& x = checks && checks->unmarked_is_x ? checks->unmarked() : s.take();
   // A refill pass fills again only the intervals this long; the others keep the previous pass's fill.
   auto refilled = [&](const RepairInterval& iv) { return iv.last - iv.first + 1 >= o.refill_min_frames; };
   const std::vector<RepairInterval> detected = result.intervals;

@@ -122,13 +122,16 @@ void resolve_reference(RepairState& s, const MarkerTake& markers, double toleran
   s.ref.channels = std::move(again.channels);
 }
 
-RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options,
-                         const KinematicReference* reference, const Motion* user_solve) {
+namespace {
+
+RepairResult run_repair(const Subject& subject, const MarkerTake& take, MarkerTake* lent, const RepairOptions& options,
+                        const KinematicReference* reference, const Motion* user_solve) {
   const auto t_start = Clock::now();
   subject.validate();
   options.validate();
   const RobustSolveReference default_reference(options.robust);
   RepairState s(subject, take, options, reference != nullptr ? *reference : default_reference);
+  s.lent = lent;
   RepairResult result;
   // Unused duplicates of a layout marker are left as they are too.
   result.untouched_markers = static_cast<int>(s.match.extra.size() + s.match.duplicates.size());
@@ -178,6 +181,18 @@ RepairResult repair_take(const Subject& subject, const MarkerTake& take, const R
   s.progress.finish();
   result.seconds.total = since(t_start);
   return result;
+}
+
+}  // namespace
+
+RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options,
+                         const KinematicReference* reference, const Motion* user_solve) {
+  return run_repair(subject, take, nullptr, options, reference, user_solve);
+}
+
+RepairResult repair_take_lent(const Subject& subject, MarkerTake& take, const RepairOptions& options,
+                              const KinematicReference* reference, const Motion* user_solve) {
+  return run_repair(subject, take, &take, options, reference, user_solve);
 }
 
 }  // namespace kinrepair

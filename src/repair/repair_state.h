@@ -48,6 +48,9 @@ struct RepairState {
 
   const Subject& subject;
   const MarkerTake& input;  // X as given
+  // repair_take_lent: the same take, which the fill stage may use as its working copy (fill_stage.cc)
+  // and gives back as it was before the stages after it read `input`.
+  MarkerTake* lent = nullptr;
   const RepairOptions& options;
   const KinematicReference& reference;
   MarkerMatch match;                   // layout marker -> take column

@@ -281,6 +281,13 @@ struct RepairResult {
 RepairResult repair_take(const Subject& subject, const MarkerTake& take, const RepairOptions& options = {},
                          const KinematicReference* reference = nullptr, const Motion* user_solve = nullptr);
 
+// repair_take on a take the caller lends: the fill uses `take`'s own storage as its copy of the
+// markers without their marked samples, instead of a copy of the take (one take less in memory, 25
+// bytes a sample: what a long take needs; the CLI repairs this way). `take` is given back as it was,
+// bit for bit, when the call returns or throws; nothing else may read or write it during the call.
+RepairResult repair_take_lent(const Subject& subject, MarkerTake& take, const RepairOptions& options = {},
+                              const KinematicReference* reference = nullptr, const Motion* user_solve = nullptr);
+
 // The figures a person reads after a repair, for the CLI's summary line, the report JSON and the
 // Python module alike (counted from the result and the input take it repaired).
 struct RepairSummary {
