@@ -10,6 +10,15 @@
 
 namespace kinrepair {
 
+MarkerTake::MarkerTake(int frames, int markers, std::vector<Eigen::Vector3d> positions, std::vector<std::uint8_t> valid)
+    : frames_(frames), markers_(markers), positions_(std::move(positions)), valid_(std::move(valid)) {
+  const std::size_t n = static_cast<std::size_t>(frames) * markers;
+  if (frames < 0 || markers < 0 || positions_.size() != n || valid_.size() != n)
+    throw Error(fmt::format("MarkerTake: {} positions and {} validity flags for {} frames x {} markers",
+                            positions_.size(), valid_.size(), frames, markers));
+  labels.resize(static_cast<std::size_t>(markers));
+}
+
 void MarkerTake::resize(int frames, int markers) {
   frames_ = frames;
   markers_ = markers;

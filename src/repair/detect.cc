@@ -41,7 +41,7 @@ FrameGrid<std::uint8_t> joint_disagreement(const RepairState& s) {
 // Each marker's far-from-reference bar: max(threshold, factor x its median |X - X̂| over the take).
 std::vector<double> distance_bars(const RepairState& s) {
   const DetectOptions& d = s.options.detect;
-  const MarkerTake& take = s.take();
+  const RelabelledTake& take = s.take();
   std::vector<double> bar(static_cast<std::size_t>(s.markers), d.marker_distance_threshold_m);
   std::vector<double> dist;
   for (int k = 0; k < s.markers; ++k) {
@@ -62,7 +62,7 @@ std::vector<double> distance_bars(const RepairState& s) {
 
 void detect(RepairState& s) {
   const DetectOptions& d = s.options.detect;
-  const MarkerTake& take = s.take();
+  const RelabelledTake& take = s.take();
   const FrameGrid<std::uint8_t> joint_bad = joint_disagreement(s);
   Marks& marks = s.marks;
   marks.bad.assign(s.frames, s.markers, 0);
@@ -111,7 +111,7 @@ void refine_reference(RepairState& s) {
   if (!s.ref.has_channels() || !s.reference.can_resolve()) return;
   const Relabelling& r = s.relabelled;
   for (int pass = 0; pass < s.options.refine_passes; ++pass) {
-    MarkerTake cleaned = s.take();
+    MarkerTake cleaned = s.take().to_take();
     for (int f = 0; f < s.frames; ++f)
       for (int k = 0; k < s.markers; ++k) {
         // A span the path test gave back stays in: the reference was solved with the swap and sits wrong

@@ -4,7 +4,6 @@
 // long intervals again from it (RepairOptions::refill_passes).
 #include <algorithm>
 #include <chrono>
-#include <cstring>
 #include <optional>
 
 #include <tbb/parallel_for.h>
@@ -22,16 +21,15 @@ namespace {
 // when the fill throws).
 class LentWorkingCopy {
  public:
-  LentWorkingCopy(MarkerTake& input, const MarkerTake* relabelled) : take_(&input), valid_(input.valid_mask()) {
-    if (relabelled == nullptr) return;
+  LentWorkingCopy(MarkerTake& input, const RelabelledTake& x) : take_(&input), valid_(input.valid_mask()) {
+    if (!x.changed()) return;
     auto& pos = input.positions();
-    const auto& from = relabelled->positions();
-    for (std::size_t i = 0; i < pos.size(); ++i)
-      if (std::memcmp(pos[i].data(), from[i].data(), sizeof(double) * 3) != 0) {
-        positions_.emplace_back(i, pos[i]);
-        pos[i] = from[i];
-      }
-    input.valid_mask() = relabelled->valid_mask();
+    positions_.reserve(x.moved_positions().size());
+    for (const auto& [i, p] : x.moved_positions()) {
+      positions_.emplace_back(i, pos[i]);
+      pos[i] = p;
+    }
+    input.valid_mask() = x.valid_mask();
   }
   LentWorkingCopy(const LentWorkingCopy&) = delete;
   LentWorkingCopy& operator=(const LentWorkingCopy&) = delete;
@@ -64,25 +62,25 @@ struct CheckInputs {
 
 CheckInputs check_inputs(RepairState& s, std::optional<LentWorkingCopy>& lent_copy) {
   CheckInputs in;
-  const bool relabelled = s.relabelled.take.num_frames() > 0;
+  const bool relabelled = s.relabelled.take.changed();
   MarkerTake* target = nullptr;
   if (s.lent != nullptr) {  // written over the input (given back at the end of the fill stage)
-    in.x_valid = relabelled ? s.relabelled.take.valid_mask() : s.lent->valid_mask();
-    lent_copy.emplace(*s.lent, relabelled ? &s.relabelled.take : nullptr);
-    s.relabelled.take = MarkerTake();
+    in.x_valid = s.relabelled.take.valid_mask();
+    lent_copy.emplace(*s.lent, s.relabelled.take);
     target = s.lent;
     in.lent = s.lent;
     in.unmarked_is_x = true;
-  } else if (relabelled) {  // moved, not copied; the stages after the fill read the input
+  } else if (relabelled) {
     in.x_valid = s.relabelled.take.valid_mask();
-    in.own_unmarked = std::move(s.relabelled.take);
-    s.relabelled.take = MarkerTake();
+    in.own_unmarked = s.relabelled.take.to_take();
     target = &in.own_unmarked;
     in.unmarked_is_x = true;
   } else {
     in.own_unmarked = s.input;
     target = &in.own_unmarked;
   }
+  // X is read from `unmarked` from here on: its changes over the input are not held beside it.
+  s.relabelled.take.clear();
   const MarkerTake& x = *target;
   for (int f = 0; f < s.frames; ++f)
     for (int k = 0; k < s.markers; ++k)
@@ -207,8 +205,10 @@ void fill_intervals(RepairState& s, RepairResult& result) {
   std::optional<CheckInputs> checks;
   if (o.fill.donor_check_m > 0 || o.fill.limb_check_factor > 0) checks = check_inputs(s, lent_copy);
   // What the fills read of X: `unmarked` has X's positions when it was made from X, and the samples it
-  // no longer counts valid (the marked ones) are those the fills skip.
-  const MarkerTake& x = checks && checks->unmarked_is_x ? checks->unmarked() : s.take();
+  // no longer counts valid (the marked ones) are those the fills skip. Without the checks: X itself.
+  MarkerTake own_x;
+  if (!(checks && checks->unmarked_is_x) && s.take().changed()) own_x = s.take().to_take();
+  const MarkerTake& x = checks && checks->unmarked_is_x ? checks->unmarked() : (s.take().changed() ? own_x : s.input);
   // A refill pass fills again only the intervals this long; the others keep the previous pass's fill.
   auto refilled = [&](const RepairInterval& iv) { return iv.last - iv.first + 1 >= o.refill_min_frames; };
   const std::vector<RepairInterval> detected = result.intervals;

@@ -24,11 +24,19 @@
 namespace kinrepair {
 namespace {
 
+// One sample fill_hidden_markers puts back: row of `part`, layout marker, position.
+struct HiddenFill {
+  int row, marker;
+  Eigen::Vector3d position;
+};
+
 // RobustSolveOptions::hidden_fill_max_s: for each joint, in the frames where fewer than min_own of its own
 // markers of `cleaned` (layout order) are in view, its own missing markers at their validated spline or
-// PCA fill, written into `part` (row i is frame frames[i] of `cleaned`). Returns the samples put back.
-long fill_hidden_markers(const Subject& subject, const MarkerTake& cleaned, const std::vector<int>& frames, int min_own,
-                         const RobustSolveOptions& options, MarkerTake& part) {
+// PCA fill, for `part` (row i is frame frames[i] of `cleaned`; the fills go in after `part` is made, so
+// that `cleaned` and `part` are not held together). Each (row, marker) comes at most once.
+std::vector<HiddenFill> fill_hidden_markers(const Subject& subject, const MarkerTake& cleaned,
+                                            const std::vector<int>& frames, int min_own,
+                                            const RobustSolveOptions& options) {
   const int n = cleaned.num_frames();
   const int m = subject.layout.num_markers();
   const int nj = subject.skeleton.num_joints();
@@ -36,7 +44,7 @@ long fill_hidden_markers(const Subject& subject, const MarkerTake& cleaned, cons
   const int max_frames = std::max(1, static_cast<int>(options.hidden_fill_max_s * (cleaned.rate > 0 ? cleaned.rate : 120.0)));
   // Validation on the nearest seen spans up to two gap lengths out, as the repair's limb check does.
   constexpr int kSearchLengths = 2;
-  long count = 0;
+  std::vector<HiddenFill> out;
   std::vector<int> row(static_cast<std::size_t>(n));
   for (int t = 0; t < nj; ++t) {
     std::vector<int> own;
@@ -74,15 +82,12 @@ long fill_hidden_markers(const Subject& subject, const MarkerTake& cleaned, cons
                                                 use_pca ? pca : spline)
                                     : SpanFill{};
           for (int g = f; fill.filled && g <= e; ++g)
-            if (row[g] >= 0) {
-              part.set(row[g], k, fill.positions[g - f]);
-              ++count;
-            }
+            if (row[g] >= 0) out.push_back({row[g], k, fill.positions[g - f]});
         }
       }
     }
   }
-  return count;
+  return out;
 }
 
 int resolve_threads(int n) {
@@ -716,11 +721,9 @@ ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerT
       remove_take_outliers(subject, take, match, ordinary, options_.outliers, num_threads, &rejected, "robust reference");
   result.rejected = FrameGrid<std::uint8_t>(n, m, std::move(rejected));
   // The cleaned take in layout order (so the solve's match is the identity).
-  MarkerTake cleaned(n, m);
+  MarkerTake cleaned(n, m, std::move(markers.observed), std::move(markers.valid));
   cleaned.rate = take.rate;
   for (int k = 0; k < m; ++k) cleaned.labels[k] = subject.layout.markers[static_cast<std::size_t>(k)].label;
-  cleaned.positions() = std::move(markers.observed);
-  cleaned.valid_mask() = std::move(markers.valid);
 
   SolveOptions so = options_.solve;
   so.num_threads = num_threads;
@@ -737,24 +740,36 @@ ReferenceSolve RobustSolveReference::solve(const Subject& subject, const MarkerT
       for (int f = 0; f < n; ++f)
         if (!std::equal(prior.frame(f), prior.frame(f) + nc, robust.motion.frame(f))) frames.push_back(f);
       const int nf = static_cast<int>(frames.size());
-      MarkerTake part(nf, m);
-      part.rate = cleaned.rate;
-      part.labels = cleaned.labels;
       Motion start(nf, nc, prior.frame_time);
+      for (int i = 0; i < nf; ++i)
+        std::copy(prior.frame(frames[static_cast<std::size_t>(i)]), prior.frame(frames[static_cast<std::size_t>(i)]) + nc,
+                  start.frame(i));
+      prior = Motion();  // its poses of these frames are in `start`
+      std::vector<HiddenFill> hidden;
+      if (options_.hidden_fill_max_s > 0 && options_.hidden_fill_min_own_markers > 0)
+        hidden = fill_hidden_markers(subject, cleaned, frames, options_.hidden_fill_min_own_markers, options_);
+      // `part`, the rows of these frames, made in the cleaned positions' own storage (row i comes from
+      // row frames[i] >= i, so moving the rows down in order reads each before it is overwritten): the
+      // cleaned take is not held beside it. Storage freed of the rows left out once they are most of it.
+      std::vector<Eigen::Vector3d> positions = std::move(cleaned.positions());
+      std::vector<std::uint8_t> valid(static_cast<std::size_t>(nf) * m, 0);
       for (int i = 0; i < nf; ++i) {
         const int f = frames[static_cast<std::size_t>(i)];
-        for (int k = 0; k < m; ++k)
-          if (cleaned.valid(f, k)) part.set(i, k, cleaned.position(f, k));
-        std::copy(prior.frame(f), prior.frame(f) + nc, start.frame(i));
+        for (int k = 0; k < m; ++k) {
+          const std::size_t to = static_cast<std::size_t>(i) * m + k, from = static_cast<std::size_t>(f) * m + k;
+          valid[to] = cleaned.valid(f, k);
+          positions[to] = valid[to] ? positions[from] : Eigen::Vector3d::Zero();
+        }
       }
-      prior = Motion();  // its poses of these frames are in `start`
-      if (options_.hidden_fill_max_s > 0 && options_.hidden_fill_min_own_markers > 0)
-        fill_hidden_markers(subject, cleaned, frames, options_.hidden_fill_min_own_markers, options_, part);
-      // The cleaned positions of these frames are in `part` now: not held through the solve.
-      std::vector<Eigen::Vector3d>().swap(cleaned.positions());
+      positions.resize(static_cast<std::size_t>(nf) * m);
+      if (nf < n / 2) positions.shrink_to_fit();
+      MarkerTake part(nf, m, std::move(positions), std::move(valid));
+      part.rate = cleaned.rate;
+      part.labels = cleaned.labels;
+      for (const HiddenFill& h : hidden) part.set(h.row, h.marker, h.position);
       SolveOptions po = so;
       po.smoothness_weight = options_.prior_weight;
-      const SolveResult again = solve_take(subject, part, po, &start);
+      const SolveResult again = solve_take(subject, part, po, std::move(start));
       for (int i = 0; i < nf; ++i)  // a frame bridged there has other neighbours than here: keep the first
         if (!(again.flags[static_cast<std::size_t>(i)] & kFrameBridged))
           std::copy(again.motion.frame(i), again.motion.frame(i) + nc, robust.motion.frame(frames[static_cast<std::size_t>(i)]));

@@ -91,13 +91,13 @@ long give_back_frame_swaps(RepairState& s) {
 void relabel_swaps(RepairState& s) {
   if (!s.options.detect.relabel_swaps || s.options.gaps_only) return;
   Relabelling& r = s.relabelled;
-  r.take = s.input;
+  r.take.clear();
   r.given_back.assign(s.frames, s.markers, 0);
   r.path_span.assign(s.frames, s.markers, 0);
   if (s.options.detect.path_swap_min_far_fraction <= 1.0) r.path_samples = give_back_path_swaps(s);
   r.samples = r.path_samples + give_back_frame_swaps(s);
   if (r.samples == 0) {
-    r.take = MarkerTake();  // X stays the input (and the copy's memory goes back)
+    r.take.clear();  // X stays the input
     return;
   }
   detect(s);
@@ -114,7 +114,7 @@ void resolve_swapped_spans(RepairState& s) {
   if (r.path_samples == 0 || !s.ref.has_channels() || !s.reference.can_resolve()) return;
   const int n = s.frames, m = s.markers, j = s.joints;
   const Skeleton& skeleton = s.subject.skeleton;
-  const MarkerTake& x = s.take();
+  const RelabelledTake& x = s.take();
   const int margin = std::max(3, s.reference.traits().smoothing_window);
   std::vector<std::uint8_t> in_span(static_cast<std::size_t>(n), 0);
   for (int f = 0; f < n; ++f) {
@@ -146,8 +146,8 @@ void resolve_swapped_spans(RepairState& s) {
     while (b + 1 < n && in_span[b + 1]) ++b;
     const int len = b - a + 1;
     MarkerTake window(len, x.num_markers());
-    window.labels = x.labels;
-    window.rate = x.rate;
+    window.labels = x.labels();
+    window.rate = x.rate();
     Motion start(len, nc, s.ref.channels.frame_time);
     for (int f = a; f <= b; ++f) {
       std::copy(s.ref.channels.frame(f), s.ref.channels.frame(f) + nc, start.frame(f - a));

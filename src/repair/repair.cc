@@ -59,6 +59,7 @@ RepairState::RepairState(const Subject& subject_in, const MarkerTake& input_in, 
       joints(subject_in.skeleton.num_joints()),
       progress(options_in.run.progress, progress_total(options_in, input_in.num_frames())),
       rebuilt(subject_in, ref.globals) {
+  relabelled.take = RelabelledTake(input);
   layout_of_column.assign(static_cast<std::size_t>(input.num_markers()), -1);
   for (int k = 0; k < markers; ++k)
     if (match.take_column[k] >= 0) layout_of_column[match.take_column[k]] = k;

@@ -19,6 +19,7 @@
 #include "kinrepair/subject/marker_layout.h"
 #include "kinrepair/subject/subject.h"
 #include "repair/rebuilt_markers.h"
+#include "repair/relabelled_take.h"
 
 namespace kinrepair {
 
@@ -33,7 +34,7 @@ struct Marks {
 
 // The label swaps given back to their labels (relabel.cc).
 struct Relabelling {
-  MarkerTake take;                     // X with the swapped samples given back; no frames when none were
+  RelabelledTake take;                 // X with the swapped samples given back (as the input when none were)
   FrameGrid<std::uint8_t> given_back;  // 1 where a sample came back to its label (empty: relabelling off)
   FrameGrid<std::uint8_t> path_span;   // 1 where the path test gave back a span (both labels)
   long samples = 0;                    // samples given back, by both tests
@@ -70,8 +71,8 @@ struct RepairState {
   Relabelling relabelled;
 
   // X as the stages after relabelling see it: the input, or the input with swaps given back (until the
-  // fill, which moves the relabelled take into its own unmarked copy: fill_stage.cc).
-  const MarkerTake& take() const { return relabelled.take.num_frames() > 0 ? relabelled.take : input; }
+  // fill, which makes its own unmarked take of it: fill_stage.cc).
+  const RelabelledTake& take() const { return relabelled.take; }
 };
 
 // Stages, in the order repair_take runs them.

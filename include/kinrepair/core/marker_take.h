@@ -21,6 +21,9 @@ class MarkerTake {
  public:
   MarkerTake() = default;
   MarkerTake(int frames, int markers) { resize(frames, markers); }
+  // A take that owns the given samples (frame-major, frames x markers each; kinrepair::Error otherwise),
+  // without allocating its own first. Labels empty strings, rate 0.
+  MarkerTake(int frames, int markers, std::vector<Eigen::Vector3d> positions, std::vector<std::uint8_t> valid);
 
   // Sets the size; all samples become invalid at the origin.
   void resize(int frames, int markers);
