@@ -100,7 +100,7 @@ double solve_rms(const MarkerTake& take, const Subject& subject) {
   return solve_take(subject, take, so).summary.marker_rms;
 }
 
-TEST(TemplateChoice, PigFullCalibratesAndSolvesThePlugInGaitTake) {
+TEST(TemplateChoiceSlow, PigFullCalibratesAndSolvesThePlugInGaitTake) {
   KINREPAIR_REQUIRE_DATA();
   const MarkerTake take = read_marker_take(testing::data_file("c3d/btk/PiG/PiG_Motion-FlatFoot-Full.c3d"));
   MarkerCalibrateOptions co;
@@ -149,7 +149,7 @@ MarkerTake with_sacrum_instead_of_psis(const MarkerTake& take) {
   return out;
 }
 
-TEST(TemplateChoice, PigFullTakesSacrumInsteadOfThePsisPair) {
+TEST(TemplateChoiceSlow, PigFullTakesSacrumInsteadOfThePsisPair) {
   KINREPAIR_REQUIRE_DATA();
   const MarkerTake take =
       with_sacrum_instead_of_psis(read_marker_take(testing::data_file("c3d/btk/PiG/PiG_Motion-FlatFoot-Full.c3d")));
@@ -188,7 +188,7 @@ TEST(TemplateChoice, ClusterLowerCalibratesTheQualisysHybridTake) {
   EXPECT_LT(cal.report.rms, 0.0075) << "measured 6.27 mm";
 }
 
-TEST(TemplateChoice, RepairPicksTheTemplateOfTheTake) {
+TEST(TemplateChoiceSlow, RepairPicksTheTemplateOfTheTake) {
   KINREPAIR_REQUIRE_DATA();
   testing::TempDir dir;
   for (const auto& [take, name] : {std::pair{"c3d/btk/PiG/PiG_Motion-FlatFoot-Full.c3d", "pig-full"},
