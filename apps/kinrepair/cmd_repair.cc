@@ -6,6 +6,8 @@
 #include <chrono>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
 #include <mutex>
 #include <optional>
@@ -40,13 +42,31 @@ namespace {
 
 namespace fs = std::filesystem;
 
-// FNV-1a over the sample blocks of a C3D file (points and analog as stored): the repair does not hold
-// them (see repair_one), so the file read again for writing must be the file that was repaired.
+// Sample blocks (points and analog, as held in memory) above this are not held through the repair but
+// read again from the input for writing: on a long take, or one with force plates or EMG, they are as
+// large as the take again or many times that; below it, reading the file twice would cost more time
+// than the memory is worth.
+constexpr std::size_t kHeldSampleBytes = 64u << 20;
+
+std::size_t sample_bytes(const c3d::C3dFile& file) {
+  const c3d::PointData& p = file.points;
+  return p.xyz.size() * sizeof(float) + p.residual.size() * sizeof(float) + p.cameras.size() + p.word4.size() * sizeof(float) +
+         file.analog.raw.size() * sizeof(float) + file.analog.values.size() * sizeof(double);
+}
+
+// A 64-bit FNV-1a-style digest, a word at a time, of a C3D file's sample blocks (points and analog as
+// stored): the file read again for writing must be the file that was repaired.
 std::uint64_t sample_digest(const c3d::C3dFile& file) {
   std::uint64_t h = 14695981039346656037ull;
   auto add = [&h](const void* data, std::size_t bytes) {
     const auto* b = static_cast<const unsigned char*>(data);
-    for (std::size_t i = 0; i < bytes; ++i) h = (h ^ b[i]) * 1099511628211ull;
+    std::size_t i = 0;
+    for (; i + 8 <= bytes; i += 8) {
+      std::uint64_t w;
+      std::memcpy(&w, b + i, 8);
+      h = (h ^ w) * 1099511628211ull;
+    }
+    for (; i < bytes; ++i) h = (h ^ b[i]) * 1099511628211ull;
   };
   auto add_vector = [&add](const auto& v) {
     const std::size_t size = v.size();
@@ -170,16 +190,20 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   MarkerTake all;  // every point of a TRC input, for writing it out whole
   MarkerTake take;  // the markers only: every other point is written back as read
   std::uint64_t input_digest = 0;
+  bool reread = false;  // the sample blocks were let go: read again for writing
   if (is_c3d) {
     file = c3d::read(in, &diag);
     c3d::TakeOptions markers_only;
     markers_only.markers_only = true;
     take = c3d::to_marker_take(file, markers_only, &diag);
-    // The repair reads only the take: the file's point and analog blocks (as large as the take again,
-    // and many times that with force plates or EMG) are read again from the input when the repaired
-    // file is written, instead of being held through the repair.
-    input_digest = sample_digest(file);
-    file = c3d::C3dFile();
+    // The repair reads only the take: large point and analog blocks are read again from the input when
+    // the repaired file is written (kHeldSampleBytes), instead of being held through the repair.
+    // Tests set KINREPAIR_TEST_REREAD_SAMPLES to take this path on a small take.
+    if (sample_bytes(file) > kHeldSampleBytes || std::getenv("KINREPAIR_TEST_REREAD_SAMPLES") != nullptr) {
+      input_digest = sample_digest(file);
+      file = c3d::C3dFile();
+      reread = true;
+    }
   } else {
     all = read_marker_take(in, &diag);
     take = marker_columns(all);
@@ -255,9 +279,11 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   OutputSet outputs(inputs);
   // The C3D keeps everything of the input but the repaired points.
   if (is_c3d) {
-    file = c3d::read(in);
-    if (sample_digest(file) != input_digest)
-      throw Error(fmt::format("{}: the file changed while it was being repaired; nothing written", path));
+    if (reread) {
+      file = c3d::read(in);
+      if (sample_digest(file) != input_digest)
+        throw Error(fmt::format("{}: the file changed while it was being repaired; nothing written", path));
+    }
     c3d::replace_points(file, r.repaired, {}, &r.changed);
     outputs.add(out_c3d, c3d::serialize(file));
   } else {

@@ -162,6 +162,7 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
       // their borders, border velocities and border search may reach. First its pose-dependent offset,
       // then the own-body alignment.
       const PoseOffsetModel& model = pose_models[static_cast<std::size_t>(k)];
+      const std::vector<int> pose_joints = model.read_joints(skeleton, s.main_joint[k]);
       const bool align = o.blend != BlendKind::kNone && o.body_fit_min_markers > 0;
       std::vector<int> companions;  // the other layout markers on its main joint
       if (align)
@@ -174,7 +175,7 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
         const int to = std::min(n - 1, intervals[e].last + margin);
         if (!model.empty())
           for (int f = from; f <= to; ++f) {
-            s.ref.globals.get_frame(f, pose.data());
+            read_pose(s.ref.globals, f, pose_joints, pose.data());
             rebuilt_column[f] += s.subject.lab.rotation * pose[s.main_joint[k]].rotation * model.local_offset(skeleton, pose.data());
           }
         if (align)

@@ -25,6 +25,23 @@ void pose_features(const Skeleton& skeleton, const std::vector<int>& joints, con
 
 }  // namespace
 
+std::vector<int> PoseOffsetModel::read_joints(const Skeleton& skeleton, int main_joint) const {
+  std::vector<int> out;
+  auto add = [&out](int j) {
+    if (j >= 0 && std::find(out.begin(), out.end(), j) == out.end()) out.push_back(j);
+  };
+  add(main_joint);
+  for (int j : joints) {
+    add(j);
+    add(skeleton.joint(j).parent);
+  }
+  return out;
+}
+
+void read_pose(const JointTrajectory& reference, int f, const std::vector<int>& joints, RigidTransform* pose) {
+  for (int j : joints) pose[j] = reference.at(f, j);
+}
+
 void align_to_own_body(const MarkerTake& take, const std::vector<int>& take_column, const std::vector<int>& companions,
                        const RebuiltMarkers& rebuilt, const FrameGrid<std::uint8_t>& bad, int first,
                        int last, const IntervalFillOptions& o, std::vector<Eigen::Vector3d>& rebuilt_column,
@@ -97,9 +114,12 @@ PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTraje
   const int p = 1 + 9 * static_cast<int>(joints.size());
   Eigen::MatrixXd a(t, p), b(t, 3);
   std::vector<RigidTransform> pose(static_cast<std::size_t>(reference.num_joints()));
+  PoseOffsetModel reads;
+  reads.joints = joints;
+  const std::vector<int> read = reads.read_joints(skeleton, joint);
   for (int i = 0; i < t; ++i) {
     const int f = train[static_cast<std::size_t>(i)];
-    reference.get_frame(f, pose.data());
+    read_pose(reference, f, read, pose.data());
     pose_features(skeleton, joints, pose.data(), a.row(i));
     b.row(i) = (joint_rotation[f].transpose() * (input.position(f, column) - rebuilt[f])).transpose();
   }
@@ -149,8 +169,9 @@ bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& re
       fit_pose_offset_model(skeleton, reference, joint, joint_rotation, input, column, bad_column, rebuilt, ridge, reach);
   if (model.empty()) return false;
   std::vector<RigidTransform> pose(static_cast<std::size_t>(reference.num_joints()));
+  const std::vector<int> read = model.read_joints(skeleton, joint);
   for (int f = 0; f < input.num_frames(); ++f) {
-    reference.get_frame(f, pose.data());
+    read_pose(reference, f, read, pose.data());
     rebuilt[f] += joint_rotation[f] * model.local_offset(skeleton, pose.data());
   }
   return true;

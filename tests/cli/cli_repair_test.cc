@@ -1,4 +1,6 @@
 // kinrepair repair on real files: outputs, what is kept, what is refused.
+#include <cstdlib>
+
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
 
@@ -62,6 +64,24 @@ TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
   const std::string html = read_file(dir / "out.html");
   EXPECT_NE(html.find("01_01.c3d"), std::string::npos);
   EXPECT_EQ(html.find("<script src=\"http"), std::string::npos);
+}
+
+// A long take's sample blocks are read again from the input for writing instead of held through the
+// repair (forced here on a short take with 38 analog channels at 1000 Hz): the same file comes out.
+TEST(CliRepair, SampleBlocksReadAgainForWritingGiveTheSameFile) {
+  KINREPAIR_REQUIRE_DATA();
+  testing::TempDir dir;
+  const auto in = data_file("c3d/btk/PiG/PiG_Motion-FlatFoot-Full.c3d");
+  auto r = run_cli("repair " + quoted(in) + " -o " + quoted(dir / "held.c3d") + " --threads 2 -q");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  ::setenv("KINREPAIR_TEST_REREAD_SAMPLES", "1", 1);
+  r = run_cli("repair " + quoted(in) + " -o " + quoted(dir / "reread.c3d") + " --threads 2 -q");
+  ::unsetenv("KINREPAIR_TEST_REREAD_SAMPLES");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(dir / "held.c3d"), read_file(dir / "reread.c3d"));
+  const c3d::C3dFile a = c3d::read(in), b = c3d::read(dir / "reread.c3d");
+  ASSERT_GT(a.analog.raw.size(), 0u);
+  EXPECT_EQ(a.analog.raw, b.analog.raw);
 }
 
 TEST(CliRepair, RefusesToOverwriteTheInputAndExplainsBadInput) {
