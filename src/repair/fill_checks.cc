@@ -128,10 +128,14 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 constexpr int kPcaWindowLengths = 4;
 constexpr int kPcaWindowFrames = 120;
 
-bool check_unobserved_limb(const Subject& subject, const JointTrajectory& reference, const MarkerTake& unmarked,
-                           const std::vector<int>& take_column, int k, RepairInterval& iv,
-                           const IntervalFillOptions& options, const std::vector<int>& root_markers,
-                           int root_min_markers, MarkerTake& out) {
+bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv, const IntervalFillOptions& options,
+                           MarkerTake& out) {
+  const Subject& subject = in.subject;
+  const JointTrajectory& reference = in.reference;
+  const MarkerTake& unmarked = in.unmarked;
+  const std::vector<int>& take_column = in.take_column;
+  const std::vector<int>& root_markers = in.root_markers;
+  const int root_min_markers = in.root_min_markers;
   const int n = unmarked.num_frames();
   const int m = subject.layout.num_markers();
   const int nj = subject.skeleton.num_joints();

@@ -193,8 +193,9 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
       check_fill_against_donors(checks->unmarked(), checks->layout_columns, iv, o, out, &checks->joint_of_column);
     if (o.limb_check_factor > 0 && o.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
         iv.fill == blend_name(o.blend))
-      check_unobserved_limb(s.subject, s.ref.globals, checks->unmarked(), s.match.take_column, k, iv, o,
-                            checks->root_markers, s.reference.traits().guessed_root_below, out);
+      check_unobserved_limb({s.subject, s.ref.globals, checks->unmarked(), s.match.take_column, checks->root_markers,
+                             s.reference.traits().guessed_root_below},
+                            k, iv, o, out);
   }
 }
 

@@ -101,15 +101,22 @@ void align_to_own_body(const MarkerTake& take, const std::vector<int>& take_colu
                        int last, const IntervalFillOptions& o, std::vector<Eigen::Vector3d>& rebuilt_column,
                        std::vector<Eigen::Matrix3d>& rotation_column);
 
+// What the limb check reads, the same for every interval of a fill pass.
+struct LimbCheckInputs {
+  const Subject& subject;
+  const JointTrajectory& reference;   // Ŷ
+  const MarkerTake& unmarked;         // the take without its marked samples
+  const std::vector<int>& take_column;  // per layout marker (-1: not in the take)
+  const std::vector<int>& root_markers;  // the root's own layout markers
+  int root_min_markers = 1;           // ReferenceTraits::guessed_root_below
+};
+
 // Limb check (IntervalFillOptions::limb_check_factor) of one missing interval of layout marker `k`
 // (take column iv.marker) whose limb was out of view: the bridge the reference made is validated
 // against the pattern, rigid, spline and PCA fills on spans beside the interval, and the best one
-// replaces the kinematic fill in `out` (iv.fill says which) when it validates clearly better. `unmarked`
-// is the take without its marked samples; `root_markers` the root's own layout markers. Returns true
-// when it replaced the fill.
-bool check_unobserved_limb(const Subject& subject, const JointTrajectory& reference, const MarkerTake& unmarked,
-                           const std::vector<int>& take_column, int k, RepairInterval& iv,
-                           const IntervalFillOptions& options, const std::vector<int>& root_markers,
-                           int root_min_markers, MarkerTake& out);
+// replaces the kinematic fill in `out` (iv.fill says which) when it validates clearly better. Returns
+// true when it replaced the fill.
+bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv, const IntervalFillOptions& options,
+                           MarkerTake& out);
 
 }  // namespace kinrepair
