@@ -184,6 +184,16 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
   auto t0 = Clock::now();
   const fs::path in(path);
+  std::vector<fs::path> inputs = {in};
+  if (!a.subject.empty()) inputs.emplace_back(a.subject);
+  if (!a.solve.empty()) inputs.emplace_back(a.solve);
+  {
+    // A wrong output path is said now, not after the repair (the outputs are checked again when written).
+    std::vector<fs::path> planned;
+    for (const fs::path& p : {out_c3d, out_bvh, out_json, out_html})
+      if (!p.empty()) planned.push_back(p);
+    OutputSet(inputs).check(planned);
+  }
   Diagnostics diag;
   const bool is_c3d = detect_format(in) == FileFormat::kC3d;
   c3d::C3dFile file;
@@ -271,9 +281,6 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
                             path, 100.0 * invented.max_fraction, take.labels[invented.worst_column], a.max_invented,
                             invented.markers.size()));
 
-  std::vector<fs::path> inputs = {in};
-  if (!a.subject.empty()) inputs.emplace_back(a.subject);
-  if (!a.solve.empty()) inputs.emplace_back(a.solve);
   // Every output is staged in full first and moved into place together (OutputSet): a failure on
   // any of them leaves none.
   OutputSet outputs(inputs);

@@ -139,7 +139,18 @@ void OutputSet::discard() {
   staged_.clear();
 }
 
-void OutputSet::add(const fs::path& path, std::string_view bytes) {
+void OutputSet::check(const std::vector<fs::path>& paths) const {
+  for (std::size_t i = 0; i < paths.size(); ++i) {
+    check_path(paths[i]);
+    std::error_code ec;
+    for (std::size_t j = 0; j < i; ++j)
+      if (fs::absolute(paths[j], ec).lexically_normal() == fs::absolute(paths[i], ec).lexically_normal() ||
+          (fs::exists(paths[i], ec) && fs::equivalent(paths[j], paths[i], ec)))
+        throw FileError(paths[i].string(), {}, "given twice as an output of this run");
+  }
+}
+
+void OutputSet::check_path(const fs::path& path) const {
   const std::string p = path.string();
   if (path.empty()) throw FileError("(output)", {}, "empty output path");
   if (committed_) throw FileError(p, {}, "the output set was already committed");
@@ -160,6 +171,13 @@ void OutputSet::add(const fs::path& path, std::string_view bytes) {
     if (s.path == path || (fs::exists(st) && fs::equivalent(s.path, path, ec)) ||
         fs::absolute(s.path, ec).lexically_normal() == fs::absolute(path, ec).lexically_normal())
       throw FileError(p, {}, "given twice as an output of this run");
+}
+
+void OutputSet::add(const fs::path& path, std::string_view bytes) {
+  check_path(path);
+  const std::string p = path.string();
+  std::error_code ec;
+  const fs::path folder = folder_of(path);
   remove_stale_temporaries(path);
 
   Staged s;

@@ -99,6 +99,26 @@ TEST(OutputSet, PathErrorsSayWhatIsWrong) {
   EXPECT_FALSE(fs::exists(dir / "same.bvh"));
 }
 
+// check() says what add() would of the paths themselves, and writes nothing.
+TEST(OutputSet, CheckSaysThePathErrorsBeforeAnythingIsWritten) {
+  testing::TempDir dir;
+  fs::create_directory(dir / "folder");
+  write_file_atomically(dir / "input.c3d", "x");
+  const OutputSet set({dir / "input.c3d"});
+  EXPECT_NO_THROW(set.check({dir / "a.c3d", dir / "a.bvh"}));
+  std::string msg = error_of([&] { set.check({dir / "a.c3d", dir / "folder"}); });
+  EXPECT_NE(msg.find("folder: is a folder"), std::string::npos) << msg;
+  msg = error_of([&] { set.check({dir / "missing" / "a.bvh"}); });
+  EXPECT_NE(msg.find("does not exist"), std::string::npos) << msg;
+  msg = error_of([&] { set.check({dir / "input.c3d"}); });
+  EXPECT_NE(msg.find("refusing to overwrite the input"), std::string::npos) << msg;
+  msg = error_of([&] { set.check({dir / "a.c3d", dir / "." / "a.c3d"}); });
+  EXPECT_NE(msg.find("given twice"), std::string::npos) << msg;
+  msg = error_of([&] { set.check({fs::path()}); });
+  EXPECT_NE(msg.find("empty output path"), std::string::npos) << msg;
+  EXPECT_EQ(names_in(dir.path()), (std::vector<std::string>{"folder", "input.c3d"}));
+}
+
 TEST(OutputSet, TemporariesOfAKilledRunAreRemovedByTheNextWriteOfThatOutput) {
   testing::TempDir dir;
   // A pid that is not running (above the kernel's pid_max default of 4194304), one that is (ours),

@@ -40,6 +40,10 @@ class OutputSet {
   // that does not exist, one of the inputs, already in the set, or when the temporary file cannot be
   // written (the system's reason, e.g. "No space left on device").
   void add(const std::filesystem::path& path, std::string_view bytes);
+  // What add() would say of these paths themselves (empty, a folder, in a folder that does not exist,
+  // an input, given twice among them or with what is staged), without staging anything: for a caller
+  // to say so before long work rather than after it. add() checks again.
+  void check(const std::vector<std::filesystem::path>& paths) const;
   // Moves every staged file into place, in the order added. Throws FileError when one cannot be; the
   // outputs already moved are then removed again.
   void commit();
@@ -52,6 +56,7 @@ class OutputSet {
     std::filesystem::path temporary;  // the named temporary file (fallback), else empty
   };
   void discard();
+  void check_path(const std::filesystem::path& path) const;  // add()'s checks of the path itself
   std::vector<Staged> staged_;
   std::vector<std::filesystem::path> inputs_;
   WriteOptions options_;
