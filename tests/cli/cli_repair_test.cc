@@ -68,7 +68,7 @@ TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
 
 // A long take's sample blocks are read again from the input for writing instead of held through the
 // repair (forced here on a short take with 38 analog channels at 1000 Hz): the same file comes out.
-TEST(CliRepair, SampleBlocksReadAgainForWritingGiveTheSameFile) {
+TEST(CliRepairSlow, SampleBlocksReadAgainForWritingGiveTheSameFile) {
   KINREPAIR_REQUIRE_DATA();
   testing::TempDir dir;
   const auto in = data_file("c3d/btk/PiG/PiG_Motion-FlatFoot-Full.c3d");
