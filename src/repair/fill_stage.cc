@@ -162,7 +162,7 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
       // their borders, border velocities and border search may reach. First its pose-dependent offset,
       // then the own-body alignment.
       const PoseOffsetModel& model = pose_models[static_cast<std::size_t>(k)];
-      const std::vector<int> pose_joints = model.read_joints(skeleton, s.main_joint[k]);
+      const std::vector<int> pose_joints = pose_read_joints(skeleton, model.joints, s.main_joint[k]);
       const bool align = o.blend != BlendKind::kNone && o.body_fit_min_markers > 0;
       std::vector<int> companions;  // the other layout markers on its main joint
       if (align)
@@ -208,9 +208,10 @@ void fill_intervals(RepairState& s, RepairResult& result) {
   if (o.fill.donor_check_m > 0 || o.fill.limb_check_factor > 0) checks = check_inputs(s, lent_copy);
   // What the fills read of X: `unmarked` has X's positions when it was made from X, and the samples it
   // no longer counts valid (the marked ones) are those the fills skip. Without the checks: X itself.
+  const bool x_in_unmarked = checks && checks->unmarked_is_x;
   MarkerTake own_x;
-  if (!(checks && checks->unmarked_is_x) && s.take().changed()) own_x = s.take().to_take();
-  const MarkerTake& x = checks && checks->unmarked_is_x ? checks->unmarked() : (s.take().changed() ? own_x : s.input);
+  if (!x_in_unmarked && s.take().changed()) own_x = s.take().to_take();
+  const MarkerTake& x = x_in_unmarked ? checks->unmarked() : s.take().changed() ? own_x : s.input;
   // A refill pass fills again only the intervals this long; the others keep the previous pass's fill.
   auto refilled = [&](const RepairInterval& iv) { return iv.last - iv.first + 1 >= o.refill_min_frames; };
   const std::vector<RepairInterval> detected = result.intervals;

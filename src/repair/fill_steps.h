@@ -50,12 +50,14 @@ struct PoseOffsetModel {
   double cap = 0.0;         // the largest deviation from it seen there
   bool empty() const { return weights.size() == 0; }
   // The offset for one pose (the global transforms of the joints, indexed by joint; only those of
-  // read_joints are read), its deviation from the mean capped at `cap`.
+  // pose_read_joints are read), its deviation from the mean capped at `cap`.
   Eigen::Vector3d local_offset(const Skeleton& skeleton, const RigidTransform* pose) const;
-  // The joints whose transforms local_offset reads, with `main_joint` (whose rotation turns the offset
-  // into the lab): a pose needs only these decoded from a compact trajectory.
-  std::vector<int> read_joints(const Skeleton& skeleton, int main_joint) const;
 };
+
+// The joints whose transforms the pose features of `joints` read (each and its parent), with
+// `main_joint` (whose rotation turns the offset into the lab): a pose needs only these decoded from a
+// compact trajectory.
+std::vector<int> pose_read_joints(const Skeleton& skeleton, const std::vector<int>& joints, int main_joint);
 
 // The transforms of `joints` at frame f into pose[j] (the rest of `pose` left as it is).
 void read_pose(const JointTrajectory& reference, int f, const std::vector<int>& joints, RigidTransform* pose);

@@ -25,7 +25,7 @@ void pose_features(const Skeleton& skeleton, const std::vector<int>& joints, con
 
 }  // namespace
 
-std::vector<int> PoseOffsetModel::read_joints(const Skeleton& skeleton, int main_joint) const {
+std::vector<int> pose_read_joints(const Skeleton& skeleton, const std::vector<int>& joints, int main_joint) {
   std::vector<int> out;
   auto add = [&out](int j) {
     if (j >= 0 && std::find(out.begin(), out.end(), j) == out.end()) out.push_back(j);
@@ -114,9 +114,7 @@ PoseOffsetModel fit_pose_offset_model(const Skeleton& skeleton, const JointTraje
   const int p = 1 + 9 * static_cast<int>(joints.size());
   Eigen::MatrixXd a(t, p), b(t, 3);
   std::vector<RigidTransform> pose(static_cast<std::size_t>(reference.num_joints()));
-  PoseOffsetModel reads;
-  reads.joints = joints;
-  const std::vector<int> read = reads.read_joints(skeleton, joint);
+  const std::vector<int> read = pose_read_joints(skeleton, joints, joint);
   for (int i = 0; i < t; ++i) {
     const int f = train[static_cast<std::size_t>(i)];
     read_pose(reference, f, read, pose.data());
@@ -169,7 +167,7 @@ bool correct_rebuilt_by_pose(const Skeleton& skeleton, const JointTrajectory& re
       fit_pose_offset_model(skeleton, reference, joint, joint_rotation, input, column, bad_column, rebuilt, ridge, reach);
   if (model.empty()) return false;
   std::vector<RigidTransform> pose(static_cast<std::size_t>(reference.num_joints()));
-  const std::vector<int> read = model.read_joints(skeleton, joint);
+  const std::vector<int> read = pose_read_joints(skeleton, model.joints, joint);
   for (int f = 0; f < input.num_frames(); ++f) {
     read_pose(reference, f, read, pose.data());
     rebuilt[f] += joint_rotation[f] * model.local_offset(skeleton, pose.data());

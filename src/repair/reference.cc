@@ -3,6 +3,7 @@
 #include "repair/reference_steps.h"
 
 #include <algorithm>
+#include <optional>
 #include <atomic>
 #include <cmath>
 #include <numbers>
@@ -107,24 +108,12 @@ void parallel_frames(int n, int threads, Body&& body) {
 
 }  // namespace
 
-JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion, bool compact) {
+JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion) {
   const int nj = skeleton.num_joints();
-  if (!compact) {
-    JointTrajectory t(motion.num_frames, nj);
-    const std::vector<RigidTransform> globals = forward_kinematics(skeleton, motion);
-    for (int f = 0; f < motion.num_frames; ++f)
-      std::copy_n(globals.data() + static_cast<std::size_t>(f) * nj, nj, t.whole_frame(f));
-    return t;
-  }
-  if (motion.num_channels != skeleton.num_channels())
-    throw Error(fmt::format("joint_trajectory: the motion has {} channels, the skeleton {}", motion.num_channels,
-                            skeleton.num_channels()));
-  JointTrajectory t(motion.num_frames, nj, true);
-  std::vector<RigidTransform> row(static_cast<std::size_t>(nj));
-  for (int f = 0; f < motion.num_frames; ++f) {
-    forward_kinematics(skeleton, motion.frame(f), row.data());
-    for (int j = 0; j < nj; ++j) t.set(f, j, Eigen::Quaterniond(row[j].rotation), row[j].translation);
-  }
+  const std::vector<RigidTransform> globals = forward_kinematics(skeleton, motion);
+  JointTrajectory t(motion.num_frames, nj);
+  for (int f = 0; f < motion.num_frames; ++f)
+    std::copy_n(globals.data() + static_cast<std::size_t>(f) * nj, nj, t.whole_frame(f));
   return t;
 }
 
@@ -634,29 +623,27 @@ JointTrajectory reference_trajectory(const Subject& subject, const Motion& motio
                                      const std::vector<std::uint8_t>* unobserved_from, int smoothing_window) {
   const Skeleton& skeleton = subject.skeleton;
   const int n = motion.num_frames, j = skeleton.num_joints();
-  if (unobserved_from == nullptr) {
-    JointTrajectory t = joint_trajectory(skeleton, motion, smooth_trajectory_rewrites(smoothing_window, n));
-    smooth_trajectory(t, smoothing_window);
-    return t;
-  }
   if (motion.num_channels != skeleton.num_channels())
     throw Error(fmt::format("reference_trajectory: the motion has {} channels, the skeleton {}", motion.num_channels,
                             skeleton.num_channels()));
   // FK frame by frame, the unobserved joints interpolated in each frame's whole row, then the row stored
   // (compact when the smoother rewrites every rotation next): no whole trajectory is held at any time.
-  UnobservedRuns runs(subject, *unobserved_from, n,
-                      [&](int f, RigidTransform* out) { forward_kinematics(skeleton, motion.frame(f), out); });
+  std::optional<UnobservedRuns> runs;
+  if (unobserved_from != nullptr)
+    runs.emplace(subject, *unobserved_from, n,
+                 [&](int f, RigidTransform* out) { forward_kinematics(skeleton, motion.frame(f), out); });
   const bool compact = smooth_trajectory_rewrites(smoothing_window, n);
   JointTrajectory t(n, j, compact);
   std::vector<RigidTransform> g(static_cast<std::size_t>(j));
   for (int f = 0; f < n; ++f) {
     forward_kinematics(skeleton, motion.frame(f), g.data());
-    runs.apply(f, g.data());
+    if (runs) runs->apply(f, g.data());
     for (int i = 0; i < j; ++i) {
+      const RigidTransform& gi = g[static_cast<std::size_t>(i)];
       if (compact)
-        t.set(f, i, Eigen::Quaterniond(g[static_cast<std::size_t>(i)].rotation), g[static_cast<std::size_t>(i)].translation);
+        t.set(f, i, Eigen::Quaterniond(gi.rotation), gi.translation);
       else
-        t.set(f, i, g[static_cast<std::size_t>(i)]);
+        t.set(f, i, gi);
     }
   }
   smooth_trajectory(t, smoothing_window);

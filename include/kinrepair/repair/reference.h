@@ -22,10 +22,8 @@
 
 namespace kinrepair {
 
-// FK of every frame of a motion (Error when the motion does not fit the skeleton), held whole or
-// compact (JointTrajectory: each rotation then kept as its quaternion, so reads give its matrix only
-// to within rounding: for a trajectory that is smoothed next, which rewrites every rotation from one).
-JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion, bool compact = false);
+// FK of every frame of a motion, held whole (Error when the motion does not fit the skeleton).
+JointTrajectory joint_trajectory(const Skeleton& skeleton, const Motion& motion);
 
 // Markers rebuilt from a trajectory (X̂ = LBS(Ŷ, Z)) as a take with the layout's labels, every sample
 // valid, lab metres.
