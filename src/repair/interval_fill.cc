@@ -180,4 +180,12 @@ void fill_interval(const MarkerTake& input, const std::vector<Eigen::Vector3d>& 
   }
 }
 
+std::vector<std::string> evidence_names(std::uint32_t evidence) {
+  static constexpr const char* kNames[] = {"missing", "jump", "rigid-distance", "swap", "far-from-model", "outlier"};
+  std::vector<std::string> out;
+  for (std::uint32_t b = 0; b < std::size(kNames); ++b)
+    if (evidence & (1u << b)) out.emplace_back(kNames[b]);
+  return out;
+}
+
 }  // namespace kinrepair

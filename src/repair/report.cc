@@ -118,7 +118,9 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
                          {"last", iv.last},
                          {"reason", interval_reason_name(iv.reason)},
                          {"fill", iv.fill},
-                         {"frames_missing", iv.frames_missing}});
+                         {"frames_missing", iv.frames_missing},
+                         {"confidence", iv.confidence},
+                         {"evidence", evidence_names(iv.evidence)}});
   j["intervals"] = std::move(intervals);
   // Gaps longer than --max-gap: left missing for a person (marker, frames, how many missing).
   nlohmann::json left = nlohmann::json::array();

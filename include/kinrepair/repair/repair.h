@@ -40,6 +40,20 @@ enum class IntervalReason : std::uint8_t {
 };
 const char* interval_reason_name(IntervalReason r);  // "missing", "far-from-reference", "joint-disagreement", "relabelled"
 
+// What in the take itself showed an interval's samples wrong (RepairInterval::evidence is a set of
+// these bits). An observed sample is replaced only on evidence of its own (docs/repair.md).
+enum EvidenceKind : std::uint32_t {
+  kEvidenceMissing = 1u << 0,        // no sample (a gap): always filled
+  kEvidenceJump = 1u << 1,           // the marker jumps against the other markers of its body part
+  kEvidenceRigidDistance = 1u << 2,  // its distances to markers on the same bone break their constant length
+  kEvidenceSwap = 1u << 3,           // it sits on another label's path (a label swap)
+  kEvidenceFarFromModel = 1u << 4,   // farther from the model than that marker's fit residual explains
+  kEvidenceOutlier = 1u << 5,        // the robust reference rejected it as an outlier
+};
+// The names of the bits set in `evidence`, in bit order ("missing", "jump", "rigid-distance", "swap",
+// "far-from-model", "outlier").
+std::vector<std::string> evidence_names(std::uint32_t evidence);
+
 enum class BlendKind : std::uint8_t {
   kCubic,    // Algorithm 2: Hermite through position and velocity offsets
   kQuintic,  // "degree 5": also matches zero acceleration offsets at the borders
@@ -250,6 +264,10 @@ struct RepairInterval {
   IntervalReason reason = IntervalReason::kMissing;
   int frames_missing = 0;  // frames of the interval where the input had no sample
   std::string fill;        // blend_name of the fill used
+  // How sure the repair is that the interval needed changing, 0..1, from its evidence (docs/repair.md,
+  // "Evidence and confidence"); RepairOptions::min_confidence leaves weaker intervals as they were.
+  double confidence = 1.0;
+  std::uint32_t evidence = 0;  // EvidenceKind bits: what in the take showed the samples wrong
 };
 
 struct RepairTimings {
