@@ -132,6 +132,12 @@ void find_intervals(const RepairState& s, RepairResult& result) {
     if (o.gaps_only) runs.padding_frames = runs.merge_gap_frames = 0;  // no interval covers a seen frame
     result.intervals = make_intervals(s.marks.bad, s.marks.reason, s.marks.observed, s.match.take_column, runs);
   }
+  for (RepairInterval& iv : result.intervals) {
+    const int k = s.layout_of_column[iv.marker];
+    for (int f = iv.first; f <= iv.last; ++f)
+      if (s.marks.bad(f, k)) iv.evidence |= s.marks.evidence(f, k);
+    iv.confidence = interval_confidence(s, iv);
+  }
   // Markers the user keeps out of the repair: no intervals (restored bit for bit at the end).
   if (std::find(s.may_change.begin(), s.may_change.end(), 0) != s.may_change.end()) {
     std::erase_if(result.intervals, [&](const RepairInterval& iv) { return !s.may_change[static_cast<std::size_t>(iv.marker)]; });

@@ -58,6 +58,15 @@ void check_nested_solve(const SolveOptions& o, const Checker& c, const char* nam
     c.fail_text(fmt::format("{}.allow_missing_markers must stay true: a take with gaps is what it solves", name));
 }
 
+void validate_evidence(const EvidenceOptions& o, const Checker& c) {
+  c.positive("rigid_spread_m", o.rigid_spread_m);
+  c.positive("rigid_break_m", o.rigid_break_m);
+  c.finite_at_least_zero("rigid_break_factor", o.rigid_break_factor);
+  c.positive("jump_accel_m_per_s2", o.jump_accel_m_per_s2);
+  c.positive("far_factor", o.far_factor);
+  c.at_least("dilate_frames", o.dilate_frames, 0);
+}
+
 void validate_detect(const DetectOptions& d, const Checker& c) {
   c.at_least_zero("joint_position_threshold_m", d.joint_position_threshold_m);
   c.at_least_zero("joint_rotation_threshold_deg", d.joint_rotation_threshold_deg);
@@ -121,6 +130,7 @@ void validate_robust(const RobustSolveOptions& r, const Checker& c, const std::s
 }  // namespace
 
 void DetectOptions::validate() const { validate_detect(*this, Checker("detect options", "")); }
+void EvidenceOptions::validate() const { validate_evidence(*this, Checker("evidence options", "")); }
 void IntervalFillOptions::validate() const { validate_fill(*this, Checker("fill options", "")); }
 void OutlierOptions::validate() const { validate_outliers(*this, Checker("outlier options", "")); }
 void RobustSolveOptions::validate() const {
@@ -130,6 +140,7 @@ void RobustSolveOptions::validate() const {
 void RepairOptions::validate() const {
   const std::string who = "repair options";
   validate_detect(detect, Checker(who, "detect."));
+  validate_evidence(evidence, Checker(who, "evidence."));
   validate_fill(fill, Checker(who, "fill."));
   const Checker here(who, "");
   check_nested_solve(ordinary_solve, here, "ordinary_solve");

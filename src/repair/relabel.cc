@@ -191,6 +191,9 @@ void add_relabelled_intervals(const RepairState& s, RepairResult& result) {
       iv.last = e;
       iv.reason = IntervalReason::kRelabelled;
       iv.fill = "relabelled";
+      // The sample was another label's: its own evidence (a swap), by the paths or the model.
+      iv.evidence = kEvidenceSwap;
+      iv.confidence = 0.9;
       for (int g = f; g <= e; ++g) iv.frames_missing += !s.input.valid(g, c);
       result.intervals.push_back(iv);
       f = e + 1;

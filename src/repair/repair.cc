@@ -153,11 +153,13 @@ RepairResult run_repair(const Subject& subject, const MarkerTake& take, MarkerTa
   relabel_swaps(s);
   resolve_swapped_spans(s);
   refine_reference(s);
+  require_evidence(s);
   find_intervals(s, result);
   result.seconds.detect = since(t0);
   // Read by detection only: not held through the fill.
   s.marks.reason.release();
   s.marks.observed.release();
+  s.marks.evidence.release();
   s.ref.rejected.release();
   s.relabelled.path_span.release();
   s.ordinary_channels = Motion();

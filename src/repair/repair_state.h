@@ -28,6 +28,7 @@ struct Marks {
   FrameGrid<std::uint8_t> bad;       // 1: the sample is to be repaired
   FrameGrid<std::uint8_t> reason;    // its IntervalReason, where bad
   FrameGrid<std::uint8_t> observed;  // 1: the markers (X) had a sample there
+  FrameGrid<std::uint8_t> evidence;  // EvidenceKind bits per sample, where marked (require_evidence)
   std::vector<double> distance_bar;  // per layout marker: the far-from-reference bar (metres)
   bool is(int f, int k, IntervalReason r) const { return bad(f, k) && reason(f, k) == static_cast<std::uint8_t>(r); }
 };
@@ -90,6 +91,12 @@ void relabel_swaps(RepairState& s);
 void resolve_swapped_spans(RepairState& s);
 // RepairOptions::refine_passes: Ŷ solved again without the marked samples, detection again (detect.cc).
 void refine_reference(RepairState& s);
+// The evidence rule: marked seen samples without evidence of their own unmarked; marks.evidence
+// (evidence.cc).
+void require_evidence(RepairState& s);
+// An interval's confidence from its evidence and, for a gap, its length and how much of the marker's
+// body part stayed in view (evidence.cc).
+double interval_confidence(const RepairState& s, const RepairInterval& iv);
 // The marked runs as intervals, without the markers kept out and the gaps left for a person
 // (result.intervals, result.left_gaps; detect.cc).
 void find_intervals(const RepairState& s, RepairResult& result);

@@ -758,6 +758,87 @@ TEST(RepairTake, ExcludedMarkersAndThoseOutsideOnlyMarkersStayAsTheyWere) {
   EXPECT_THROW(repair_take(s.subject, broken, opt), Error);
 }
 
+TEST(RepairEvidence, GoodSamplesTheModelDisagreesWithStayAsTheyWere) {
+  // The take is right and a solve of it is wrong: a user solve Y with the left leg bent 0.6 rad off for
+  // 40 frames. Algorithm 1 then marks the leg's markers there (joint disagreement), but nothing in the
+  // take shows them wrong (their distances on the bone hold, no jump), so the evidence rule keeps them bit
+  // for bit; without it they are replaced. A spike on the same take is still repaired, with its evidence.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  const int toe = broken.find_marker("RTOE");
+  for (int f = 400; f <= 402; ++f) broken.position(f, toe) += Eigen::Vector3d(0.3, -0.2, 0.1);
+  Motion wrong = s.motion;
+  const Skeleton& sk = s.subject.skeleton;
+  const int femur = sk.find_joint("lfemur");
+  ASSERT_GE(femur, 0);
+  for (int f = 200; f < 240; ++f) wrong.at(f, sk.joint(femur).first_channel) += 0.6;
+  const std::vector<int> leg = {broken.find_marker("LKNE"), broken.find_marker("LSHN"), broken.find_marker("LANK"),
+                                broken.find_marker("LHEE"), broken.find_marker("LTOE")};
+  RepairOptions opt;
+  opt.run.num_threads = 2;
+  opt.final_solve = false;
+  const RepairResult with = repair_take(s.subject, broken, opt, nullptr, &wrong);
+  for (int f = 200; f < 240; ++f)
+    for (int k : leg) {
+      ASSERT_GE(k, 0);
+      ASSERT_EQ(with.repaired.position(f, k), broken.position(f, k)) << "frame " << f << " marker " << broken.labels[k];
+    }
+  const RepairInterval* spike = nullptr;
+  for (const auto& iv : with.intervals) {
+    EXPECT_NE(iv.reason, IntervalReason::kJointDisagreement);
+    if (iv.marker == toe && iv.first <= 401 && 401 <= iv.last) spike = &iv;
+  }
+  ASSERT_NE(spike, nullptr);
+  EXPECT_TRUE(spike->evidence & kEvidenceJump);
+  EXPECT_TRUE(spike->evidence & kEvidenceRigidDistance);
+  EXPECT_GT(spike->confidence, 0.8);
+  EXPECT_LT((with.repaired.position(401, toe) - s.clean.position(401, toe)).norm(), 0.005);
+
+  opt.evidence.enabled = false;  // the paper's rule: every marked sample is replaced
+  const RepairResult without = repair_take(s.subject, broken, opt, nullptr, &wrong);
+  int replaced = 0;
+  for (const auto& iv : without.intervals)
+    if (iv.reason == IntervalReason::kJointDisagreement && iv.first < 240 && iv.last >= 200) ++replaced;
+  EXPECT_GE(replaced, 3);
+}
+
+TEST(RepairEvidence, AShiftedMarkerIsFoundByItsBrokenDistancesAndGapsByBeingMissing) {
+  // A marker reconstructed 8 cm off its place for 50 frames: its distances to the markers on its bone
+  // break, so it is replaced (rigid-distance evidence); a gap is always filled (missing), and its
+  // confidence falls with its length.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  const int head = broken.find_marker("RFHD"), knee = broken.find_marker("RKNE"), wrist = broken.find_marker("LWRB");
+  for (int f = 100; f < 150; ++f) broken.position(f, head) += Eigen::Vector3d(0.0, 0.08, 0.0);
+  for (int f = 200; f < 215; ++f) broken.set_valid(f, knee, false);
+  for (int f = 250; f < 400; ++f) broken.set_valid(f, wrist, false);
+  RepairOptions opt;
+  opt.run.num_threads = 2;
+  opt.final_solve = false;
+  const RepairResult r = repair_take(s.subject, broken, opt);
+  auto covering = [&](int marker, int f) {
+    for (const auto& iv : r.intervals)
+      if (iv.marker == marker && iv.first <= f && f <= iv.last) return &iv;
+    return static_cast<const RepairInterval*>(nullptr);
+  };
+  const RepairInterval* shift = covering(head, 125);
+  ASSERT_NE(shift, nullptr);
+  EXPECT_TRUE(shift->evidence & kEvidenceRigidDistance);
+  EXPECT_FALSE(shift->evidence & kEvidenceMissing);
+  const std::vector<std::string> names = evidence_names(shift->evidence);
+  EXPECT_NE(std::find(names.begin(), names.end(), "rigid-distance"), names.end());
+  for (int f = 100; f < 150; ++f) EXPECT_LT((r.repaired.position(f, head) - s.clean.position(f, head)).norm(), 0.005);
+  const RepairInterval* short_gap = covering(knee, 205);
+  const RepairInterval* long_gap = covering(wrist, 300);
+  ASSERT_NE(short_gap, nullptr);
+  ASSERT_NE(long_gap, nullptr);
+  EXPECT_EQ(short_gap->evidence, kEvidenceMissing);
+  EXPECT_EQ(evidence_names(long_gap->evidence), std::vector<std::string>{"missing"});
+  EXPECT_GT(short_gap->confidence, long_gap->confidence);
+  EXPECT_GT(long_gap->confidence, 0.0);
+  EXPECT_LE(short_gap->confidence, 1.0);
+}
+
 TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   SyntheticTake s = synthetic_take(20);
   MarkerTake other(20, 2);

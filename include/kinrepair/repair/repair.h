@@ -82,6 +82,29 @@ struct DetectOptions {
   void validate() const;
 };
 
+// The evidence rule (src/repair/evidence.cc, docs/repair.md "Evidence and confidence"): a seen sample
+// that detection marked is replaced only where the take itself shows it wrong near it in time.
+struct EvidenceOptions {
+  bool enabled = true;  // false: every marked sample is replaced (the paper's method)
+  // Rigid neighbours: markers whose distance to this one has a robust spread (1.4826 x its median
+  // absolute deviation over the take) of at most rigid_spread_m; a distance that departs from its
+  // median by more than max(rigid_break_m, rigid_break_factor x that spread) is broken.
+  double rigid_spread_m = 0.01;
+  double rigid_break_m = 0.03;
+  double rigid_break_factor = 8.0;
+  // Jump: a sample farther than jump_accel_m_per_s2 / rate² from the midpoint of its frames either
+  // side.
+  double jump_accel_m_per_s2 = 300.0;
+  // Far from the model, for a marker with no rigid neighbour in view: its distance to X̂ at least this
+  // many times its detection bar (DetectOptions::marker_distance_*).
+  double far_factor = 2.0;
+  // A marked sample stays marked when one of its run at most this many frames away has evidence.
+  int dilate_frames = 2;
+  // Two steps of a marker's path at most this far apart (seconds) bracket a displaced stretch: marked
+  // whole, with jump evidence, when detection marked any of it (0 = off).
+  double bracket_s = 1.0;
+  void validate() const;
+};
 
 struct IntervalFillOptions {
   BlendKind blend = BlendKind::kCubic;
@@ -207,6 +230,7 @@ struct IntervalFillOptions {
 // progress are the run's (RunContext), not any nested solve's. validate() checks every level.
 struct RepairOptions {
   DetectOptions detect;
+  EvidenceOptions evidence;
   IntervalFillOptions fill;
   // Y and the final solve Ȳ (defaults: a plain least-squares solve, markers may be missing).
   SolveOptions ordinary_solve = [] {
