@@ -30,6 +30,7 @@
 #include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
 #include "kinrepair/neural/neural_reference.h"
+#include "kinrepair/repair/decisions.h"
 #include "kinrepair/repair/invented.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/repair/report.h"
@@ -97,6 +98,8 @@ struct RepairArgs {
   std::string max_gap;        // --max-gap: "N" frames or "Ns" seconds
   bool force_subject = false;  // --force-subject: repair with a subject that does not fit the take
   double max_invented = -1.0;  // --max-invented: refuse above this fraction of a track (< 0: no limit)
+  std::string decisions_path;  // --decisions: a person's accept / reject per interval (one take)
+  std::optional<DecisionsFile> decisions;
   RepairOptions options;
 };
 
@@ -187,6 +190,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   std::vector<fs::path> inputs = {in};
   if (!a.subject.empty()) inputs.emplace_back(a.subject);
   if (!a.solve.empty()) inputs.emplace_back(a.solve);
+  if (!a.decisions_path.empty()) inputs.emplace_back(a.decisions_path);
   {
     // A wrong output path is said now, not after the repair (the outputs are checked again when written).
     std::vector<fs::path> planned;
@@ -233,6 +237,10 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   const double subject_seconds = since(t0);
   RepairOptions options = a.options;
   options.run.num_threads = threads;
+  if (a.decisions) {
+    check_decisions_fit(*a.decisions, take, a.decisions_path);
+    options.decisions = a.decisions->decisions;
+  }
   options.final_solve = !out_bvh.empty() || !out_json.empty() || !out_html.empty();
 
   std::optional<Motion> user;
@@ -273,6 +281,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   context.output_path = out_c3d.string();
   context.subject = how;
   context.subject_fit = fit;
+  context.decisions_path = a.decisions_path;
   const RepairSummary summary = summarize_repair(r, take);
   const InventedSummary& invented = summary.invented;
   if (a.max_invented >= 0.0 && invented.max_fraction > a.max_invented)
@@ -355,6 +364,21 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     o.line += fmt::format("\n  {} gaps longer than --max-gap left missing ({} samples; \"gaps_left\" in the JSON)",
                           r.left_gaps.size(), summary.left_gap_samples);
   }
+  if (!r.left_intervals.empty() || r.accepted_below_confidence > 0 || options.min_confidence > 0 ||
+      !options.decisions.empty()) {
+    // The review: what --min-confidence and --decisions left as it was in the input.
+    std::vector<std::string> parts;
+    if (options.min_confidence > 0 || summary.left_low_confidence > 0)
+      parts.push_back(fmt::format("{} below --min-confidence {}", summary.left_low_confidence, options.min_confidence));
+    if (!options.decisions.empty())
+      parts.push_back(fmt::format("{} rejected by --decisions", summary.left_rejected));
+    o.line += fmt::format("\n  {} intervals left as they were ({}; \"left_intervals\" in the JSON)",
+                          r.left_intervals.size(), fmt::join(parts, ", "));
+    if (r.accepted_below_confidence > 0)
+      o.line += fmt::format(", {} below it kept as accepted", r.accepted_below_confidence);
+    if (!options.decisions.empty())
+      o.line += fmt::format("\n  decisions: {} ({} of them)", a.decisions_path, options.decisions.size());
+  }
   if (a.options.gaps_only) o.line += "\n  gaps only: no observed sample was changed";
   if (r.kept_markers > 0)
     o.line += fmt::format("\n  {} markers left as they were (--markers / --exclude)", r.kept_markers);
@@ -429,6 +453,13 @@ void add_repair_command(CLI::App& app) {
                   "would be invented: filled with no observation of it within 1 s, or in frames with under 3 "
                   "markers seen (0: no invented sample at all; default: no limit, reported only)")
       ->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--min-confidence", a->options.min_confidence,
+                  "Leave intervals whose confidence is below this (0-1) as they were in the input, listed under "
+                  "\"left_intervals\" in the JSON (default 0: none)")
+      ->check(CLI::Range(0.0, 1.0));
+  sub->add_option("--decisions", a->decisions_path,
+                  "A person's accept / reject per interval (the HTML report's \"Save decisions\"; one take): "
+                  "rejected intervals are left as they were, accepted ones kept whatever their confidence");
   sub->add_option("--threads", a->threads, "Worker threads (0: all)")->check(CLI::NonNegativeNumber);
   sub->footer(
       "Solves the skeleton twice (plain least squares, and robustly: outlier markers removed by the subject's\n"
@@ -450,6 +481,12 @@ void add_repair_command(CLI::App& app) {
     if (!a->out_dir.empty() && (!a->bvh.empty() || !a->json.empty() || !a->report.empty()))
       throw Error("repair: with --out-dir the .bvh, .json and .html go into the folder; drop --bvh/--json/--report");
     if (!a->solve.empty() && a->takes.size() > 1) throw Error("repair: --solve belongs to one take");
+    if (!a->decisions_path.empty()) {
+      // Decisions name one take's intervals: one take per run, and the file read (and its errors said)
+      // before any repair.
+      if (a->takes.size() > 1) throw Error("repair: --decisions belongs to one take (repair the take it was made on alone)");
+      a->decisions = read_decisions(a->decisions_path);
+    }
     struct Job {
       std::string take;
       fs::path c3d, bvh, json, html;

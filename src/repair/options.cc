@@ -141,6 +141,14 @@ void RepairOptions::validate() const {
   here.at_least("max_gap_frames", max_gap_frames, 0);
   here.finite_at_least_zero("max_gap_s", max_gap_s);
   here.at_least("run.num_threads", run.num_threads, 0);
+  here.within("min_confidence", min_confidence, 0.0, 1.0);
+  for (std::size_t i = 0; i < decisions.size(); ++i) {
+    const IntervalDecision& d = decisions[i];
+    if (d.marker.empty()) here.fail_text(fmt::format("decisions[{}] names no marker", i));
+    if (d.first < 0 || d.last < d.first)
+      here.fail_text(fmt::format("decisions[{}] (\"{}\") has frames {}-{}: first must be >= 0 and last >= first", i,
+                                 d.marker, d.first, d.last));
+  }
 }
 
 }  // namespace kinrepair

@@ -97,8 +97,12 @@ void find_intervals(const RepairState& s, RepairResult& result);
 void fill_intervals(RepairState& s, RepairResult& result);
 // The relabelled samples no fill overwrote, as intervals of their own (relabel.cc).
 void add_relabelled_intervals(const RepairState& s, RepairResult& result);
-// What must stay as it was (gaps only, markers kept out) put back bit for bit; result.changed
-// (restore.cc).
+// What must stay as it was (gaps only, markers kept out, the review's left intervals) put back bit for
+// bit; result.changed (restore.cc).
 void restore_kept_samples(const RepairState& s, RepairResult& result);
+// Its review step alone: the intervals of result below options.min_confidence (unless accepted) and
+// those options.decisions reject moved to result.left_intervals, their samples of result.repaired put
+// back from `input`; result.changed is not touched. Throws Error for a decision matching no interval.
+void leave_reviewed_intervals(const MarkerTake& input, const RepairOptions& options, RepairResult& result);
 
 }  // namespace kinrepair

@@ -26,6 +26,7 @@ RepairSummary summarize_repair(const RepairResult& result, const MarkerTake& inp
     s.filled_missing_samples += static_cast<std::size_t>(iv.frames_missing);
   }
   for (const auto& iv : result.left_gaps) s.left_gap_samples += static_cast<std::size_t>(iv.frames_missing);
+  for (const auto& left : result.left_intervals) ++(left.why == LeftReason::kRejected ? s.left_rejected : s.left_low_confidence);
   for (int f = 0; f < result.repaired.num_frames(); ++f)
     for (int c = 0; c < result.repaired.num_markers(); ++c) s.missing_samples_left += !result.repaired.valid(f, c);
   s.invented = find_invented(input, result.changed);
@@ -77,6 +78,8 @@ std::vector<Setting> repair_settings(const RepairOptions& options, const RepairR
           {"exclude_markers", options.exclude_markers},
           {"max_gap_frames", options.max_gap_frames},
           {"max_gap_s", options.max_gap_s},
+          {"min_confidence", options.min_confidence},
+          {"decisions", static_cast<int>(options.decisions.size())},
           {"refill_passes", options.refill_passes},
           {"refill_min_frames", options.refill_min_frames},
           {"refill_tolerance", options.refill_tolerance},
@@ -111,17 +114,28 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
   j["markers"] = input.num_markers();
   j["rate"] = input.rate;
   j["first_frame"] = input.first_frame;
+  auto interval_object = [&](const RepairInterval& iv) {
+    return nlohmann::json{{"marker", input.labels[iv.marker]},
+                          {"first", iv.first},
+                          {"last", iv.last},
+                          {"reason", interval_reason_name(iv.reason)},
+                          {"fill", iv.fill},
+                          {"frames_missing", iv.frames_missing},
+                          {"confidence", iv.confidence},
+                          {"evidence", evidence_names(iv.evidence)}};
+  };
   nlohmann::json intervals = nlohmann::json::array();
-  for (const auto& iv : result.intervals)
-    intervals.push_back({{"marker", input.labels[iv.marker]},
-                         {"first", iv.first},
-                         {"last", iv.last},
-                         {"reason", interval_reason_name(iv.reason)},
-                         {"fill", iv.fill},
-                         {"frames_missing", iv.frames_missing},
-                         {"confidence", iv.confidence},
-                         {"evidence", evidence_names(iv.evidence)}});
+  for (const auto& iv : result.intervals) intervals.push_back(interval_object(iv));
   j["intervals"] = std::move(intervals);
+  // Intervals left as they were in the input (below --min-confidence, or rejected by a person), each
+  // as the repair found it, with why; "fill" names the fill that was not written.
+  nlohmann::json left_intervals = nlohmann::json::array();
+  for (const auto& left : result.left_intervals) {
+    nlohmann::json o = interval_object(left.interval);
+    o["why"] = left_reason_name(left.why);
+    left_intervals.push_back(std::move(o));
+  }
+  j["left_intervals"] = std::move(left_intervals);
   // Gaps longer than --max-gap: left missing for a person (marker, frames, how many missing).
   nlohmann::json left = nlohmann::json::array();
   for (const auto& iv : result.left_gaps)
@@ -138,6 +152,8 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
   s["filled_samples"] = summary.filled_samples;
   s["filled_missing_samples"] = summary.filled_missing_samples;
   s["missing_samples_left"] = summary.missing_samples_left;
+  s["intervals_left"] = {{"low-confidence", summary.left_low_confidence}, {"rejected", summary.left_rejected}};
+  s["accepted_below_confidence"] = result.accepted_below_confidence;
   s["untouched_markers"] = result.untouched_markers;
   s["missing_layout_markers"] = result.missing_layout_markers;
   s["input_solve_rms_mm"] = summary.input_solve_rms_m * 1000.0;
@@ -164,6 +180,7 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
   }
   j["summary"] = std::move(s);
   j["settings"] = settings_object(options, result);
+  if (!context.decisions_path.empty()) j["settings"]["decisions_file"] = context.decisions_path;
   return dump_json(j, indent);
 }
 

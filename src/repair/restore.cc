@@ -1,10 +1,107 @@
 // The last word on what changed: samples the options say must stay as they were are put back bit for
-// bit, and the changed-sample mask of the result is made from the intervals that remain.
+// bit (gaps only, markers kept out, intervals below min_confidence or rejected by a person), and the
+// changed-sample mask of the result is made from the intervals that remain.
 #include <algorithm>
+#include <map>
+#include <tuple>
 
+#include <fmt/format.h>
+
+#include "kinrepair/core/error.h"
+#include "kinrepair/core/text.h"
 #include "repair/repair_state.h"
 
 namespace kinrepair {
+
+const char* decision_name(IntervalDecision::Kind k) { return k == IntervalDecision::Kind::kReject ? "reject" : "accept"; }
+
+const char* left_reason_name(LeftReason r) { return r == LeftReason::kRejected ? "rejected" : "low-confidence"; }
+
+namespace {
+
+// A decision's marker names take column c: the label as in the take, as the report JSON writes it
+// (printable_utf8), or without its subject prefix.
+bool names_column(const std::string& marker, const MarkerTake& take, int c) {
+  const std::string& label = take.labels[static_cast<std::size_t>(c)];
+  return label == marker || printable_utf8(label) == marker || strip_subject_prefix(label) == marker;
+}
+
+std::string describe(const IntervalDecision& d) {
+  return fmt::format("\"{}\" {} frames {}-{}", d.marker, d.decision == IntervalDecision::Kind::kReject ? "rejected" : "accepted",
+                     d.first, d.last);
+}
+
+// Why a decision matches nothing, with what the repair has for that marker.
+[[noreturn]] void unmatched(const IntervalDecision& d, const MarkerTake& input, const RepairResult& result) {
+  std::vector<int> columns;
+  for (int c = 0; c < input.num_markers(); ++c)
+    if (names_column(d.marker, input, c)) columns.push_back(c);
+  std::string detail;
+  if (columns.empty()) {
+    detail = "the take has no marker of that label";
+  } else {
+    auto of_marker = [&](const RepairInterval& iv) { return std::find(columns.begin(), columns.end(), iv.marker) != columns.end(); };
+    for (const auto& g : result.left_gaps)
+      if (of_marker(g) && g.first == d.first && g.last == d.last)
+        detail = "that is a gap longer than the max-gap limit, left missing and not repaired";
+    if (detail.empty()) {
+      std::vector<std::string> spans;
+      for (const auto& iv : result.intervals)
+        if (of_marker(iv)) spans.push_back(fmt::format("{}-{}", iv.first, iv.last));
+      const std::size_t shown = std::min<std::size_t>(spans.size(), 8);
+      detail = spans.empty() ? "the repair has no interval of that marker"
+                             : fmt::format("the repair's intervals of that marker: {}{}",
+                                           fmt::join(spans.begin(), spans.begin() + static_cast<std::ptrdiff_t>(shown), ", "),
+                                           spans.size() > shown ? ", ..." : "");
+    }
+  }
+  throw Error(fmt::format("repair: the decision {} matches no interval of this repair ({}); the decisions belong "
+                          "to another take or to a repair with other settings",
+                          describe(d), detail));
+}
+
+}  // namespace
+
+void leave_reviewed_intervals(const MarkerTake& input, const RepairOptions& options, RepairResult& result) {
+  if (options.min_confidence <= 0.0 && options.decisions.empty()) return;
+  // Each interval's decision, if any; every decision must find its interval.
+  std::vector<const IntervalDecision*> decided(result.intervals.size(), nullptr);
+  for (const IntervalDecision& d : options.decisions) {
+    bool found = false;
+    for (std::size_t i = 0; i < result.intervals.size(); ++i) {
+      const RepairInterval& iv = result.intervals[i];
+      if (iv.first != d.first || iv.last != d.last || !names_column(d.marker, input, iv.marker)) continue;
+      found = true;
+      if (decided[i] != nullptr && decided[i]->decision != d.decision)
+        throw Error(fmt::format("repair: the decisions {} and {} name the same interval", describe(*decided[i]), describe(d)));
+      decided[i] = &d;
+    }
+    if (!found) unmatched(d, input, result);
+  }
+  std::vector<RepairInterval> kept;
+  kept.reserve(result.intervals.size());
+  for (std::size_t i = 0; i < result.intervals.size(); ++i) {
+    const RepairInterval& iv = result.intervals[i];
+    const bool low = iv.confidence < options.min_confidence;
+    const bool rejected = decided[i] != nullptr && decided[i]->decision == IntervalDecision::Kind::kReject;
+    const bool accepted = decided[i] != nullptr && decided[i]->decision == IntervalDecision::Kind::kAccept;
+    if (rejected || (low && !accepted)) {
+      result.left_intervals.push_back({iv, rejected ? LeftReason::kRejected : LeftReason::kLowConfidence});
+    } else {
+      if (low) ++result.accepted_below_confidence;
+      kept.push_back(iv);
+    }
+  }
+  result.intervals = std::move(kept);
+  // As they were, bit for bit: position and validity (a missing sample stays missing).
+  for (const LeftInterval& left : result.left_intervals) {
+    const RepairInterval& iv = left.interval;
+    for (int f = iv.first; f <= iv.last; ++f) {
+      result.repaired.position(f, iv.marker) = input.position(f, iv.marker);
+      result.repaired.set_valid(f, iv.marker, input.valid(f, iv.marker));
+    }
+  }
+}
 
 void restore_kept_samples(const RepairState& s, RepairResult& result) {
   const MarkerTake& take = s.input;
@@ -25,9 +122,16 @@ void restore_kept_samples(const RepairState& s, RepairResult& result) {
   }
   if (result.kept_markers > 0)
     std::erase_if(result.intervals, [&](const RepairInterval& iv) { return !s.may_change[static_cast<std::size_t>(iv.marker)]; });
-  result.changed.assign(static_cast<std::size_t>(n) * take.num_markers(), 0);
+  // The review: intervals below min_confidence and those a person rejected, as they were.
+  leave_reviewed_intervals(take, s.options, result);
+  const auto m = static_cast<std::size_t>(take.num_markers());
+  result.changed.assign(static_cast<std::size_t>(n) * m, 0);
   for (const auto& iv : result.intervals)
-    for (int f = iv.first; f <= iv.last; ++f) result.changed[static_cast<std::size_t>(f) * take.num_markers() + iv.marker] = 1;
+    for (int f = iv.first; f <= iv.last; ++f) result.changed[static_cast<std::size_t>(f) * m + iv.marker] = 1;
+  // A kept interval overlapping a left one (a relabelled sample in a fill's merge gap) lost those samples.
+  for (const auto& left : result.left_intervals)
+    for (int f = left.interval.first; f <= left.interval.last; ++f)
+      result.changed[static_cast<std::size_t>(f) * m + left.interval.marker] = 0;
 }
 
 }  // namespace kinrepair

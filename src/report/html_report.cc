@@ -225,9 +225,13 @@ std::string format_html_report(const ReportInput& input) {
     if (!r.is_object()) throw Error("report: the repair report is not a JSON object");
     json rest = r;
     rest.erase("intervals");
+    rest.erase("left_intervals");
     meta["report"] = std::move(rest);
     meta["intervals_source"] = "report";
-    const auto it = r.find("intervals");
+    // The repair's intervals, then those it left as they were (below --min-confidence or rejected: "left"
+    // says why), each with its confidence and evidence when the repair gave them.
+    auto add_from = [&](const char* key) {
+    const auto it = r.find(key);
     if (it != r.end() && it->is_array()) {
       for (const json& iv : *it) {
         const std::string label = iv.is_object() ? string_field(iv, "marker", "") : "";
@@ -242,12 +246,19 @@ std::string format_html_report(const ReportInput& input) {
           warnings.push_back("repair report interval " + iv.dump() + " lies outside the take");
           continue;
         }
-        intervals.push_back(interval_json(m, take.labels[m], first, last, string_field(iv, "reason", "unknown"),
-                                          string_field(iv, "fill", "unknown")));
+        json o = interval_json(m, take.labels[m], first, last, string_field(iv, "reason", "unknown"),
+                               string_field(iv, "fill", "unknown"));
+        if (const auto c = iv.find("confidence"); c != iv.end() && c->is_number()) o["confidence"] = *c;
+        if (const auto e = iv.find("evidence"); e != iv.end() && e->is_array()) o["evidence"] = *e;
+        if (std::string(key) == "left_intervals") o["left"] = string_field(iv, "why", "left");
+        intervals.push_back(std::move(o));
       }
     } else if (it != r.end()) {
-      warnings.push_back("repair report: \"intervals\" is not an array");
+      warnings.push_back(std::string("repair report: \"") + key + "\" is not an array");
     }
+    };
+    add_from("intervals");
+    add_from("left_intervals");
   } else if (repaired) {
     meta["report"] = nullptr;
     meta["intervals_source"] = "difference";

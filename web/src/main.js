@@ -7,6 +7,7 @@ import { Player } from './player.js';
 import { Timeline, el } from './timeline.js';
 import { Plots } from './plots.js';
 import { renderSummary } from './summary.js';
+import { Review } from './review.js';
 
 function start() {
   const style = document.createElement('style');
@@ -99,10 +100,35 @@ function start() {
   // Side: interval list and the selected marker.
   const side = el('section', 'kr-side', top);
   el('h2', null, side).textContent = `Intervals (${report.intervals.length})`;
-  const ivFilter = el('label', 'kr-filter', side);
+  const filters = el('div', 'kr-filter', side);
+  const ivFilter = el('label', null, filters);
   const onlySel = el('input', null, ivFilter);
   onlySel.type = 'checkbox';
   ivFilter.append(' only the selected marker');
+  // Review: only intervals below a confidence; accept / reject each; save the decisions.
+  const confFilter = el('label', null, filters);
+  const lowOnly = el('input', null, confFilter);
+  lowOnly.type = 'checkbox';
+  lowOnly.id = 'kr-low-only';
+  confFilter.append(' confidence below ');
+  const confMax = el('input', 'kr-conf-input', confFilter);
+  confMax.id = 'kr-conf-max';
+  confMax.type = 'number';
+  confMax.min = '0';
+  confMax.max = '1';
+  confMax.step = '0.05';
+  confMax.value = '0.5';
+  const review = new Review(report);
+  const reviewBar = el('div', 'kr-review-bar', side);
+  const saveBtn = el('button', 'kr-small', reviewBar);
+  saveBtn.id = 'kr-save-decisions';
+  saveBtn.textContent = 'Save decisions';
+  saveBtn.title = 'Download the accept / reject decisions as JSON, for kinrepair repair --decisions FILE';
+  const clearBtn = el('button', 'kr-small', reviewBar);
+  clearBtn.textContent = 'Clear';
+  clearBtn.title = 'Forget every decision made on this page';
+  const reviewCount = el('span', 'kr-muted', reviewBar);
+  reviewCount.id = 'kr-decision-count';
   const ivList = el('div', 'kr-intervals', side);
   const info = el('div', 'kr-marker-info', side);
 
@@ -210,31 +236,84 @@ function start() {
     if (iv) { currentInterval = iv.index; plots.showInterval(iv); }
   }
 
+  function updateReviewCount() {
+    const c = review.counts();
+    reviewCount.textContent = c.accept + c.reject ? `${c.accept} accepted, ${c.reject} rejected` : 'no decisions';
+    saveBtn.disabled = !review.canSave;
+  }
+
+  // One row's look from its decision (rows are updated in place: no re-render per click).
+  function styleRow(tr, iv) {
+    const d = review.get(iv);
+    tr.classList.toggle('kr-rejected', d === 'reject');
+    tr.classList.toggle('kr-accepted', d === 'accept');
+    tr.dataset.decision = d || '';
+    for (const b of tr.querySelectorAll('button[data-action]')) b.classList.toggle('kr-on', b.dataset.action === d);
+  }
+
   function renderIntervals() {
     ivList.innerHTML = '';
-    const list = onlySel.checked && selected >= 0 ? report.markers[selected].intervals : report.intervals;
+    let list = onlySel.checked && selected >= 0 ? report.markers[selected].intervals : report.intervals;
+    const below = Number(confMax.value);
+    if (lowOnly.checked && Number.isFinite(below)) list = list.filter((iv) => review.confidence(iv) < below);
     const limit = 3000;
     const t = el('table', 'kr-table kr-interval-table', ivList);
     const head = el('tr', null, el('thead', null, t));
-    for (const h of ['marker', 'frames', 'length', 'reason', 'fill']) el('th', null, head).textContent = h;
+    for (const h of ['marker', 'frames', 'length', 'reason', 'fill', 'conf.', 'evidence', 'decision']) el('th', null, head).textContent = h;
     const body = el('tbody', null, t);
     for (const iv of list.slice(0, limit)) {
       const tr = el('tr', 'kr-interval', body);
       tr.dataset.index = String(iv.index);
       tr.dataset.first = String(iv.first);
+      tr.dataset.marker = iv.label;
       tr.classList.toggle('kr-selected', iv.index === currentInterval);
+      if (iv.left) tr.classList.add('kr-left');
       el('td', null, tr).textContent = iv.label;
       el('td', null, tr).textContent = `${iv.first + firstFrame}–${iv.last + firstFrame}`;
       el('td', null, tr).textContent = String(iv.last - iv.first + 1);
       const reason = el('td', null, tr);
       el('span', 'kr-swatch', reason).style.background = reasonColor(report.reasons, iv.reasonIndex);
       reason.append(iv.reason);
-      el('td', null, tr).textContent = iv.fill;
-      tr.addEventListener('click', () => jump(iv.index));
+      const fill = el('td', null, tr);
+      fill.textContent = iv.left ? `left (${iv.left})` : iv.fill;
+      if (iv.left) fill.title = `Left as it was in the input (${iv.left}); the repair's fill would be ${iv.fill}`;
+      const conf = el('td', 'kr-conf', tr);
+      conf.textContent = typeof iv.confidence === 'number' ? iv.confidence.toFixed(2) : '–';
+      const ev = el('td', 'kr-evidence', tr);
+      ev.textContent = Array.isArray(iv.evidence) && iv.evidence.length ? iv.evidence.join(', ') : '–';
+      const dec = el('td', 'kr-decision', tr);
+      if (review.enabled) {
+        for (const [action, text, title] of [['accept', 'Accept', 'Keep this interval (even below --min-confidence)'],
+          ['reject', 'Reject', 'Leave this interval as it was in the input']]) {
+          const b = el('button', `kr-small kr-${action}`, dec);
+          b.textContent = text;
+          b.title = title;
+          b.dataset.action = action;
+        }
+      }
+      styleRow(tr, iv);
     }
     if (list.length > limit) el('p', 'kr-muted', ivList).textContent = `… and ${list.length - limit} more (see the timeline)`;
     if (!list.length) el('p', 'kr-muted', ivList).textContent = 'No intervals.';
   }
+  // One listener for every row: a decision button decides (a second click undoes it), the rest jumps.
+  ivList.addEventListener('click', (e) => {
+    const tr = e.target.closest('tr.kr-interval');
+    if (!tr) return;
+    const iv = report.intervals[Number(tr.dataset.index)];
+    const b = e.target.closest('button[data-action]');
+    if (b) {
+      review.set(iv, review.get(iv) === b.dataset.action ? null : b.dataset.action);
+      styleRow(tr, iv);
+      updateReviewCount();
+      return;
+    }
+    jump(iv.index);
+  });
+  saveBtn.addEventListener('click', () => review.download());
+  clearBtn.addEventListener('click', () => { review.clear(); renderIntervals(); updateReviewCount(); });
+  lowOnly.addEventListener('change', renderIntervals);
+  confMax.addEventListener('input', () => { if (lowOnly.checked) renderIntervals(); });
 
   // Playback: real time × speed, frames skipped when the display is slower than the take.
   let last = null, carry = 0;
@@ -284,6 +363,7 @@ function start() {
   });
 
   renderIntervals();
+  updateReviewCount();
   renderSummary(sumRoot, report, (m) => { select(m); tlSection.scrollIntoView({ behavior: 'smooth' }); });
   const firstWithIntervals = report.markers.find((mk) => mk.intervals.length) || report.markers[0];
   if (firstWithIntervals) select(firstWithIntervals.index);
@@ -297,6 +377,7 @@ function start() {
     get selected() { return selected; },
     frames: nf, markers: nm, intervals: report.intervals.length, decodeMs, webgl: !!player,
     setFrame, play: () => setPlaying(true), pause: () => setPlaying(false), select, jump,
+    decisions: () => review.file(),
   };
   document.body.dataset.krReady = '1';
 }

@@ -59,7 +59,7 @@ export function renderSummary(root, report, onPickMarker) {
     ['markers', `${nm} (${withGaps} with gaps)`],
     ['missing samples', `${missing} of ${nf * nm} (${((100 * missing) / Math.max(1, nf * nm)).toFixed(2)} %)`],
     ['file units', take.units],
-    ['intervals', `${report.intervals.length} (${meta.intervals_source})`],
+    ['intervals', `${report.intervals.filter((iv) => !iv.left).length} (${meta.intervals_source})${report.intervals.some((iv) => iv.left) ? `, ${report.intervals.filter((iv) => iv.left).length} left as they were` : ''}`],
     ['skeleton', meta.skeleton ? `${meta.skeleton.names.length} joints, ${meta.skeleton.frames} frames` : 'none'],
     ['page data', `${(report.bytes / 1048576).toFixed(2)} MiB`],
   ];
@@ -117,8 +117,10 @@ export function renderSummary(root, report, onPickMarker) {
   // Intervals per marker and kind.
   const kinds = el('div', 'kr-card kr-wide', grid);
   el('h3', null, kinds).textContent = 'Intervals per marker and kind';
-  const reasons = report.reasons.filter((r) => report.intervals.some((iv) => iv.reason === r));
-  const per = report.markers.filter((mk) => mk.intervals.length > 0);
+  // The repaired ones (not those left as they were).
+  const repaired = report.intervals.filter((iv) => !iv.left);
+  const reasons = report.reasons.filter((r) => repaired.some((iv) => iv.reason === r));
+  const per = report.markers.filter((mk) => mk.intervals.some((iv) => !iv.left));
   if (per.length) {
     const rowsK = per.map((mk) => {
       const label = document.createElement('a');
@@ -126,12 +128,12 @@ export function renderSummary(root, report, onPickMarker) {
       label.textContent = mk.label;
       label.addEventListener('click', (e) => { e.preventDefault(); onPickMarker(mk.index); });
       return [label, ...reasons.map((r) => {
-        const ivs = mk.intervals.filter((iv) => iv.reason === r);
+        const ivs = mk.intervals.filter((iv) => iv.reason === r && !iv.left);
         return ivs.length ? `${ivs.length} (${ivs.reduce((n, iv) => n + iv.last - iv.first + 1, 0)} fr)` : '';
       })];
     });
     const totals = ['all', ...reasons.map((r) => {
-      const ivs = report.intervals.filter((iv) => iv.reason === r);
+      const ivs = repaired.filter((iv) => iv.reason === r);
       return `${ivs.length} (${ivs.reduce((n, iv) => n + iv.last - iv.first + 1, 0)} fr)`;
     })];
     table(kinds, [...rowsK, totals], ['marker', ...reasons.map((r) => swatch(reasonColor(report.reasons, report.reasons.indexOf(r)), r))]);

@@ -202,6 +202,18 @@ struct IntervalFillOptions {
   void validate() const;
 };
 
+// A person's decision on one interval of a repair (the review loop, docs/repair.md "Reviewing a repair"):
+// the interval is named as the report JSON names it, by its marker's label as in the take and its first
+// and last frame (0-based indices, inclusive). kReject leaves it as it was in the input; kAccept keeps it
+// even when its confidence is below RepairOptions::min_confidence.
+struct IntervalDecision {
+  enum class Kind : std::uint8_t { kAccept, kReject };
+  std::string marker;
+  int first = 0, last = 0;
+  Kind decision = Kind::kAccept;
+};
+const char* decision_name(IntervalDecision::Kind k);  // "accept", "reject"
+
 // The repair's options, nested per stage as the pipeline runs them (repair.cc): the ordinary solve,
 // the reference, detection, the fill and its passes, then the controls of what may change. Threads and
 // progress are the run's (RunContext), not any nested solve's. validate() checks every level.
@@ -245,6 +257,15 @@ struct RepairOptions {
   // solves but are written back exactly as they were (RepairResult::kept_markers). An Error names a
   // label that is in neither the take nor the subject.
   std::vector<std::string> only_markers, exclude_markers;
+  // The review controls (applied after the fill, before the final solve, so the BVH sees them). An
+  // interval whose confidence is below min_confidence (0..1; 0 = none) is left as it was: its samples
+  // are put back from the input bit for bit (position and validity; a missing one stays missing), and it
+  // is listed in RepairResult::left_intervals instead of intervals. `decisions` are a person's: a
+  // rejected interval is left the same way, an accepted one is kept whatever its confidence. A decision
+  // that matches no interval of the repair (marker, first and last alike), or two that disagree on
+  // one, is an Error naming it: decisions belong to one take repaired with the same settings.
+  double min_confidence = 0.0;
+  std::vector<IntervalDecision> decisions;
   bool final_solve = true;      // solve Ȳ (the BVH output); the evaluation does not need it
   // Threads (0: all hardware threads) and progress in frames solved over the repair's solves: total =
   // frames x (ordinary + reference + refine_passes + refill_passes + final when final_solve). A reference
@@ -270,6 +291,18 @@ struct RepairInterval {
   std::uint32_t evidence = 0;  // EvidenceKind bits: what in the take showed the samples wrong
 };
 
+// Why an interval of the repair was left as it was in the input (RepairResult::left_intervals).
+enum class LeftReason : std::uint8_t {
+  kLowConfidence,  // its confidence is below RepairOptions::min_confidence
+  kRejected,       // a person rejected it (RepairOptions::decisions)
+};
+const char* left_reason_name(LeftReason r);  // "low-confidence", "rejected"
+
+struct LeftInterval {
+  RepairInterval interval;  // as the repair found and filled it (the fill not written)
+  LeftReason why = LeftReason::kLowConfidence;
+};
+
 struct RepairTimings {
   // fill: every fill pass; refill_solve: the reference's solves for the refill passes. X̂ is skinned
   // where it is read: its cost is in detect and fill.
@@ -290,6 +323,10 @@ struct RepairResult {
   std::vector<std::string> missing_layout_markers;  // layout labels the take lacks
   std::vector<RepairInterval> left_gaps;  // gaps longer than RepairOptions::max_gap_*, left missing
   int kept_markers = 0;  // take markers left as they were by only_markers / exclude_markers
+  // Intervals left as they were in the input by min_confidence or a person's rejection (in take column,
+  // then frame order), and the intervals below min_confidence kept because a person accepted them.
+  std::vector<LeftInterval> left_intervals;
+  int accepted_below_confidence = 0;
 };
 
 // The whole method (file comment). `user_solve`: the caller's own ordinary solve Y (a motion of the
@@ -317,6 +354,8 @@ struct RepairSummary {
   std::size_t filled_missing_samples = 0;  // of them, where the input had none
   std::size_t missing_samples_left = 0;    // samples of the output still missing (every column)
   std::size_t left_gap_samples = 0;        // missing samples of RepairResult::left_gaps
+  std::size_t left_low_confidence = 0;     // RepairResult::left_intervals by why
+  std::size_t left_rejected = 0;
   InventedSummary invented;                // filled samples with no observation near them (invented.h)
   double input_solve_rms_m = 0.0;          // the ordinary solve's marker RMS
   std::optional<double> output_solve_rms_m;  // the final solve's, when run

@@ -19,6 +19,7 @@ struct RepairReportContext {
   std::string input_path, output_path;
   std::string subject;                    // how the subject was chosen ("subject"); empty: not said
   std::optional<SubjectFit> subject_fit;  // the subject's fit to the take ("summary"."subject_fit")
+  std::string decisions_path;             // the decisions file applied ("settings"."decisions_file"); empty: none
 };
 
 // The settings a repair ran with, in the report's order: detection, fill, passes and controls, then
