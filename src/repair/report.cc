@@ -4,6 +4,7 @@
 #include <nlohmann/json.hpp>
 
 #include "core/json_text.h"
+#include "kinrepair/core/text.h"
 
 namespace kinrepair {
 namespace {
@@ -114,8 +115,18 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
   j["markers"] = input.num_markers();
   j["rate"] = input.rate;
   j["first_frame"] = input.first_frame;
+  // A person's decision on an interval, when options.decisions has one (matched as the repair matches
+  // them: the label as in the take, as written here, or without its subject prefix).
+  auto decision_of = [&](const RepairInterval& iv) -> const IntervalDecision* {
+    for (const IntervalDecision& d : options.decisions)
+      if (d.first == iv.first && d.last == iv.last &&
+          (d.marker == input.labels[iv.marker] || d.marker == printable_utf8(input.labels[iv.marker]) ||
+           d.marker == strip_subject_prefix(input.labels[iv.marker])))
+        return &d;
+    return nullptr;
+  };
   auto interval_object = [&](const RepairInterval& iv) {
-    return nlohmann::json{{"marker", input.labels[iv.marker]},
+    nlohmann::json o{{"marker", input.labels[iv.marker]},
                           {"first", iv.first},
                           {"last", iv.last},
                           {"reason", interval_reason_name(iv.reason)},
@@ -123,6 +134,9 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
                           {"frames_missing", iv.frames_missing},
                           {"confidence", iv.confidence},
                           {"evidence", evidence_names(iv.evidence)}};
+    if (!options.decisions.empty())
+      if (const IntervalDecision* d = decision_of(iv)) o["decision"] = decision_name(d->decision);
+    return o;
   };
   nlohmann::json intervals = nlohmann::json::array();
   for (const auto& iv : result.intervals) intervals.push_back(interval_object(iv));

@@ -231,31 +231,32 @@ std::string format_html_report(const ReportInput& input) {
     // The repair's intervals, then those it left as they were (below --min-confidence or rejected: "left"
     // says why), each with its confidence and evidence when the repair gave them.
     auto add_from = [&](const char* key) {
-    const auto it = r.find(key);
-    if (it != r.end() && it->is_array()) {
-      for (const json& iv : *it) {
-        const std::string label = iv.is_object() ? string_field(iv, "marker", "") : "";
-        const int m = label.empty() ? -1 : take.find_marker(label);
-        if (m < 0 || !iv.contains("first") || !iv.contains("last") || !iv["first"].is_number_integer() ||
-            !iv["last"].is_number_integer()) {
-          warnings.push_back("repair report interval " + iv.dump() + " does not name a marker of the take and frames");
-          continue;
+      const auto it = r.find(key);
+      if (it != r.end() && it->is_array()) {
+        for (const json& iv : *it) {
+          const std::string label = iv.is_object() ? string_field(iv, "marker", "") : "";
+          const int m = label.empty() ? -1 : take.find_marker(label);
+          if (m < 0 || !iv.contains("first") || !iv.contains("last") || !iv["first"].is_number_integer() ||
+              !iv["last"].is_number_integer()) {
+            warnings.push_back("repair report interval " + iv.dump() + " does not name a marker of the take and frames");
+            continue;
+          }
+          const int first = std::max(0, iv["first"].get<int>()), last = std::min(nf - 1, iv["last"].get<int>());
+          if (first > last) {
+            warnings.push_back("repair report interval " + iv.dump() + " lies outside the take");
+            continue;
+          }
+          json o = interval_json(m, take.labels[m], first, last, string_field(iv, "reason", "unknown"),
+                                 string_field(iv, "fill", "unknown"));
+          if (const auto c = iv.find("confidence"); c != iv.end() && c->is_number()) o["confidence"] = *c;
+          if (const auto e = iv.find("evidence"); e != iv.end() && e->is_array()) o["evidence"] = *e;
+          if (const auto d = iv.find("decision"); d != iv.end() && (*d == "accept" || *d == "reject")) o["decision"] = *d;
+          if (std::string(key) == "left_intervals") o["left"] = string_field(iv, "why", "left");
+          intervals.push_back(std::move(o));
         }
-        const int first = std::max(0, iv["first"].get<int>()), last = std::min(nf - 1, iv["last"].get<int>());
-        if (first > last) {
-          warnings.push_back("repair report interval " + iv.dump() + " lies outside the take");
-          continue;
-        }
-        json o = interval_json(m, take.labels[m], first, last, string_field(iv, "reason", "unknown"),
-                               string_field(iv, "fill", "unknown"));
-        if (const auto c = iv.find("confidence"); c != iv.end() && c->is_number()) o["confidence"] = *c;
-        if (const auto e = iv.find("evidence"); e != iv.end() && e->is_array()) o["evidence"] = *e;
-        if (std::string(key) == "left_intervals") o["left"] = string_field(iv, "why", "left");
-        intervals.push_back(std::move(o));
+      } else if (it != r.end()) {
+        warnings.push_back(std::string("repair report: \"") + key + "\" is not an array");
       }
-    } else if (it != r.end()) {
-      warnings.push_back(std::string("repair report: \"") + key + "\" is not an array");
-    }
     };
     add_from("intervals");
     add_from("left_intervals");

@@ -7,9 +7,12 @@
 // stand-in repair, a hand-made repair JSON and a solved skeleton, and one of a 20,000-frame x
 // 100-marker take; opens both in headless Debian chromium (playwright-core from web/node_modules)
 // and checks: no console errors, every marker in the timeline, a click on an interval moves the
-// player, the large take opens and plays. Saves a screenshot. Exit 77 = skipped (no browser).
+// player, the large take opens and plays. The review loop: a real `kinrepair repair --report` of a
+// made, corrupted take; an interval rejected in the page, the decisions saved (a download) and given
+// to `kinrepair repair --decisions`, whose output must be the input on that interval and the plain
+// repair everywhere else. Saves a screenshot. Exit 77 = skipped (no browser).
 import { execFileSync } from 'node:child_process';
-import { existsSync, mkdirSync, mkdtempSync, rmSync, statSync, copyFileSync } from 'node:fs';
+import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, statSync, copyFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
@@ -72,6 +75,13 @@ try {
 } catch (e) {
   console.log(`note: no skeleton (solve failed: ${String(e.stderr || e.message).trim().split('\n')[0]})`);
 }
+// The review loop's take: the walker broken by `corrupt`, repaired by the real CLI with its report.
+const walker = join(work, 'review-clean.c3d'), reviewTake = join(work, 'review.c3d');
+run(args.cli, ['synth', '-o', walker, '--frames', '600', '--gaps', '0']);
+run(args.cli, ['corrupt', walker, '-o', reviewTake, '--truth', join(work, 'review-truth.json'), '--seed', '1', '--profile', 'default']);
+const reviewHtml = join(work, 'review.html'), reviewPlain = join(work, 'review.plain.c3d');
+facts.review_repair_seconds = run(args.cli, ['repair', reviewTake, '-o', reviewPlain, '--json', join(work, 'review.plain.json'),
+  '--report', reviewHtml, '--threads', '2']).seconds;
 const realHtml = join(work, 'real.html');
 facts.real_report_seconds = run(args.cli, [...reportArgs, '-o', realHtml]).seconds;
 facts.real_take = take;
@@ -148,6 +158,46 @@ try {
   await page.click('#kr-play');
   check((await page.evaluate(() => window.kinrepairReport.frame)) > first, 'play advances the frame');
 
+  // The review loop: reject an interval in the page, save the decisions, repair with them.
+  await page.goto(pathToFileURL(reviewHtml).href);
+  await page.waitForSelector('body[data-kr-ready="1"]', { timeout: 60000 });
+  const reviewMeta = await page.evaluate(() => JSON.parse(document.getElementById('kr-meta').textContent));
+  check(reviewMeta.intervals.length > 1 && reviewMeta.intervals.every((iv) => typeof iv.confidence === 'number' && Array.isArray(iv.evidence)),
+    `the repair's intervals carry confidence and evidence (${reviewMeta.intervals.length} intervals)`);
+  const confCells = await page.$$eval('.kr-interval .kr-conf', (els) => els.map((e) => e.textContent));
+  check(confCells.length === reviewMeta.intervals.length && confCells.every((t, i) => t === reviewMeta.intervals[i].confidence.toFixed(2)),
+    'every interval row shows its confidence');
+  // An interval of an observed marker (not a gap) when there is one: its samples were moved.
+  const target = reviewMeta.intervals.find((iv) => iv.reason !== 'missing') || reviewMeta.intervals[0];
+  const rowSel = `tr.kr-interval[data-index="${target.index ?? reviewMeta.intervals.indexOf(target)}"]`;
+  await page.click(`${rowSel} button[data-action="reject"]`);
+  check(await page.$eval(rowSel, (r) => r.classList.contains('kr-rejected')), `a rejected interval is struck out (${target.label} ${target.first}-${target.last})`);
+  // The filter re-renders the list: below 0.5 shows only those intervals, and the decision survives.
+  const below = reviewMeta.intervals.filter((iv) => iv.confidence < 0.5).length;
+  await page.fill('#kr-conf-max', '0.5');
+  await page.check('#kr-low-only');
+  const shownBelow = await page.$$eval('.kr-interval', (els) => els.length);
+  check(shownBelow === Math.min(below, 3000), `the confidence filter shows the ${below} intervals below 0.5 (${shownBelow})`);
+  await page.uncheck('#kr-low-only');
+  check(await page.$eval(rowSel, (r) => r.classList.contains('kr-rejected') && r.dataset.decision === 'reject'),
+    'the decision survives re-rendering');
+  const [download] = await Promise.all([page.waitForEvent('download', { timeout: 30000 }), page.click('#kr-save-decisions')]);
+  const decisionsPath = join(work, 'review.decisions.json');
+  await download.saveAs(decisionsPath);
+  const saved = JSON.parse(readFileSync(decisionsPath, 'utf8'));
+  check(saved.format === 'kinrepair-decisions' && saved.version === 1 && saved.input === reviewTake &&
+    saved.frames === reviewMeta.take.frames && saved.markers === reviewMeta.take.markers && saved.decisions.length === 1 &&
+    saved.decisions[0].marker === target.label && saved.decisions[0].first === target.first &&
+    saved.decisions[0].last === target.last && saved.decisions[0].decision === 'reject',
+  `Save decisions downloads the decisions file (${download.suggestedFilename()}: ${JSON.stringify(saved.decisions)})`);
+  const reviewed = join(work, 'review.reviewed.c3d');
+  const reviewRun = run(args.cli, ['repair', reviewTake, '-o', reviewed, '--decisions', decisionsPath, '--threads', '2']);
+  check(/1 intervals left as they were \(1 rejected by --decisions/.test(reviewRun.out), `repair --decisions says what it left (${reviewRun.out.split('\n').find((l) => l.includes('left as they were')) || reviewRun.out.trim()})`);
+  const cmp = JSON.parse(run(args.fixture, ['compare', reviewTake, reviewPlain, reviewed, target.label, String(target.first), String(target.last)]).out);
+  facts.review_compare = cmp;
+  check(cmp.interval_is_input && cmp.rest_is_plain && cmp.differing > 0 && cmp.differing_outside === 0,
+    `the rejected interval is the input's samples and the output differs from the plain repair exactly there (${JSON.stringify(cmp)})`);
+
   // The large take opens and plays.
   t0 = Date.now();
   await page.goto(pathToFileURL(bigHtml).href);
@@ -155,6 +205,17 @@ try {
   facts.large_open_seconds = (Date.now() - t0) / 1000;
   facts.large_decode_ms = await page.evaluate(() => window.kinrepairReport.decodeMs);
   check((await page.$$('.kr-timeline-label')).length === 100, 'large take: 100 markers in the timeline');
+  // The review controls on the large take: a decision and a filter in a blink.
+  const rowsBig = await page.$$eval('.kr-interval', (els) => els.length);
+  let t1 = Date.now();
+  await page.click('tr.kr-interval:nth-child(5) button[data-action="reject"]');
+  facts.large_reject_ms = Date.now() - t1;
+  t1 = Date.now();
+  await page.check('#kr-low-only');
+  await page.uncheck('#kr-low-only');
+  facts.large_filter_twice_ms = Date.now() - t1;
+  check(await page.$eval('tr.kr-interval:nth-child(5)', (r) => r.classList.contains('kr-rejected')) && rowsBig > 0,
+    `large take: reject and filter work (${rowsBig} rows, reject ${facts.large_reject_ms} ms, filter on+off ${facts.large_filter_twice_ms} ms)`);
   const start = await page.evaluate(() => window.kinrepairReport.frame);
   const fps = await page.evaluate(() => new Promise((done) => {
     window.kinrepairReport.play();

@@ -4,7 +4,12 @@
 // would replace detected bad samples), so that the page has every kind of interval to show.
 //   report_fixture take IN.c3d OUT_PREFIX              -> OUT_PREFIX.repaired.c3d, OUT_PREFIX.json
 //   report_fixture wide FRAMES MARKERS OUT_PREFIX      -> also OUT_PREFIX.c3d (the walker, widened)
+//   report_fixture compare INPUT PLAIN REVIEWED MARKER FIRST LAST
+//       -> JSON on stdout: whether REVIEWED's samples of MARKER on frames FIRST..LAST are INPUT's bit for
+//          bit (coordinates and residual), whether every other sample is PLAIN's, and how many samples
+//          REVIEWED and PLAIN differ in, inside and outside those frames (the review loop's check)
 #include <cstdio>
+#include <cstring>
 #include <string>
 
 #include <nlohmann/json.hpp>
@@ -97,6 +102,33 @@ void write_outputs(c3d::C3dFile file, const MarkerTake& original, const std::str
   std::printf("%s: %zu intervals\n", prefix.c_str(), report["intervals"].size());
 }
 
+json compare(const std::string& input, const std::string& plain, const std::string& reviewed, const std::string& marker,
+             int first, int last) {
+  const c3d::C3dFile in = c3d::read(input), a = c3d::read(plain), b = c3d::read(reviewed);
+  if (a.points.xyz.size() != in.points.xyz.size() || b.points.xyz.size() != in.points.xyz.size())
+    throw Error("compare: the three takes differ in shape");
+  const MarkerTake labels = c3d::to_marker_take(in);
+  const int m = labels.find_marker(marker);
+  if (m < 0) throw Error("compare: no marker " + marker);
+  const int point = labels.source_point(m);
+  auto same = [](const c3d::C3dFile& x, const c3d::C3dFile& y, std::size_t i) {
+    return std::memcmp(&x.points.xyz[3 * i], &y.points.xyz[3 * i], 3 * sizeof(float)) == 0 &&
+           std::memcmp(&x.points.residual[i], &y.points.residual[i], sizeof(float)) == 0;
+  };
+  bool interval_is_input = true, rest_is_plain = true;
+  long differing = 0, differing_outside = 0;
+  for (int f = 0; f < in.points.frames; ++f)
+    for (int p = 0; p < in.points.points; ++p) {
+      const std::size_t i = in.points.index(f, p);
+      const bool inside = p == point && f >= first && f <= last;
+      if (inside) interval_is_input = interval_is_input && same(b, in, i);
+      else rest_is_plain = rest_is_plain && same(b, a, i);
+      if (!same(a, b, i)) ++(inside ? differing : differing_outside);
+    }
+  return {{"interval_is_input", interval_is_input}, {"rest_is_plain", rest_is_plain}, {"differing", differing},
+          {"differing_outside", differing_outside}};
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -111,8 +143,11 @@ int main(int argc, char** argv) {
       const c3d::C3dFile file = c3d::from_marker_take(take);
       c3d::write(prefix + ".c3d", file);
       write_outputs(c3d::read(prefix + ".c3d"), c3d::to_marker_take(c3d::read(prefix + ".c3d")), prefix + ".c3d", prefix);
+    } else if (mode == "compare" && argc == 8) {
+      std::printf("%s\n", compare(argv[2], argv[3], argv[4], argv[5], std::stoi(argv[6]), std::stoi(argv[7])).dump().c_str());
     } else {
-      std::fprintf(stderr, "usage: report_fixture take IN.c3d OUT_PREFIX | wide FRAMES MARKERS OUT_PREFIX\n");
+      std::fprintf(stderr, "usage: report_fixture take IN.c3d OUT_PREFIX | wide FRAMES MARKERS OUT_PREFIX | compare INPUT "
+                           "PLAIN REVIEWED MARKER FIRST LAST\n");
       return 2;
     }
   } catch (const std::exception& e) {

@@ -130,9 +130,9 @@ TEST(CliReview, AMalformedOrForeignDecisionsFileIsAClearErrorAndNothingIsWritten
   const auto take = tmp / "walker.c3d";
   ASSERT_EQ(run_cli("synth -o " + quoted(take) + " --frames 300").exit_code, 0);
   const auto out = tmp / "out.c3d";
-  auto repair = [&](const std::string& text, const std::string& more = "") {
+  auto repair = [&](const std::string& text) {
     write_file_atomically(tmp / "d.json", text);
-    return run_cli("repair " + quoted(take) + more + " -o " + quoted(out) + " --decisions " + quoted(tmp / "d.json"));
+    return run_cli("repair " + quoted(take) + " -o " + quoted(out) + " --decisions " + quoted(tmp / "d.json"));
   };
   auto r = repair(R"({"format": "kinrepair-decisions", "version": 1, "decisions": [{"marker": "LKNE", "first": 3,)");
   EXPECT_NE(r.exit_code, 0);
@@ -144,7 +144,8 @@ TEST(CliReview, AMalformedOrForeignDecisionsFileIsAClearErrorAndNothingIsWritten
   EXPECT_NE(r.exit_code, 0);
   EXPECT_NE(r.err.find("301 frames (other.c3d), this take has 300"), std::string::npos) << r.err;
   // Several takes.
-  r = repair(R"({"format": "kinrepair-decisions", "version": 1, "decisions": []})", " " + quoted(take));
+  r = run_cli("repair " + quoted(take) + " " + quoted(take) + " --out-dir " + quoted(tmp / "out") + " --decisions " +
+              quoted(tmp / "d.json"));
   EXPECT_NE(r.err.find("--decisions belongs to one take"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(out));
   EXPECT_FALSE(std::filesystem::exists(tmp / "out"));

@@ -13,6 +13,8 @@ export class Review {
     this.enabled = meta.intervals_source === 'report';
     this.decisions = new Map();  // key -> 'accept' | 'reject'
     this.keys = new Set(report.intervals.map(key));
+    // The decisions the repair was run with (the report JSON's "decision"), so that saving again keeps them.
+    if (this.enabled) for (const iv of report.intervals) if (iv.decision === 'accept' || iv.decision === 'reject') this.decisions.set(key(iv), iv.decision);
     this.storageKey = `kinrepair-decisions:${this.rep.input || meta.take.name}:${meta.take.frames}:${meta.take.markers}:${this.rep.output || ''}`;
     try {
       const saved = JSON.parse(window.localStorage.getItem(this.storageKey) || '[]');
