@@ -259,7 +259,7 @@ function start() {
     const limit = 3000;
     const t = el('table', 'kr-table kr-interval-table', ivList);
     const head = el('tr', null, el('thead', null, t));
-    for (const h of ['marker', 'frames', 'length', 'reason', 'fill', 'conf.', 'evidence', 'decision']) el('th', null, head).textContent = h;
+    for (const h of ['marker', 'frames', 'length', 'conf.', 'decision', 'reason', 'fill', 'evidence']) el('th', null, head).textContent = h;
     const body = el('tbody', null, t);
     for (const iv of list.slice(0, limit)) {
       const tr = el('tr', 'kr-interval', body);
@@ -271,16 +271,8 @@ function start() {
       el('td', null, tr).textContent = iv.label;
       el('td', null, tr).textContent = `${iv.first + firstFrame}–${iv.last + firstFrame}`;
       el('td', null, tr).textContent = String(iv.last - iv.first + 1);
-      const reason = el('td', null, tr);
-      el('span', 'kr-swatch', reason).style.background = reasonColor(report.reasons, iv.reasonIndex);
-      reason.append(iv.reason);
-      const fill = el('td', null, tr);
-      fill.textContent = iv.left ? `left (${iv.left})` : iv.fill;
-      if (iv.left) fill.title = `Left as it was in the input (${iv.left}); the repair's fill would be ${iv.fill}`;
       const conf = el('td', 'kr-conf', tr);
       conf.textContent = typeof iv.confidence === 'number' ? iv.confidence.toFixed(2) : '–';
-      const ev = el('td', 'kr-evidence', tr);
-      ev.textContent = Array.isArray(iv.evidence) && iv.evidence.length ? iv.evidence.join(', ') : '–';
       const dec = el('td', 'kr-decision', tr);
       if (review.enabled) {
         for (const [action, text, title] of [['accept', 'Accept', 'Keep this interval (even below --min-confidence)'],
@@ -291,6 +283,15 @@ function start() {
           b.dataset.action = action;
         }
       }
+      const reason = el('td', null, tr);
+      el('span', 'kr-swatch', reason).style.background = reasonColor(report.reasons, iv.reasonIndex);
+      reason.append(iv.reason);
+      const fill = el('td', null, tr);
+      fill.textContent = iv.left ? `left (${iv.left})` : iv.fill;
+      if (iv.left) fill.title = `Left as it was in the input (${iv.left}); the repair's fill would be ${iv.fill}`;
+      const ev = el('td', 'kr-evidence', tr);
+      ev.textContent = Array.isArray(iv.evidence) && iv.evidence.length ? iv.evidence.join(', ') : '–';
+      ev.title = ev.textContent;
       styleRow(tr, iv);
     }
     if (list.length > limit) el('p', 'kr-muted', ivList).textContent = `… and ${list.length - limit} more (see the timeline)`;
