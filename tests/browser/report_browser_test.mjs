@@ -131,7 +131,7 @@ try {
   const rows = await page.$$('.kr-interval');
   const pick = rows[Math.min(rows.length - 1, Math.floor(rows.length / 2))];
   const first = Number(await pick.getAttribute('data-first'));
-  await pick.click();
+  await (await pick.$('td')).click();  // the marker's cell (the decision buttons decide)
   const moved = await page.evaluate(() => window.kinrepairReport.frame);
   check(first > 0 && moved === first, `click on an interval moves the player to frame ${first} (at ${moved})`);
   const sliderValue = Number(await page.inputValue('#kr-slider'));
@@ -142,7 +142,7 @@ try {
   const afterTimeline = await page.evaluate(() => [window.kinrepairReport.frame, window.kinrepairReport.selected]);
   check(afterTimeline[1] === 2 && Math.abs(afterTimeline[0] - meta.take.frames * 0.25) < meta.take.frames * 0.01 + 2,
     `click on the timeline selects marker 2 near 25 % (${afterTimeline})`);
-  await pick.click();
+  await (await pick.$('td')).click();  // the marker's cell (the decision buttons decide)
   await page.waitForTimeout(500);
   mkdirSync(work, { recursive: true });
   const shot = join(work, 'report.png');

@@ -75,7 +75,12 @@ TEST(CliReview, ARejectedIntervalIsTheInputBitForBitTheRestThePlainRepairAndTheO
       << r.out;
   const json report = json::parse(read_file(out_json));
   ASSERT_EQ(report["left_intervals"].size(), picks.size());
-  for (const json& left : report["left_intervals"]) EXPECT_EQ(left["why"], "rejected");
+  for (const json& left : report["left_intervals"]) {
+    EXPECT_EQ(left["why"], "rejected");
+    EXPECT_EQ(left["decision"], "reject");
+  }
+  // The final solve is of the take as decided (the put-back samples pull it).
+  EXPECT_NE(report["summary"]["output_solve_rms_mm"].get<double>(), b.report["summary"]["output_solve_rms_mm"].get<double>());
   EXPECT_EQ(report["intervals"].size(), intervals.size() - picks.size());
   EXPECT_EQ(report["summary"]["intervals_left"]["rejected"].get<int>(), static_cast<int>(picks.size()));
   EXPECT_EQ(report["settings"]["decisions_file"], decisions.string());

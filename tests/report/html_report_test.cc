@@ -136,6 +136,40 @@ TEST(HtmlReport, IntervalsComeFromTheRepairReport) {
   EXPECT_EQ(html.find("</script><b>"), std::string::npos);
 }
 
+TEST(HtmlReport, IntervalsCarryConfidenceEvidenceDecisionAndThoseLeftAsTheyWere) {
+  // The review controls read them: confidence, evidence and a decision from the repair's intervals, and
+  // its left_intervals listed too, with why they were left.
+  ReportInput input;
+  input.original = testing::wide_walker_take(400, 6);
+  input.repaired = testing::fake_repair(input.original, 100);
+  const std::string label = input.original.labels[2];
+  input.repair_report_json =
+      json{{"format", "kinrepair-repair-report"},
+           {"version", 1},
+           {"input", "take.c3d"},
+           {"intervals",
+            {{{"marker", label}, {"first", 10}, {"last", 20}, {"reason", "missing"}, {"confidence", 0.25},
+              {"evidence", {"missing"}}, {"decision", "accept"}}}},
+           {"left_intervals",
+            {{{"marker", label}, {"first", 5}, {"last", 8}, {"reason", "far-from-reference"}, {"confidence", 0.9},
+              {"evidence", json::array()}, {"why", "rejected"}, {"decision", "reject"}}}}}
+          .dump();
+  const testing::ReportPage page = parse_report_page(format_html_report(input));
+  ASSERT_EQ(page.meta["intervals"].size(), 2u);
+  const json& left = page.meta["intervals"][0];  // sorted by first frame
+  EXPECT_EQ(left["first"], 5);
+  EXPECT_EQ(left["left"], "rejected");
+  EXPECT_EQ(left["decision"], "reject");
+  EXPECT_EQ(left["confidence"], 0.9);
+  const json& kept = page.meta["intervals"][1];
+  EXPECT_FALSE(kept.contains("left"));
+  EXPECT_EQ(kept["confidence"], 0.25);
+  EXPECT_EQ(kept["evidence"], json::array({"missing"}));
+  EXPECT_EQ(kept["decision"], "accept");
+  EXPECT_FALSE(page.meta["report"].contains("left_intervals"));
+  EXPECT_EQ(page.meta["report"]["input"], "take.c3d");
+}
+
 TEST(HtmlReport, SkeletonTrackIsForwardKinematicsInTheLab) {
   Joint root;
   root.name = "root";
