@@ -24,6 +24,7 @@ seed_pattern() {
     asf_fuzz) echo '*.asf' ;;
     amc_fuzz) echo '*.amc' ;;
     subject_fuzz) echo '*.json' ;;
+    decisions_fuzz) echo '*.decisions.json' ;;
     *) echo '' ;;
   esac
 }
