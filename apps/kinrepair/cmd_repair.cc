@@ -436,6 +436,9 @@ void add_repair_command(CLI::App& app) {
       ->capture_default_str();
   sub->add_flag("--gaps-only", a->options.gaps_only,
                 "Fill missing samples only: never change an observed one (no swaps, spikes or shifts repaired)");
+  sub->add_flag("--no-evidence-rule", [a](std::int64_t) { a->options.evidence.enabled = false; },
+                "Replace every observed sample detection marks, as the paper does, not only those the take "
+                "itself shows wrong (docs/repair.md, \"Evidence and confidence\")");
   sub->add_option("--markers", a->options.only_markers,
                   "Change only these markers (comma-separated labels); the others are written back as they were")
       ->delimiter(',');

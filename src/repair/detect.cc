@@ -130,6 +130,7 @@ void find_intervals(const RepairState& s, RepairResult& result) {
   {
     IntervalFillOptions runs = o.fill;
     if (o.gaps_only) runs.padding_frames = runs.merge_gap_frames = 0;  // no interval covers a seen frame
+
     result.intervals = make_intervals(s.marks.bad, s.marks.reason, s.marks.observed, s.match.take_column, runs);
   }
   for (RepairInterval& iv : result.intervals) {

@@ -12,8 +12,10 @@
 //     (the edges of a spike or a shift); and a stretch of the path between a step off and the step
 //     back (a shifted marker, a ghost) is marked whole when detection marked any of it;
 //   - swap: it was given back from another label;
-//   - far from the model, for a marker that has no rigid neighbour in view: farther than
-//     far_factor times its detection bar.
+//   - far from the model, for a marker that keeps a constant distance to no other marker of the take
+//     (a lone marker, where the distances can say nothing): farther than far_factor times its
+//     detection bar. One whose rigid neighbours are only out of view gets no such evidence: there the
+//     reference guesses its body part too (a foot leaving the volume).
 // The robust reference's rejection is recorded (an interval's evidence lists it) but is not enough
 // alone. Gaps are always filled. docs/repair.md ("Evidence and confidence").
 #include <algorithm>
@@ -131,7 +133,7 @@ void require_evidence(RepairState& s) {
       }
       if (kink(f, a) > accel_bar) e |= kEvidenceJump;
       if (!given_back.empty() && given_back(f, a)) e |= kEvidenceSwap;
-      if (in_view[a] == 0 && model_ratio[a] >= o.far_factor) e |= kEvidenceFarFromModel;
+      if (rigid[a].empty() && model_ratio[a] >= o.far_factor) e |= kEvidenceFarFromModel;
       if (!rejected.empty() && rejected(f, a)) e |= kEvidenceOutlier;
       marks.evidence(f, a) = e;
     }

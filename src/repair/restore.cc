@@ -122,12 +122,33 @@ void restore_kept_samples(const RepairState& s, RepairResult& result) {
   }
   if (result.kept_markers > 0)
     std::erase_if(result.intervals, [&](const RepairInterval& iv) { return !s.may_change[static_cast<std::size_t>(iv.marker)]; });
+  // The evidence rule: a seen sample inside an interval that was not marked itself (a few good frames
+  // between two runs, which the interval merged into one fill) is written back as it was; the fill
+  // around it still runs as one blend, which measured better on long gaps than two fills meeting there.
+  const auto m = static_cast<std::size_t>(take.num_markers());
+  std::vector<std::uint8_t> kept_inside;
+  if (s.options.evidence.enabled && !s.options.gaps_only) {
+    kept_inside.assign(static_cast<std::size_t>(n) * m, 0);
+    const FrameGrid<std::uint8_t>& given_back = s.relabelled.given_back;
+    for (const auto& iv : result.intervals) {
+      const int k = s.layout_of_column[static_cast<std::size_t>(iv.marker)];
+      if (k < 0 || iv.reason == IntervalReason::kRelabelled) continue;
+      for (int f = iv.first; f <= iv.last; ++f) {
+        if (!take.valid(f, iv.marker) || s.marks.bad(f, k) || (!given_back.empty() && given_back(f, k))) continue;
+        result.repaired.position(f, iv.marker) = take.position(f, iv.marker);
+        result.repaired.set_valid(f, iv.marker, true);
+        kept_inside[static_cast<std::size_t>(f) * m + iv.marker] = 1;
+      }
+    }
+  }
   // The review: intervals below min_confidence and those a person rejected, as they were.
   leave_reviewed_intervals(take, s.options, result);
-  const auto m = static_cast<std::size_t>(take.num_markers());
   result.changed.assign(static_cast<std::size_t>(n) * m, 0);
   for (const auto& iv : result.intervals)
-    for (int f = iv.first; f <= iv.last; ++f) result.changed[static_cast<std::size_t>(f) * m + iv.marker] = 1;
+    for (int f = iv.first; f <= iv.last; ++f) {
+      const std::size_t i = static_cast<std::size_t>(f) * m + iv.marker;
+      result.changed[i] = kept_inside.empty() || !kept_inside[i];
+    }
   // A kept interval overlapping a left one (a relabelled sample in a fill's merge gap) lost those samples.
   for (const auto& left : result.left_intervals)
     for (int f = left.interval.first; f <= left.interval.last; ++f)

@@ -35,7 +35,9 @@ TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
   }
   EXPECT_EQ(a.analog.raw, b.analog.raw);
   EXPECT_EQ(a.events.size(), b.events.size());
-  // Layout markers have no gaps left; filled samples carry residual 0 (the C3D "interpolated").
+  // Layout markers have no gaps left; filled samples carry residual 0 (the C3D "interpolated"), and a
+  // seen sample an interval only spans (a good frame between two merged runs) is the input's, residual
+  // and all.
   const MarkerTake ta = c3d::to_marker_take(a), tb = c3d::to_marker_take(b);
   const auto report = nlohmann::json::parse(read_file(dir / "out.json"));
   EXPECT_EQ(report["format"], "kinrepair-repair-report");
@@ -47,7 +49,10 @@ TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
     ASSERT_GE(m, 0);
     for (int f = iv["first"].get<int>(); f <= iv["last"].get<int>(); ++f) {
       ASSERT_TRUE(tb.valid(f, m));
-      EXPECT_EQ(b.points.residual[static_cast<std::size_t>(f) * b.points.points + m], 0.0f);
+      const std::size_t i = static_cast<std::size_t>(f) * b.points.points + m;
+      if (b.points.residual[i] == 0.0f) continue;
+      EXPECT_EQ(b.points.residual[i], a.points.residual[i]) << iv["marker"] << " frame " << f;
+      EXPECT_EQ(tb.position(f, m), ta.position(f, m)) << iv["marker"] << " frame " << f;
     }
   }
   // Samples outside the intervals are the input's (to float precision of the file units).

@@ -803,15 +803,19 @@ TEST(RepairEvidence, GoodSamplesTheModelDisagreesWithStayAsTheyWere) {
 }
 
 TEST(RepairEvidence, AShiftedMarkerIsFoundByItsBrokenDistancesAndGapsByBeingMissing) {
-  // A marker reconstructed 8 cm off its place for 50 frames: its distances to the markers on its bone
-  // break, so it is replaced (rigid-distance evidence); a gap is always filled (missing), and its
-  // confidence falls with its length.
+  // A marker reconstructed 12 cm off its place for 50 frames: its distances to the markers on its bone
+  // break (rigid-distance) and its path steps off and back (jump), so it is replaced over exactly
+  // those frames; a gap is always filled (missing), and its confidence falls with its length.
   SyntheticTake s = synthetic_take(480);
   MarkerTake broken = s.clean;
   const int head = broken.find_marker("RFHD"), knee = broken.find_marker("RKNE"), wrist = broken.find_marker("LWRB");
-  for (int f = 100; f < 150; ++f) broken.position(f, head) += Eigen::Vector3d(0.0, 0.08, 0.0);
+  for (int f = 100; f < 150; ++f) broken.position(f, head) += Eigen::Vector3d(0.08, 0.08, 0.04);
   for (int f = 200; f < 215; ++f) broken.set_valid(f, knee, false);
   for (int f = 250; f < 400; ++f) broken.set_valid(f, wrist, false);
+  // Two gaps three good frames apart: one interval, whose three seen frames are written back as they were.
+  const int ankle = broken.find_marker("LANK");
+  for (int f = 300; f < 320; ++f)
+    if (f < 310 || f > 312) broken.set_valid(f, ankle, false);
   RepairOptions opt;
   opt.run.num_threads = 2;
   opt.final_solve = false;
@@ -823,6 +827,10 @@ TEST(RepairEvidence, AShiftedMarkerIsFoundByItsBrokenDistancesAndGapsByBeingMiss
   };
   const RepairInterval* shift = covering(head, 125);
   ASSERT_NE(shift, nullptr);
+  // The step off the path and the step back bracket exactly the shifted frames.
+  EXPECT_EQ(shift->first, 100);
+  EXPECT_EQ(shift->last, 149);
+  EXPECT_TRUE(shift->evidence & kEvidenceJump);
   EXPECT_TRUE(shift->evidence & kEvidenceRigidDistance);
   EXPECT_FALSE(shift->evidence & kEvidenceMissing);
   const std::vector<std::string> names = evidence_names(shift->evidence);
@@ -835,6 +843,16 @@ TEST(RepairEvidence, AShiftedMarkerIsFoundByItsBrokenDistancesAndGapsByBeingMiss
   EXPECT_EQ(short_gap->evidence, kEvidenceMissing);
   EXPECT_EQ(evidence_names(long_gap->evidence), std::vector<std::string>{"missing"});
   EXPECT_GT(short_gap->confidence, long_gap->confidence);
+  const RepairInterval* merged = covering(ankle, 305);
+  ASSERT_NE(merged, nullptr);
+  EXPECT_EQ(merged->first, 300);
+  EXPECT_EQ(merged->last, 319);
+  const auto m = static_cast<std::size_t>(broken.num_markers());
+  for (int f = 310; f <= 312; ++f) {
+    EXPECT_EQ(r.repaired.position(f, ankle), broken.position(f, ankle));
+    EXPECT_EQ(r.changed[static_cast<std::size_t>(f) * m + ankle], 0);
+  }
+  EXPECT_EQ(r.changed[static_cast<std::size_t>(305) * m + ankle], 1);
   EXPECT_GT(long_gap->confidence, 0.0);
   EXPECT_LE(short_gap->confidence, 1.0);
 }

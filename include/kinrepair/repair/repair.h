@@ -95,8 +95,8 @@ struct EvidenceOptions {
   // Jump: a sample farther than jump_accel_m_per_s2 / rate² from the midpoint of its frames either
   // side.
   double jump_accel_m_per_s2 = 300.0;
-  // Far from the model, for a marker with no rigid neighbour in view: its distance to X̂ at least this
-  // many times its detection bar (DetectOptions::marker_distance_*).
+  // Far from the model, for a marker with no rigid neighbour in the take: its distance to X̂ at least
+  // this many times its detection bar (DetectOptions::marker_distance_*).
   double far_factor = 2.0;
   // A marked sample stays marked when one of its run at most this many frames away has evidence.
   int dilate_frames = 2;
