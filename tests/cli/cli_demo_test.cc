@@ -1,4 +1,5 @@
 // kinrepair demo: every file written, the repair beats the broken take and a linear fill.
+#include <string>
 #include <regex>
 
 #include <gtest/gtest.h>
@@ -40,14 +41,20 @@ TEST(CliDemoSlow, MakesBreaksRepairsAndScores) {
 
 TEST(CliDemoSlow, TheDefaultDemoKeepsTheReadmesAccuracy) {
   // The quick start's demo (2400 frames) is a fixed, deterministic take: its score is a regression check
-  // on the whole pipeline. The README quotes 0.80 cm; a change that lets, say, far neighbours' rigid
-  // fills through on it (1.02 cm) fails here.
+  // on the whole pipeline. The README quotes 0.38 cm and 0.00 % of the good samples moved; a change that
+  // lets, say, far neighbours' rigid fills through on it, or replaces seen samples without evidence
+  // again (0.59 cm, 0.19 %), fails here.
   testing::TempDir dir;
   const auto r = testing::run_cli("demo --out-dir " + testing::quoted(dir / "d") + " --threads 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const double ours = score_of(r.out, "kinrepair repair");
   ASSERT_GT(ours, 0) << r.out;
-  EXPECT_LT(ours, 0.9) << r.out;
+  EXPECT_LT(ours, 0.45) << r.out;
+  // "the repair moved 3 of the 90716 samples that were not broken by more than 5 mm (0.00 %, ...)"
+  const auto at = r.out.find("the repair moved ");
+  ASSERT_NE(at, std::string::npos) << r.out;
+  const long moved = std::stol(r.out.substr(at + 17));
+  EXPECT_LE(moved, 90) << r.out;  // 0.1 % of the good samples
 }
 
 TEST(TemplateMotion, DeterministicWithinLimitsAndWalking) {

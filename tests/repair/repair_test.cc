@@ -786,6 +786,10 @@ TEST(RepairEvidence, GoodSamplesTheModelDisagreesWithStayAsTheyWere) {
   const RepairInterval* spike = nullptr;
   for (const auto& iv : with.intervals) {
     EXPECT_NE(iv.reason, IntervalReason::kJointDisagreement);
+    // Every interval that changed a seen sample says why, with evidence of the take's own.
+    if (iv.frames_missing < iv.last - iv.first + 1)
+      EXPECT_NE(iv.evidence & (kEvidenceJump | kEvidenceRigidDistance | kEvidenceSwap | kEvidenceFarFromModel), 0u)
+          << broken.labels[iv.marker] << " " << iv.first << "-" << iv.last;
     if (iv.marker == toe && iv.first <= 401 && 401 <= iv.last) spike = &iv;
   }
   ASSERT_NE(spike, nullptr);
