@@ -6,8 +6,9 @@
 // does not expect it, but its distance to the thigh marker on the same bone is as constant as ever.
 // So a marked seen sample stays marked only with evidence of its own, near it in time:
 //   - rigid distance: its distance to a marker it keeps a near-constant distance to over the take is
-//     broken, and the break is the marker's rather than the neighbour's (the one of the two with more
-//     broken distances of its own; on a tie the one farther from the model);
+//     broken, the model's place for it mends the break, and the break is the marker's rather than the
+//     neighbour's (the one of the two with more broken distances of its own; on a tie the one farther
+//     from the model);
 //   - jump: it leaves the path of its frames either side by more than the acceleration a body makes
 //     (the edges of a spike or a shift); and a stretch of the path between a step off and the step
 //     back (a shifted marker, a ghost) is marked whole when detection marked any of it;
@@ -91,6 +92,7 @@ void require_evidence(RepairState& s) {
   const double accel_bar = o.jump_accel_m_per_s2 / (s.input.rate > 0 ? s.input.rate * s.input.rate : 120.0 * 120.0);
   std::vector<int> broken(static_cast<std::size_t>(m)), in_view(static_cast<std::size_t>(m));
   std::vector<double> model_ratio(static_cast<std::size_t>(m));
+  std::vector<Eigen::Vector3d> model_at(static_cast<std::size_t>(m));
   // How far a seen sample is from the midpoint of its frames either side (its "kink"); -1 when one is unseen.
   auto kink = [&](int f, int k) {
     if (f <= 0 || f + 1 >= n || !seen(f - 1, k) || !seen(f, k) || !seen(f + 1, k)) return -1.0;
@@ -105,7 +107,8 @@ void require_evidence(RepairState& s) {
     std::fill(in_view.begin(), in_view.end(), 0);
     for (int a = 0; a < m; ++a) {
       if (!seen(f, a)) continue;
-      model_ratio[a] = (at(f, a) - s.rebuilt(f, a)).norm() / std::max(1e-9, marks.distance_bar[a]);
+      model_at[a] = s.rebuilt(f, a);
+      model_ratio[a] = (at(f, a) - model_at[a]).norm() / std::max(1e-9, marks.distance_bar[a]);
       for (const RigidNeighbour& r : rigid[a]) {
         if (r.other < a || !seen(f, r.other)) continue;
         ++in_view[a];
@@ -123,7 +126,11 @@ void require_evidence(RepairState& s) {
         const double mine = static_cast<double>(broken[a]) / in_view[a];
         for (const RigidNeighbour& r : rigid[a]) {
           const int b = r.other;
-          if (!seen(f, b) || std::abs((at(f, a) - at(f, b)).norm() - r.length) <= r.bar) continue;
+          const double off = seen(f, b) ? std::abs((at(f, a) - at(f, b)).norm() - r.length) : 0.0;
+          if (off <= r.bar) continue;
+          // The model's place for the marker must mend the distance: a break it does not mend says the
+          // model is off there too, and its fill would be no better than the sample.
+          if (std::abs((model_at[a] - at(f, b)).norm() - r.length) > 0.5 * off) continue;
           const double theirs = static_cast<double>(broken[b]) / in_view[b];
           if (mine > theirs || (mine == theirs && model_ratio[a] >= model_ratio[b])) {
             e |= kEvidenceRigidDistance;
