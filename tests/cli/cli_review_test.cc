@@ -44,7 +44,9 @@ std::string repair_args(const Broken& b, const std::filesystem::path& out) {
   return "repair " + quoted(b.take) + " -o " + quoted(out) + " --threads 2";
 }
 
-TEST(CliReview, ARejectedIntervalIsTheInputBitForBitTheRestThePlainRepairAndTheOutputReproducible) {
+// Whole repairs of a 2400-frame take (three, and two): CliReviewSlow, skipped under the sanitizers; the
+// decisions parser runs there through RepairDecisions and the fuzz target.
+TEST(CliReviewSlow, ARejectedIntervalIsTheInputBitForBitTheRestThePlainRepairAndTheOutputReproducible) {
   TempDir tmp;
   const Broken b = broken_and_repaired(tmp);
   const json& intervals = b.report["intervals"];
@@ -108,7 +110,7 @@ TEST(CliReview, ARejectedIntervalIsTheInputBitForBitTheRestThePlainRepairAndTheO
   EXPECT_EQ(read_file(again), read_file(out));
 }
 
-TEST(CliReview, ADecisionThatMatchesNothingIsAnErrorAndNothingIsWritten) {
+TEST(CliReviewSlow, ADecisionThatMatchesNothingIsAnErrorAndNothingIsWritten) {
   TempDir tmp;
   const Broken b = broken_and_repaired(tmp);
   const json& iv = b.report["intervals"][0];
