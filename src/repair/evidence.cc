@@ -5,10 +5,10 @@
 // 0.4-2.7 % of the good samples by more than 5 mm: a knee marker in deep flexion is where the model
 // does not expect it, but its distance to the thigh marker on the same bone is as constant as ever.
 // So a marked seen sample stays marked only with evidence of its own, near it in time:
-//   - rigid distance: its distance to a marker it keeps a near-constant distance to over the take is
-//     broken, the model's place for it mends the break, and the break is the marker's rather than the
-//     neighbour's (the one of the two with more broken distances of its own; on a tie the one farther
-//     from the model);
+//   - rigid distance: its distances to markers it keeps a near-constant distance to over the take are
+//     broken (two of them, or the one such neighbour in view), the model's place for it mends the
+//     break, and the break is the marker's rather than the neighbour's (the one of the two with more
+//     broken distances of its own; on a tie the one farther from the model);
 //   - jump: it leaves the path of its frames either side by more than the acceleration a body makes
 //     (the edges of a spike or a shift); and a stretch of the path between a step off and the step
 //     back (a shifted marker, a ghost) is marked whole when detection marked any of it;
@@ -122,7 +122,9 @@ void require_evidence(RepairState& s) {
     for (int a = 0; a < m; ++a) {
       if (!(marks.bad(f, a) && marks.observed(f, a))) continue;
       std::uint8_t e = 0;
-      if (broken[a] > 0) {
+      // One broken distance of several in view is no evidence on its own (a wrist marker's distance to
+      // the forearm's changes as it turns); two, or the only one, are.
+      if (broken[a] >= 2 || (broken[a] == 1 && in_view[a] == 1)) {
         const double mine = static_cast<double>(broken[a]) / in_view[a];
         for (const RigidNeighbour& r : rigid[a]) {
           const int b = r.other;
