@@ -2,6 +2,7 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <charconv>
 #include <cmath>
 #include <limits>
@@ -422,10 +423,30 @@ struct JointPlan {
   Eigen::Matrix3d qp_t = Eigen::Matrix3d::Identity();  // Q_parent^T
   Eigen::Matrix3d a = Eigen::Matrix3d::Identity();     // A = Q_parent^T * pre
   std::vector<Dof> channels;                           // as written
+  // Direct joint: for each written channel, its index in the joint's channels, or -1 for a
+  // rotation axis padded with zeros (empty = the joint's channels as they are).
+  std::vector<int> source;
   bool all_translations = false;  // converted joint writing Xposition Yposition Zposition
   bool has_rotation = false;      // converted joint writing three rotations in `order`
   EulerOrder order{};
 };
+
+// Three distinct axes whose order keeps `have` (distinct, 1 or 2 axes) in its order: `pref` when
+// `have` is a subsequence of it, else `have` followed by the missing axes in `pref` order.
+EulerOrder complete_order(const std::vector<Axis>& have, const EulerOrder& pref) {
+  std::size_t k = 0;
+  for (Axis a : pref)
+    if (k < have.size() && a == have[k]) ++k;
+  if (k == have.size()) return pref;
+  EulerOrder o{};
+  std::size_t n = 0;
+  for (Axis a : have) o[n++] = a;
+  for (Axis a : pref)
+    if (std::find(have.begin(), have.end(), a) == have.end()) o[n++] = a;
+  return o;
+}
+
+Dof rotation_dof(Axis a) { return static_cast<Dof>(static_cast<int>(Dof::kRx) + static_cast<int>(a)); }
 
 }  // namespace
 
@@ -452,7 +473,39 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
         joint.parent >= 0 ? plans[static_cast<std::size_t>(joint.parent)].q : Eigen::Matrix3d::Identity();
     const bool parent_identity = near_identity(qp);
     p.direct = parent_identity && !skeleton.has_pre_rotation(j) && !skeleton.has_post_rotation(j);
-    if (p.direct) {
+    std::vector<Axis> own_axes;
+    for (Dof d : joint.channels)
+      if (is_rotation(d)) own_axes.push_back(static_cast<Axis>(dof_axis(d)));
+    const bool distinct_axes =
+        own_axes.size() <= 3 && std::all_of(own_axes.begin(), own_axes.end(), [&](Axis a) {
+          return std::count(own_axes.begin(), own_axes.end(), a) == 1;
+        });
+    // A repeated rotation axis (e.g. Zrotation Xrotation Zrotation) is no order an importer
+    // takes: such a joint is re-expressed in default_order like a converted one.
+    if (p.direct && options.pad_rotations && !distinct_axes) p.direct = false;
+    if (p.direct && options.pad_rotations && !own_axes.empty() && own_axes.size() < 3) {
+      // Pad to three rotation channels: the missing axes hold 0, so R is the same product.
+      const EulerOrder order = complete_order(own_axes, options.pad_order);
+      bool rotations_done = false;
+      for (std::size_t c = 0; c < joint.channels.size(); ++c) {
+        const Dof d = joint.channels[c];
+        if (!is_rotation(d)) {
+          p.channels.push_back(d);
+          p.source.push_back(static_cast<int>(c));
+        } else if (!rotations_done) {
+          // All rotations at the first one's place (translations move along the parent's axes
+          // wherever they stand in the list, so moving them past rotations changes nothing).
+          rotations_done = true;
+          for (Axis a : order) {
+            p.channels.push_back(rotation_dof(a));
+            int src = -1;
+            for (std::size_t k = 0; k < joint.channels.size(); ++k)
+              if (joint.channels[k] == rotation_dof(a)) src = static_cast<int>(k);
+            p.source.push_back(src);
+          }
+        }
+      }
+    } else if (p.direct) {
       p.channels = joint.channels;
     } else {
       p.qp_t = qp.transpose();
@@ -603,6 +656,15 @@ std::string format_bvh(const Skeleton& skeleton, const Motion& motion, const Bvh
       if (p.channels.empty()) {
         if (options.pad_empty_joints)
           for (int k = 0; k < 3; ++k) put_value(0.0);
+        continue;
+      }
+      if (p.direct && !p.source.empty()) {
+        for (int c : p.source) {
+          if (c < 0)
+            put_value(0.0);
+          else
+            put_value(is_rotation(joint.channels[static_cast<std::size_t>(c)]) ? to_deg(v[c]) : v[c] * options.scale);
+        }
         continue;
       }
       if (p.direct) {

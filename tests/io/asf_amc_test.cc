@@ -451,6 +451,23 @@ TEST(AmcToBvh, ConversionKeepsFkWithinMicrometre) {
     ASSERT_EQ(bvh.skeleton.num_joints(), 31);
     EXPECT_DOUBLE_EQ(bvh.motion.frame_time, 1.0 / 120.0);
     for (int j = 0; j < 31; ++j) EXPECT_EQ(bvh.skeleton.joint(j).name, asf.skeleton.joint(j).name);
+    // Every joint with a rotation has three distinct rotation channels (Blender's importer takes
+    // 0 or 3): CMU's 1- and 2-dof bones (clavicles, knees, feet, ...) get zeros for the others;
+    // translations are the ASF's (the root's three).
+    int padded = 0;
+    for (int j = 0; j < 31; ++j) {
+      std::vector<int> axes, translations;
+      for (Dof d : bvh.skeleton.joint(j).channels) (is_rotation(d) ? axes : translations).push_back(dof_axis(d));
+      int own = 0, own_translations = 0;
+      for (Dof d : asf.skeleton.joint(j).channels) (is_rotation(d) ? own : own_translations) += 1;
+      SCOPED_TRACE(bvh.skeleton.joint(j).name);
+      EXPECT_EQ(translations.size(), static_cast<std::size_t>(own_translations));
+      ASSERT_EQ(axes.size(), 3u);  // joints without channels (hip joints) get three zeros too (pad_empty_joints)
+      if (own == 0) continue;
+      EXPECT_TRUE(axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2]);
+      if (own < 3) ++padded;
+    }
+    EXPECT_EQ(padded, 18);
     const auto converted = joint_positions(bvh.skeleton, bvh.motion);
     double worst = 0.0;
     for (std::size_t i = 0; i < reference.size(); ++i)

@@ -261,12 +261,17 @@ TEST(BvhWrite, StandardLayout) {
   EXPECT_NE(out.find("\tJOINT Fixed\n\t{\n\t\tOFFSET 1 0 0\n\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"),
             std::string::npos)
       << out;
-  EXPECT_NE(out.find("MOTION\nFrames: 2\nFrame Time: 0.0083333\n1 2 3 90 0 0 0.5 10 20 30 0 0 0 45\n"),
+  // The 1-rotation leaf gets three rotations too (Blender takes 0 or 3 per joint): X with zeros
+  // around it in Zrotation Xrotation Yrotation order.
+  EXPECT_NE(out.find("\t\tJOINT Leaf\n\t\t{\n\t\t\tOFFSET 0 0 1\n\t\t\tCHANNELS 3 Zrotation Xrotation Yrotation\n"),
             std::string::npos)
       << out;
-  // Reading it back gives the same FK (the padded joint's zeros change nothing).
+  EXPECT_NE(out.find("MOTION\nFrames: 2\nFrame Time: 0.0083333\n1 2 3 90 0 0 0.5 10 20 30 0 0 0 0 45 0\n"),
+            std::string::npos)
+      << out;
+  // Reading it back gives the same FK (the padded joints' zeros change nothing).
   const BvhFile g = parse_bvh(out, "out.bvh");
-  EXPECT_EQ(g.skeleton.num_channels(), 14);
+  EXPECT_EQ(g.skeleton.num_channels(), 16);
   RigidTransform a[4], b[4];
   for (int fr = 0; fr < 2; ++fr) {
     forward_kinematics(f.skeleton, f.motion.frame(fr), a);
@@ -279,6 +284,74 @@ TEST(BvhWrite, StandardLayout) {
   // Sizes that disagree are refused.
   Motion wrong(1, 3, 0.1);
   EXPECT_THROW(format_bvh(f.skeleton, wrong), Error);
+}
+
+// Blender's importer takes 0 or 3 rotation channels per joint (KeyError: (2, 1, None) otherwise):
+// every joint with a rotation is written with three distinct rotation axes, the joint's own axes in
+// their order, the missing ones 0 in every frame; translations as they were; FK unchanged.
+TEST(BvhWrite, EveryJointWithARotationGetsThreeDistinctRotationChannels) {
+  const std::vector<std::vector<Dof>> channels = {
+      {Dof::kTx, Dof::kTy, Dof::kTz, Dof::kRz, Dof::kRx, Dof::kRy},
+      {Dof::kRy, Dof::kRz},             // not in Z X Y order: X goes after them
+      {Dof::kRz, Dof::kRy},             // in Z X Y order: X between
+      {Dof::kTy, Dof::kRx},             // a translation kept as it is
+      {Dof::kRz, Dof::kRx, Dof::kRz},   // repeated axis: re-expressed
+      {Dof::kRx, Dof::kTz, Dof::kRy},   // translation between rotations
+      {Dof::kTx}};                      // translation only: no rotation channels
+  std::vector<Joint> joints(channels.size());
+  for (std::size_t j = 0; j < joints.size(); ++j) {
+    joints[j].name = "j" + std::to_string(j);
+    joints[j].parent = static_cast<int>(j) - 1;
+    joints[j].offset = {0.1 * static_cast<double>(j), 1.0, -0.3};
+    joints[j].channels = channels[j];
+  }
+  joints.back().end_site = Eigen::Vector3d(0.2, 0.4, 0.1);
+  const Skeleton s(joints);
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  Motion m(40, s.num_channels(), 0.01);
+  for (double& v : m.values) v = u(rng);
+  const std::string out = format_bvh(s, m);
+  for (const char* line :
+       {"CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation\n",
+        "CHANNELS 3 Yrotation Zrotation Xrotation\n", "CHANNELS 3 Zrotation Xrotation Yrotation\n",
+        "CHANNELS 4 Yposition Zrotation Xrotation Yrotation\n", "CHANNELS 3 Zrotation Yrotation Xrotation\n",
+        "CHANNELS 4 Zrotation Xrotation Yrotation Zposition\n", "CHANNELS 1 Xposition\n"})
+    EXPECT_NE(out.find(line), std::string::npos) << line << out;
+  const BvhFile b = parse_bvh(out, "padded.bvh");
+  ASSERT_EQ(b.skeleton.num_joints(), s.num_joints());
+  for (int j = 0; j < b.skeleton.num_joints(); ++j) {
+    std::vector<int> axes;
+    for (Dof d : b.skeleton.joint(j).channels)
+      if (is_rotation(d)) axes.push_back(dof_axis(d));
+    EXPECT_TRUE(axes.empty() || (axes.size() == 3 && axes[0] != axes[1] && axes[1] != axes[2] && axes[0] != axes[2]))
+        << b.skeleton.joint(j).name;
+  }
+  // Padded joints: the joint's own values exactly (degrees round trip), zeros elsewhere.
+  RigidTransform ga[7], gb[7];
+  Eigen::Vector3d ea[1], eb[1];
+  double worst = 0.0;
+  for (int f = 0; f < m.num_frames; ++f) {
+    // Written j1 = Yrotation Zrotation Xrotation (channels 6..8), j2 = Zrotation Xrotation Yrotation (9..11).
+    EXPECT_EQ(b.motion.at(f, 8), 0.0);
+    EXPECT_EQ(b.motion.at(f, 10), 0.0);
+    EXPECT_NEAR(b.motion.at(f, 6), m.at(f, 6), 1e-10);  // 12 digits of degrees  // j1's Yrotation, as given
+    EXPECT_NEAR(b.motion.at(f, 11), m.at(f, 9), 1e-10);  // j2's Yrotation (its second channel in s)
+    forward_kinematics(s, m.frame(f), ga);
+    forward_kinematics(b.skeleton, b.motion.frame(f), gb);
+    end_site_positions(s, ga, ea);
+    end_site_positions(b.skeleton, gb, eb);
+    for (int j = 0; j < 7; ++j) worst = std::max(worst, (ga[j].translation - gb[j].translation).norm());
+    worst = std::max(worst, (ea[0] - eb[0]).norm());
+  }
+  EXPECT_LT(worst, 1e-9);
+  // pad_rotations = false writes the channels as they are.
+  BvhWriteOptions as_is;
+  as_is.pad_rotations = false;
+  const std::string raw = format_bvh(s, m, as_is);
+  EXPECT_NE(raw.find("CHANNELS 2 Yrotation Zrotation\n"), std::string::npos);
+  EXPECT_NE(raw.find("CHANNELS 3 Zrotation Xrotation Zrotation\n"), std::string::npos);
+  EXPECT_EQ(parse_bvh(raw, "raw.bvh").skeleton.num_channels(), s.num_channels());
 }
 
 TEST(BvhWrite, PrePostRotationsAreReexpressedExactly) {

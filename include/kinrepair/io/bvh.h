@@ -59,13 +59,20 @@ struct BvhWriteOptions {
   // importers mishandle a JOINT without channels. false writes "CHANNELS 0".
   bool pad_empty_joints = true;
   EulerOrder pad_order = {Axis::kZ, Axis::kX, Axis::kY};
+  // Every joint with a rotation channel gets exactly three distinct rotation channels: Blender's
+  // importer takes only 0 or 3 per joint (KeyError otherwise). A joint with 1 or 2 rotation axes
+  // gets the missing axes, written as 0 in every frame, in pad_order when its own axes keep their
+  // order there, else after its own axes (the rotation product is unchanged, so FK is exact); a
+  // joint with a repeated rotation axis is re-expressed in default_order. Translation channels
+  // are unchanged. false writes such joints' channels as they are.
+  bool pad_rotations = true;
   // Channel order for joints whose rotations are re-expressed and whose own rotation channels are
   // not three distinct axes (e.g. a 1-dof ASF knee with a bone axis).
   EulerOrder default_order = {Axis::kZ, Axis::kY, Axis::kX};
 };
 
 // Formats a skeleton and motion as BVH text. Joints with identity pre/post rotation (and such
-// parents) keep their channels exactly. Any other joint j is written in a frame F_j = G_j * Q_j,
+// parents) keep their channels exactly, but for the zero rotations of pad_rotations. Any other joint j is written in a frame F_j = G_j * Q_j,
 // with Q_j constant and chosen so that its rest rotation is the identity: its offset and position
 // channels are rotated by Q_parent^T, its rotation becomes A * R * A^T (A = Q_parent^T * pre) as
 // three Euler angles (its own order if it has three distinct rotation axes, else default_order),
