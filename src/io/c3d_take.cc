@@ -147,9 +147,16 @@ void replace_points(C3dFile& file, const MarkerTake& take, const TakeOptions& op
       const std::size_t i = p.index(f, take.source_point(m));
       float* x = &p.xyz[3 * i];
       const bool was = sample_valid(p, i, zero_missing);
+      const bool fill = filled != nullptr && (*filled)[t];
+      // A sample the take leaves as the file has it keeps its bytes: missing in both (coordinates,
+      // residual word and camera mask as read, e.g. CMU's -32748 gaps), or valid in both at the
+      // position the file gives (what to_marker_take read).
+      if (!valid[t] && !was) continue;
+      if (valid[t] && was && !fill && pos[t][0] == x[0] * mpu && pos[t][1] == x[1] * mpu && pos[t][2] == x[2] * mpu)
+        continue;
       if (valid[t]) {
         for (int k = 0; k < 3; ++k) x[k] = static_cast<float>(pos[t][k] / mpu);
-        if (!was || (filled != nullptr && (*filled)[t])) {
+        if (!was || fill) {
           // Filled by us: residual 0 = "interpolated" in the C3D convention, no cameras.
           p.residual[i] = 0.0f;
           p.cameras[i] = 0;

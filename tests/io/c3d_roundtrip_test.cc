@@ -315,5 +315,38 @@ TEST(C3dRoundTrip, KeepsTheStoredResidualWordOfUnchangedSamples) {
   EXPECT_EQ(w, -1.0f);
 }
 
+// replace_points writes only the samples the take changes: a missing sample with coordinates left in
+// it and an odd residual word (as some systems write gaps), and valid samples at the file's own
+// positions, keep their 16 bytes; the header words stay the input's.
+TEST(C3dRoundTrip, ReplacePointsLeavesSamplesItDoesNotWriteByteIdentical) {
+  MarkerTake t(3, 2);
+  t.labels = {"A", "B"};
+  t.rate = 100;
+  t.source_units = "mm";
+  for (int f = 0; f < 3; ++f) t.set(f, 0, Eigen::Vector3d(0.1, 0.2, 0.3)), t.set(f, 1, Eigen::Vector3d(0.4, 0.5, 0.6));
+  std::string bytes = serialize(from_marker_take(t));
+  const std::size_t data = 512 * ((static_cast<unsigned char>(bytes[16]) | (static_cast<unsigned char>(bytes[17]) << 8)) - 1);
+  auto sample_at = [&](int f, int p) { return data + 16 * (2 * static_cast<std::size_t>(f) + p); };
+  const float gap[4] = {7.5f, -3.25f, 1e6f, -32748.0f}, odd = 3.6f;
+  std::memcpy(&bytes[sample_at(0, 0)], gap, 16);
+  std::memcpy(&bytes[sample_at(2, 1) + 12], &odd, 4);
+  C3dFile file = parse(bytes, "odd.c3d");
+  ASSERT_FALSE(file.points.valid(0, 0));
+  MarkerTake same = to_marker_take(file);
+  replace_points(file, same);
+  const std::string out = serialize(file);
+  ASSERT_EQ(out.size(), bytes.size());
+  EXPECT_EQ(out.compare(0, 512, bytes, 0, 512), 0);  // header
+  for (int f = 0; f < 3; ++f)
+    for (int p = 0; p < 2; ++p) EXPECT_EQ(out.compare(sample_at(f, p), 16, bytes, sample_at(f, p), 16), 0) << f << " " << p;
+  // A written sample changes, nothing else does.
+  same.set(1, 1, Eigen::Vector3d(0.01, 0.02, 0.03));
+  replace_points(file, same);
+  const std::string again = serialize(file);
+  for (int f = 0; f < 3; ++f)
+    for (int p = 0; p < 2; ++p)
+      EXPECT_EQ(again.compare(sample_at(f, p), 16, bytes, sample_at(f, p), 16) == 0, !(f == 1 && p == 1)) << f << " " << p;
+}
+
 }  // namespace
 }  // namespace kinrepair::c3d

@@ -244,8 +244,11 @@ MarkerTake to_marker_take(const C3dFile& file, const TakeOptions& options = {}, 
 // its bytes in the written file are those of the input).
 // Frames and labels must agree with the file (Error otherwise). Samples valid in the take and missing in
 // the file (by the same rule as to_marker_take) are marked as filled: residual 0 (the spec's
-// "interpolated") and camera mask 0. Samples valid in both keep their residual and mask; those
-// invalid in the take become missing (residual -1, coordinates 0). Analog data, parameters and
+// "interpolated") and camera mask 0. Samples valid in both keep their residual and mask (and their
+// coordinates when the take's position is the file's); those valid in the file and invalid in the
+// take become missing (residual -1, coordinates 0). Samples missing in both are not touched:
+// coordinates, residual word and camera mask stay as read (their bytes in the written file are
+// the input's for an Intel float input). Analog data, parameters and
 // events are untouched. After this the file writes as float storage. `filled` (optional, frame-major,
 // one per sample of the take) marks further samples as filled although the file had them (e.g. a
 // repaired swap).
