@@ -203,9 +203,14 @@ std::string serialize(const C3dFile& input) {
       records += record_size(p);
     }
   }
-  const std::size_t blocks = (records + kBlock - 1) / kBlock;
+  std::size_t blocks = (records + kBlock - 1) / kBlock;
   if (blocks > 255)
     throw Error(fmt::format("C3D write: parameter section needs {} blocks (at most 255)", blocks));
+  // The input's data start (header word 9) is kept while its parameter section holds ours: the
+  // section is padded to the input's size rather than moving the data.
+  if (const int in_start = input.header.data_start;
+      input.header.parameter_block == 2 && in_start > static_cast<int>(2 + blocks) && in_start - 2 <= 255)
+    blocks = static_cast<std::size_t>(in_start - 2);
   const int data_start = static_cast<int>(2 + blocks);
   {
     Parameter& ds = *f.find("POINT", "DATA_START");
@@ -229,7 +234,9 @@ std::string serialize(const C3dFile& input) {
   w[3] = static_cast<std::uint16_t>(std::clamp<long>(f.first_frame, 0, 65535));
   w[4] = static_cast<std::uint16_t>(std::clamp<long>(last, 0, 65535));  // last < first when empty
   w[8] = static_cast<std::uint16_t>(data_start);
-  w[9] = static_cast<std::uint16_t>(f.analog.samples_per_frame);
+  // Word 10 (analog samples per frame) describes nothing without analog values: keep the input's
+  // (CMU files say 1 there; readers ignore it with word 3 = 0).
+  if (analog_per_frame > 0) w[9] = static_cast<std::uint16_t>(f.analog.samples_per_frame);
   w[147] = 0;  // no label/range section
   w[148] = 0;
   out.resize(kBlock, '\0');

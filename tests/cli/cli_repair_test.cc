@@ -1,5 +1,6 @@
 // kinrepair repair on real files: outputs, what is kept, what is refused.
 #include <cstdlib>
+#include <cstring>
 
 #include <gtest/gtest.h>
 #include <nlohmann/json.hpp>
@@ -64,6 +65,39 @@ TEST(CliRepairSlow, RepairsARealTakeKeepingEverythingElse) {
         ++kept;
       }
   EXPECT_GT(kept, 1000);
+  // Byte level. Every sample outside the repaired intervals is the input's 16 bytes: coordinates
+  // and residual word (CMU's gaps say -32748 there, not -1). Every header word is the input's (word
+  // 10 says 1 without analog data; the data start stays at block 13).
+  const std::string after = read_file(dir / "out.c3d");
+  auto word = [](const std::string& s, int w) {
+    return static_cast<int>(static_cast<unsigned char>(s[2 * w]) | (static_cast<unsigned char>(s[2 * w + 1]) << 8));
+  };
+  for (int w = 0; w < 256; ++w) EXPECT_EQ(word(after, w), word(before, w)) << "header word " << w + 1;
+  EXPECT_EQ(word(after, 8), b.find("POINT", "DATA_START")->as_int());
+  ASSERT_EQ(a.analog.channels, 0);
+  ASSERT_EQ(b.points.points, a.points.points);
+  const std::size_t points = static_cast<std::size_t>(a.points.points);
+  std::vector<char> repaired(static_cast<std::size_t>(a.points.frames) * points, 0);
+  for (const auto& iv : report["intervals"]) {
+    const int m = tb.find_marker(iv["marker"].get<std::string>());
+    for (int f = iv["first"].get<int>(); f <= iv["last"].get<int>(); ++f) repaired[f * points + m] = 1;
+  }
+  const std::size_t in_data = (static_cast<std::size_t>(word(before, 8)) - 1) * 512,
+                    out_data = (static_cast<std::size_t>(word(after, 8)) - 1) * 512;
+  ASSERT_GE(before.size(), in_data + 16 * repaired.size());
+  ASSERT_GE(after.size(), out_data + 16 * repaired.size());
+  std::size_t outside = 0, differ = 0, odd_gaps = 0;
+  for (std::size_t i = 0; i < repaired.size(); ++i) {
+    if (repaired[i]) continue;
+    ++outside;
+    if (before.compare(in_data + 16 * i, 16, after, out_data + 16 * i, 16) != 0) ++differ;
+    float w4 = 0.0f;
+    std::memcpy(&w4, &after[out_data + 16 * i + 12], 4);
+    if (w4 == -32748.0f) ++odd_gaps;
+  }
+  EXPECT_EQ(differ, 0u) << "of " << outside << " samples outside the intervals";
+  EXPECT_GT(outside, 100000u);
+  EXPECT_GT(odd_gaps, 0u);  // the take's gaps outside the layout keep their -32748
   EXPECT_TRUE(std::filesystem::exists(dir / "out.bvh"));
   // The HTML report is one self-contained page naming the take.
   const std::string html = read_file(dir / "out.html");
