@@ -23,6 +23,7 @@ add_test(NAME include_cycles_fixture COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CUR
          -P ${PROJECT_SOURCE_DIR}/cmake/check_include_cycles.cmake)
 set_tests_properties(include_cycles_fixture PROPERTIES PASS_REGULAR_EXPRESSION "a -> b -> a")
 add_subdirectory(browser)  # the HTML report in headless chromium (skipped without it)
+add_subdirectory(blender)  # Blender's BVH importer on our BVH (skipped without blender)
 add_subdirectory(install)  # cmake --install, then examples/repair_take built against the package
 
 # The neural suite alone (its tests are also in kinrepair_tests): a quick target while working on
