@@ -44,8 +44,8 @@ std::string repair_args(const Broken& b, const std::filesystem::path& out) {
   return "repair " + quoted(b.take) + " -o " + quoted(out) + " --threads 2";
 }
 
-// Whole repairs of a 2400-frame take (three, and two): CliReviewSlow, skipped under the sanitizers; the
-// decisions parser runs there through RepairDecisions and the fuzz target.
+// Each test runs whole repairs of a 2400-frame take: CliReviewSlow, skipped under the sanitizers (where
+// they took 25-35 s each); the decisions parser runs there through RepairDecisions and the fuzz target.
 TEST(CliReviewSlow, ARejectedIntervalIsTheInputBitForBitTheRestThePlainRepairAndTheOutputReproducible) {
   TempDir tmp;
   const Broken b = broken_and_repaired(tmp);
@@ -132,7 +132,7 @@ TEST(CliReviewSlow, ADecisionThatMatchesNothingIsAnErrorAndNothingIsWritten) {
   EXPECT_FALSE(std::filesystem::exists(tmp / "out.json"));
 }
 
-TEST(CliReview, AMalformedOrForeignDecisionsFileIsAClearErrorAndNothingIsWritten) {
+TEST(CliReviewSlow, AMalformedOrForeignDecisionsFileIsAClearErrorAndNothingIsWritten) {
   TempDir tmp;
   const auto take = tmp / "walker.c3d";
   ASSERT_EQ(run_cli("synth -o " + quoted(take) + " --frames 300").exit_code, 0);
@@ -158,7 +158,7 @@ TEST(CliReview, AMalformedOrForeignDecisionsFileIsAClearErrorAndNothingIsWritten
   EXPECT_FALSE(std::filesystem::exists(tmp / "out"));
 }
 
-TEST(CliReview, MinConfidenceIsCheckedAppliedAndRecorded) {
+TEST(CliReviewSlow, MinConfidenceIsCheckedAppliedAndRecorded) {
   TempDir tmp;
   const auto take = tmp / "walker.c3d";
   ASSERT_EQ(run_cli("synth -o " + quoted(take) + " --frames 300").exit_code, 0);
