@@ -27,6 +27,9 @@
 namespace kinrepair {
 namespace {
 
+// The evidence that lets a seen sample be replaced (outlier and missing are not among it).
+constexpr std::uint32_t kOwnEvidence = kEvidenceRigidDistance | kEvidenceJump | kEvidenceSwap | kEvidenceFarFromModel;
+
 struct RigidNeighbour {
   int other;      // layout marker
   double length;  // median distance over the take (metres)
@@ -93,11 +96,14 @@ void require_evidence(RepairState& s) {
   std::vector<int> broken(static_cast<std::size_t>(m)), in_view(static_cast<std::size_t>(m));
   std::vector<double> model_ratio(static_cast<std::size_t>(m));
   std::vector<Eigen::Vector3d> model_at(static_cast<std::size_t>(m));
-  // How far a seen sample is from the midpoint of its frames either side (its "kink"); -1 when one is unseen.
-  auto kink = [&](int f, int k) {
-    if (f <= 0 || f + 1 >= n || !seen(f - 1, k) || !seen(f, k) || !seen(f + 1, k)) return -1.0;
-    return (at(f, k) - 0.5 * (at(f - 1, k) + at(f + 1, k))).norm();
+  // A seen sample's offset from the midpoint of its frames either side (its "kink"); false when one of
+  // the three is unseen.
+  auto kink = [&](int f, int k, Eigen::Vector3d& v) {
+    if (f <= 0 || f + 1 >= n || !seen(f - 1, k) || !seen(f, k) || !seen(f + 1, k)) return false;
+    v = at(f, k) - 0.5 * (at(f - 1, k) + at(f + 1, k));
+    return true;
   };
+  Eigen::Vector3d kink_at;
   for (int f = 0; f < n; ++f) {
     bool any = false;
     for (int k = 0; k < m && !any; ++k) any = marks.bad(f, k) && marks.observed(f, k);
@@ -140,7 +146,7 @@ void require_evidence(RepairState& s) {
           }
         }
       }
-      if (kink(f, a) > accel_bar) e |= kEvidenceJump;
+      if (kink(f, a, kink_at) && kink_at.norm() > accel_bar) e |= kEvidenceJump;
       if (!given_back.empty() && given_back(f, a)) e |= kEvidenceSwap;
       if (rigid[a].empty() && model_ratio[a] >= o.far_factor) e |= kEvidenceFarFromModel;
       if (!rejected.empty() && rejected(f, a)) e |= kEvidenceOutlier;
@@ -155,11 +161,6 @@ void require_evidence(RepairState& s) {
   // may have accepted its ends, the path says where it starts and stops.
   if (o.bracket_s > 0 && o.enabled) {
     const int max_len = std::max(1, static_cast<int>(std::lround(o.bracket_s * (s.input.rate > 0 ? s.input.rate : 120.0))));
-    auto kink_vector = [&](int f, int k, Eigen::Vector3d& v) {
-      if (f <= 0 || f + 1 >= n || !seen(f - 1, k) || !seen(f, k) || !seen(f + 1, k)) return false;
-      v = at(f, k) - 0.5 * (at(f - 1, k) + at(f + 1, k));
-      return v.norm() > accel_bar;
-    };
     // A step between f-1 and f: kinks -d/2 at f-1 and +d/2 at f. A stretch is bracketed by a step and
     // the step back (its kink opposite, of a like size): the marker went off and came back.
     struct Step {
@@ -173,7 +174,7 @@ void require_evidence(RepairState& s) {
       Eigen::Vector3d before = Eigen::Vector3d::Zero(), here = Eigen::Vector3d::Zero();
       bool had = false;
       for (int f = 1; f < n; ++f) {
-        const bool now = kink_vector(f, k, here);
+        const bool now = kink(f, k, here) && here.norm() > accel_bar;
         if (had && now && before.dot(here) < -0.5 * before.norm() * here.norm()) steps.push_back({f, here});
         had = now;
         before = here;
@@ -213,7 +214,6 @@ void require_evidence(RepairState& s) {
   if (!o.enabled) return;
   // A marked seen sample stays marked when a marked sample of the same run, at most dilate_frames away,
   // has evidence enough (the tests see the edges of a spike or a shift better than its middle).
-  constexpr std::uint8_t kEnough = kEvidenceRigidDistance | kEvidenceJump | kEvidenceSwap | kEvidenceFarFromModel;
   std::vector<int> near(static_cast<std::size_t>(n));
   for (int k = 0; k < m; ++k) {
     if (column(k) < 0) continue;
@@ -224,7 +224,7 @@ void require_evidence(RepairState& s) {
         last = -far_away;
         continue;
       }
-      if (marks.observed(f, k) && (marks.evidence(f, k) & kEnough)) last = f;
+      if (marks.observed(f, k) && (marks.evidence(f, k) & kOwnEvidence)) last = f;
       near[f] = f - last;
     }
     last = 2 * n + far_away;
@@ -233,16 +233,12 @@ void require_evidence(RepairState& s) {
         last = 2 * n + far_away;
         continue;
       }
-      if (marks.observed(f, k) && (marks.evidence(f, k) & kEnough)) last = f;
+      if (marks.observed(f, k) && (marks.evidence(f, k) & kOwnEvidence)) last = f;
       near[f] = std::min(near[f], last - f);
       if (marks.observed(f, k) && near[f] > o.dilate_frames) marks.bad(f, k) = 0;
     }
   }
 }
-
-}  // namespace kinrepair
-
-namespace kinrepair {
 
 double interval_confidence(const RepairState& s, const RepairInterval& iv) {
   const int k = s.layout_of_column[iv.marker];
@@ -251,12 +247,11 @@ double interval_confidence(const RepairState& s, const RepairInterval& iv) {
   int seen_marked = 0, direct = 0;
   // Missing samples filled: how much of the gap the marker's own body part stayed in view.
   int missing = 0, supported = 0;
-  constexpr std::uint32_t kDirect = kEvidenceRigidDistance | kEvidenceJump | kEvidenceSwap | kEvidenceFarFromModel;
   for (int f = iv.first; f <= iv.last; ++f) {
     if (!marks.bad(f, k)) continue;
     if (marks.observed(f, k)) {
       ++seen_marked;
-      direct += (marks.evidence(f, k) & kDirect) != 0;
+      direct += (marks.evidence(f, k) & kOwnEvidence) != 0;
       continue;
     }
     ++missing;
