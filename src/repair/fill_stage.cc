@@ -205,7 +205,8 @@ void fill_intervals(RepairState& s, RepairResult& result) {
   const RepairOptions& o = s.options;
   std::optional<LentWorkingCopy> lent_copy;  // declared first: gives the input back after `checks` goes
   std::optional<CheckInputs> checks;
-  if (o.fill.donor_check_m > 0 || o.fill.limb_check_factor > 0) checks = check_inputs(s, lent_copy);
+  if (o.fill.donor_check_m > 0 || o.fill.limb_check_factor > 0 || o.fill.distance_constraint_max_spread_m > 0)
+    checks = check_inputs(s, lent_copy);
   // What the fills read of X: `unmarked` has X's positions when it was made from X, and the samples it
   // no longer counts valid (the marked ones) are those the fills skip. Without the checks: X itself.
   const bool x_in_unmarked = checks && checks->unmarked_is_x;
@@ -241,6 +242,10 @@ void fill_intervals(RepairState& s, RepairResult& result) {
     if (checks && checks->unmarked_is_x) result.repaired.valid_mask() = checks->x_valid;
     fill_pass(s, x, checks ? &*checks : nullptr, result.intervals, pass == 0, refilled, kept_fill, previous_intervals,
               result.repaired);
+    // After every pass: the refill pass's reference is solved from the constrained fills.
+    if (checks)
+      constrain_fills_to_neighbour_distances(checks->unmarked(), checks->layout_columns, checks->joint_of_column,
+                                             result.intervals, o.fill, o.run.num_threads, result.repaired);
   }
 }
 

@@ -121,4 +121,13 @@ struct LimbCheckInputs {
 bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv, const IntervalFillOptions& options,
                            MarkerTake& out);
 
+// The distance constraint (IntervalFillOptions::distance_constraint_max_spread_m): each sample of `out`
+// filled by a kinematic blend in `intervals` (not seen in `unmarked`) pulled towards the distances its
+// marker keeps to its steadiest neighbours among `columns` in view in that frame. `joint_of_column`:
+// each take column's main joint (the own-body alignment's companions). Markers run in parallel.
+void constrain_fills_to_neighbour_distances(const MarkerTake& unmarked, const std::vector<int>& columns,
+                                            const std::vector<int>& joint_of_column,
+                                            const std::vector<RepairInterval>& intervals,
+                                            const IntervalFillOptions& options, int num_threads, MarkerTake& out);
+
 }  // namespace kinrepair

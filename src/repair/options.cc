@@ -102,6 +102,13 @@ void validate_fill(const IntervalFillOptions& f, const Checker& c) {
   c.at_least("pose_offset_reach", f.pose_offset_reach, 0);
   c.at_least("body_fit_min_markers", f.body_fit_min_markers, 0);
   c.at_least_zero("body_fit_max_residual_m", f.body_fit_max_residual_m);
+  c.finite_at_least_zero("distance_constraint_max_spread_m", f.distance_constraint_max_spread_m);
+  c.finite_at_least_zero("distance_constraint_spread_factor", f.distance_constraint_spread_factor);
+  c.finite_at_least_zero("distance_constraint_floor_m", f.distance_constraint_floor_m);
+  c.positive("distance_constraint_fill_sigma_m", f.distance_constraint_fill_sigma_m);
+  if (!std::isfinite(f.distance_constraint_fill_sigma_m)) c.fail("distance_constraint_fill_sigma_m", "finite", f.distance_constraint_fill_sigma_m);
+  c.finite_at_least_zero("distance_constraint_fill_sigma_per_s", f.distance_constraint_fill_sigma_per_s);
+  c.at_least("distance_constraint_neighbours", f.distance_constraint_neighbours, 1);
 }
 
 void validate_outliers(const OutlierOptions& o, const Checker& c) {

@@ -156,11 +156,13 @@ struct RobustSolveOptions {
   // replayed, from the frames within hidden_fill_pca_window_lengths gap lengths plus
   // hidden_fill_pca_window_frames of it). A body part out of view for under a second moves smoothly, and
   // the markers in view predict it; the interpolated prior alone let them turn a hidden pelvis or spine,
-  // and left a partly seen limb's joints to guesswork (docs/notes/repair-experiments.md). hidden_fill_max_s or
-  // hidden_fill_min_own_markers 0 = off.
-  double hidden_fill_max_s = 1.0;
+  // and left a partly seen limb's joints to guesswork (docs/notes/repair-experiments.md). Gaps up to 4 s
+  // and fills validated within 3 cm (first 1 s and 2 cm): the validation, not the length, decides, and with
+  // the distance constraint after the fills it took the gaps profile's 135_02 from 1.423 to 1.359 cm and
+  // HDM05's other seeds from 1.323 to 0.983. hidden_fill_max_s or hidden_fill_min_own_markers 0 = off.
+  double hidden_fill_max_s = 4.0;
   int hidden_fill_min_own_markers = 3;
-  double hidden_fill_max_error_m = 0.02;
+  double hidden_fill_max_error_m = 0.03;
   bool hidden_fill_pca = true;
   int hidden_fill_pca_window_lengths = 4;
   int hidden_fill_pca_window_frames = 120;

@@ -221,6 +221,26 @@ struct IntervalFillOptions {
   // 0 = off.
   int body_fit_min_markers = 3;
   double body_fit_max_residual_m = 0.005;
+  // Distance constraint (our addition, after Tits, Tilmanne & Dutoit 2018's "space constraint"): after the
+  // fill passes, each kinematic fill's samples are moved by the least squares that weighs their distance
+  // from the fill against the distances the marker keeps to its steadiest neighbours in view: the take
+  // columns whose distance to it has a robust spread (1.4826 MAD where both were seen) of at most
+  // distance_constraint_max_spread_m, at most distance_constraint_neighbours of them. Each distance's
+  // target is its value at the interval's two borders blended across it (the median where a border
+  // lacks it); its weight 1 / ((distance_constraint_spread_factor x spread)^2 + floor^2); the fill's
+  // 1 / sigma^2, sigma = distance_constraint_fill_sigma_m + distance_constraint_fill_sigma_per_s x (the
+  // time to the nearer border): a fill is surest near its borders. Frames where the own-body alignment
+  // had its markers (body_fit_min_markers companions in view) are left as they are: a rigid body placed
+  // the marker there. Where the neighbours leave a degree of freedom open (one or two of them), the fill
+  // keeps it. Rigid, pattern, spline and PCA fills of the checks are left as they are. On the gaps profile
+  // it took 135_02 / HDM05 / 01_01 from 1.615 / 1.133 / 0.712 to 1.423 / 0.961 / 0.699 cm
+  // (docs/notes/repair-experiments.md). distance_constraint_max_spread_m 0 = off.
+  double distance_constraint_max_spread_m = 0.008;
+  double distance_constraint_spread_factor = 2.0;
+  double distance_constraint_floor_m = 0.003;
+  double distance_constraint_fill_sigma_m = 0.003;
+  double distance_constraint_fill_sigma_per_s = 0.01;
+  int distance_constraint_neighbours = 6;
   // Throws kinrepair::Error naming the first setting out of its range.
   void validate() const;
 };
