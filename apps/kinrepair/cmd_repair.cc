@@ -439,6 +439,9 @@ void add_repair_command(CLI::App& app) {
   sub->add_flag("--no-evidence-rule", [a](std::int64_t) { a->options.evidence.enabled = false; },
                 "Replace every observed sample detection marks, as the paper does, not only those the take "
                 "itself shows wrong (docs/repair.md, \"Evidence and confidence\")");
+  sub->add_flag("--no-distance-constraint", [a](std::int64_t) { a->options.fill.distance_constraint_max_spread_m = 0; },
+                "Leave the kinematic fills where the blend put them: no pull towards the distances to the "
+                "marker's steady neighbours (docs/repair.md, step 8)");
   sub->add_option("--markers", a->options.only_markers,
                   "Change only these markers (comma-separated labels); the others are written back as they were")
       ->delimiter(',');

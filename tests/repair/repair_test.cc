@@ -861,6 +861,94 @@ TEST(RepairEvidence, AShiftedMarkerIsFoundByItsBrokenDistancesAndGapsByBeingMiss
   EXPECT_LE(short_gap->confidence, 1.0);
 }
 
+// Four markers of one rigid body turning and moving: marker 0 missing over frames [100, 199], filled
+// `error` off the truth; the others seen throughout, on another joint than marker 0.
+struct RigidBodyFill {
+  MarkerTake unmarked, out;
+  std::vector<Eigen::Vector3d> truth;
+  std::vector<RepairInterval> intervals;
+  std::vector<int> columns{0, 1, 2, 3}, joints{1, 2, 2, 2};
+};
+
+RigidBodyFill rigid_body_fill(const std::function<Eigen::Vector3d(int)>& error) {
+  RigidBodyFill r;
+  const int n = 300;
+  r.unmarked.resize(n, 4);
+  r.unmarked.labels = {"A", "B", "C", "D"};
+  r.unmarked.rate = 100.0;
+  const Eigen::Vector3d body[4] = {{0.1, 0.02, 0.0}, {-0.05, 0.08, 0.01}, {0.0, -0.07, 0.03}, {0.02, 0.01, 0.12}};
+  for (int f = 0; f < n; ++f) {
+    const double t = f / 100.0;
+    const Eigen::Matrix3d rot = (Eigen::AngleAxisd(0.8 * std::sin(t), Eigen::Vector3d::UnitZ()) *
+                                 Eigen::AngleAxisd(0.3 * t, Eigen::Vector3d::UnitX())).toRotationMatrix();
+    const Eigen::Vector3d at(0.5 * t, 0.2 * std::cos(t), 1.0);
+    for (int k = 0; k < 4; ++k) r.unmarked.set(f, k, at + rot * body[k]);
+    r.truth.push_back(r.unmarked.position(f, 0));
+  }
+  r.out = r.unmarked;
+  for (int f = 100; f <= 199; ++f) {
+    r.unmarked.set_valid(f, 0, false);
+    r.out.set(f, 0, r.truth[f] + error(f));
+  }
+  RepairInterval iv;
+  iv.marker = 0, iv.first = 100, iv.last = 199, iv.fill = blend_name(BlendKind::kCubic);
+  r.intervals = {iv};
+  return r;
+}
+
+double mean_error(const RigidBodyFill& r) {
+  double e = 0;
+  for (int f = 100; f <= 199; ++f) e += (r.out.position(f, 0) - r.truth[f]).norm();
+  return e / 100;
+}
+
+TEST(RepairFill, TheDistanceConstraintPullsAFillBackToItsRigidNeighbours) {
+  // A bump of up to 3 cm in the middle of the fill, where the fill is least sure of itself.
+  const auto bump = [](int f) -> Eigen::Vector3d {
+    return Eigen::Vector3d(0.03, -0.01, 0.01) * std::sin((f - 99) * std::numbers::pi / 101);
+  };
+  const IntervalFillOptions o;
+  RigidBodyFill r = rigid_body_fill(bump);
+  const double before = mean_error(r);
+  EXPECT_GT(before, 0.015);
+  constrain_fills_to_neighbour_distances(r.unmarked, r.columns, r.joints, r.intervals, o, 1, r.out);
+  // Three neighbours at fixed distances place the marker; the pull of the fill (sigma 8 mm mid-interval
+  // against their 3 mm floor, along the directions they fix least) leaves some of the error.
+  EXPECT_LT(mean_error(r), 0.4 * before);
+  for (int f = 0; f < 300; ++f)
+    if (f < 100 || f > 199) EXPECT_EQ(r.out.position(f, 0), r.truth[f]) << f;  // seen samples untouched
+
+  // A fill that keeps every distance stays where it is.
+  RigidBodyFill exact = rigid_body_fill([](int) { return Eigen::Vector3d::Zero(); });
+  constrain_fills_to_neighbour_distances(exact.unmarked, exact.columns, exact.joints, exact.intervals, o, 1, exact.out);
+  EXPECT_LT(mean_error(exact), 1e-9);
+
+  // One neighbour fixes only the distance to it: an error across that direction stays.
+  RigidBodyFill one = rigid_body_fill(bump);
+  one.columns = {0, 1};
+  constrain_fills_to_neighbour_distances(one.unmarked, one.columns, one.joints, one.intervals, o, 1, one.out);
+  const double after_one = mean_error(one);
+  EXPECT_LT(after_one, before);
+  EXPECT_GT(after_one, 0.3 * before);
+
+  // Left as they are: off; a fill the checks chose (rigid, PCA, ...); frames where the own-body
+  // alignment's markers (three on the marker's joint) were in view.
+  auto unchanged = [&](const std::function<void(RigidBodyFill&, IntervalFillOptions&)>& setup) {
+    RigidBodyFill t = rigid_body_fill(bump);
+    IntervalFillOptions to;
+    setup(t, to);
+    constrain_fills_to_neighbour_distances(t.unmarked, t.columns, t.joints, t.intervals, to, 1, t.out);
+    return std::abs(mean_error(t) - before) < 1e-12;
+  };
+  EXPECT_TRUE(unchanged([](RigidBodyFill&, IntervalFillOptions& to) { to.distance_constraint_max_spread_m = 0; }));
+  EXPECT_TRUE(unchanged([](RigidBodyFill& t, IntervalFillOptions&) { t.intervals[0].fill = "rigid"; }));
+  EXPECT_TRUE(unchanged([](RigidBodyFill& t, IntervalFillOptions&) { t.joints = {2, 2, 2, 2}; }));
+  EXPECT_FALSE(unchanged([](RigidBodyFill& t, IntervalFillOptions& to) {
+    t.joints = {2, 2, 2, 2};
+    to.body_fit_min_markers = 4;
+  }));
+}
+
 TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   SyntheticTake s = synthetic_take(20);
   MarkerTake other(20, 2);
@@ -887,6 +975,9 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   expect_refused([](IntervalFillOptions& f) { f.body_fit_min_markers = -1; });
   expect_refused([](IntervalFillOptions& f) { f.body_fit_max_residual_m = -1e-3; });
   expect_refused([](IntervalFillOptions& f) { f.donor_check_short_span_max_distance_m = -0.1; });
+  expect_refused([](IntervalFillOptions& f) { f.distance_constraint_max_spread_m = -0.01; });
+  expect_refused([](IntervalFillOptions& f) { f.distance_constraint_fill_sigma_m = 0; });
+  expect_refused([](IntervalFillOptions& f) { f.distance_constraint_neighbours = 0; });
   for (auto spoil : {+[](RepairOptions& o) { o.refill_passes = -1; }, +[](RepairOptions& o) { o.refill_min_frames = -1; },
                      +[](RepairOptions& o) { o.refill_tolerance = -1e-4; }, +[](RepairOptions& o) { o.refine_passes = -1; }}) {
     RepairOptions bad;
@@ -1236,6 +1327,9 @@ TEST(RepairReference, AHiddenBackFollowsItsMarkersPcaFillValidatedWithTheOcclusi
     return reference_rotation_error(s, broken, o, {"upperback"}, 200, 272);
   };
   RobustSolveOptions pca, spline_only, off;
+  // At the bar of 2 cm the spline misses it here; at the default 3 cm it passes it (within 2-3 cm beside
+  // the gap) and turns the back 10.0 degrees off against the prior's 6.5 (docs/notes/repair-experiments.md).
+  for (RobustSolveOptions* o : {&pca, &spline_only, &off}) o->hidden_fill_max_error_m = 0.02;
   spline_only.hidden_fill_pca = false;
   off.hidden_fill_max_s = 0;
   const double with_pca = back_error(pca), with_spline = back_error(spline_only), without = back_error(off);
