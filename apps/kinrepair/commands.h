@@ -22,6 +22,7 @@ void add_solve_command(CLI::App& app);
 void add_corrupt_command(CLI::App& app);
 void add_fill_command(CLI::App& app);
 void add_eval_command(CLI::App& app);
+void add_score_command(CLI::App& app);
 void add_repair_command(CLI::App& app);
 void add_report_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
@@ -47,7 +48,7 @@ void print_error(const std::string& message);
 // A line of the command's own output on stdout (flushed), above the progress bar while one is shown.
 void output_line(const std::string& line);
 
-// The subject of `solve` and `eval`: the subject file, the bare built-in template (--template), or, with
+// The subject of `solve`, `eval` and `score`: the subject file, the bare built-in template (--template), or, with
 // neither, choose_subject's choice for the take (a calibrated template or the automatic subject), said
 // in a note. `how` (optional) gets the file, "template:NAME" or the choice's line.
 Subject subject_for_command(const std::string& subject_path, const std::string& template_name, bool force_auto,

@@ -36,6 +36,7 @@ int main(int argc, char** argv) {
   kinrepair::cli::add_corrupt_command(app);
   kinrepair::cli::add_fill_command(app);
   kinrepair::cli::add_eval_command(app);
+  kinrepair::cli::add_score_command(app);
   kinrepair::cli::add_repair_command(app);
   kinrepair::cli::add_report_command(app);
   kinrepair::cli::add_demo_command(app);
