@@ -99,10 +99,14 @@ for entry in "${SUITE[@]}"; do
   for s in $seeds; do
     x="$P/$name.s$s"
     "$K" repair -q "$x.broken.c3d" --subject "$WORK/$name.json" --threads "$THREADS" -o "$WORK/$name.s$s.repaired.c3d" >/dev/null
+    # --gaps-only: missing samples filled, every seen one kept, as the published fillers do.
+    "$K" repair -q "$x.broken.c3d" --subject "$WORK/$name.json" --threads "$THREADS" --gaps-only \
+      -o "$WORK/$name.s$s.gaps-only.c3d" >/dev/null
     pairs+=(--truth "$x.truth.json" --broken "$x.broken.c3d")
   done
   # Rows in table order, each with one file per seed in the --truth order.
   for s in $seeds; do rows+=(--repaired "kinrepair repair=$WORK/$name.s$s.repaired.c3d"); done
+  for s in $seeds; do rows+=(--repaired "kinrepair repair --gaps-only=$WORK/$name.s$s.gaps-only.c3d"); done
   for peer in "${PEER_ROWS[@]}"; do
     IFS='|' read -r row suffix <<<"$peer"
     for s in $seeds; do rows+=(--repaired "$row=$P/$name.s$s.$suffix.c3d"); done
