@@ -76,7 +76,9 @@ CleanReference make_clean_reference(const MarkerTake& clean, const Subject* subj
   const SolveResult cold = solve_take(model, clean, scoring_solve_options(options));
   const SolveResult solve = solve_take(model, clean, started_scoring_solve_options(options), &cold.motion);
   ref.globals = forward_kinematics(subject->skeleton, solve.motion);
-  ref.motion = solve.motion;
+  // The scoring solves start where this one started (not from its result, which a further solve would
+  // move by a little again): the clean markers then give this very solve.
+  ref.motion = cold.motion;
   ref.seconds = cold.summary.seconds + solve.summary.seconds;
   for (int j = 0; j < subject->skeleton.num_joints(); ++j) {
     const Joint& joint = subject->skeleton.joint(j);

@@ -93,6 +93,8 @@ void expect_broken_scores_as_original(const std::string& profile) {
   expect_same_scores(row(eval, "original"), row(score, "original"), exact ? 1e-12 : 1e-4, exact);
   const nlohmann::json& c = row(score, "clean");
   EXPECT_EQ(c["dpos_cm"].get<double>(), 0.0);
+  // The clean markers' scoring solve is the clean solve itself (it starts where that one started).
+  EXPECT_EQ(c["drot_deg"].get<double>(), 0.0);
   EXPECT_EQ(c["unrepaired"].get<double>(), 0.0);
   EXPECT_EQ(c["clean_moved"], 0);
 
