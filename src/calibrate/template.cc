@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <string>
 
+#include "core/json_text.h"
 #include "kinrepair/core/error.h"
 #include "kinrepair/subject/marker_layout.h"
 #include "kinrepair/templates/builtin.h"
@@ -20,15 +21,7 @@ Subject load_template(std::string_view name) {
                 ")");
   }
   const std::string where = "template " + std::string(name);
-  nlohmann::json json;
-  try {
-    json = nlohmann::json::parse(*text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw FileError(where, FileLocation::byte(static_cast<std::int64_t>(e.byte)), "invalid JSON");
-  } catch (const nlohmann::json::exception& e) {  // out_of_range: a number too large for a double
-    throw FileError(where, {}, std::string("invalid JSON: ") + e.what());
-  }
-  return subject_from_json(json, where);
+  return subject_from_json(parse_json_text(*text, where), where);
 }
 
 std::vector<TemplateFit> rank_templates(const std::vector<std::string>& take_labels) {

@@ -2,7 +2,10 @@
 
 #include <cstdint>
 
+#include <fmt/format.h>
+
 #include "core/json_text.h"
+#include "kinrepair/core/error.h"
 
 namespace kinrepair {
 namespace {
@@ -87,5 +90,15 @@ nlohmann::json printable_json(const nlohmann::json& value) {
 }
 
 std::string dump_json(const nlohmann::json& value, int indent) { return printable_json(value).dump(indent); }
+
+nlohmann::json parse_json_text(std::string_view text, const std::string& where) {
+  try {
+    return nlohmann::json::parse(text);
+  } catch (const nlohmann::json::parse_error& e) {
+    throw FileError(where, FileLocation::byte(static_cast<std::int64_t>(e.byte)), fmt::format("invalid JSON: {}", e.what()));
+  } catch (const nlohmann::json::exception& e) {  // out_of_range 406: a number too large for a double
+    throw FileError(where, {}, fmt::format("invalid JSON: {}", e.what()));
+  }
+}
 
 }  // namespace kinrepair

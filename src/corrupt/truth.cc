@@ -164,15 +164,7 @@ Truth truth_from_json(const nlohmann::json& json, const std::string& path_for_me
 
 Truth read_truth(const std::filesystem::path& path) {
   const std::string text = read_file(path);
-  nlohmann::json json;
-  try {
-    json = nlohmann::json::parse(text);
-  } catch (const nlohmann::json::parse_error& e) {
-    throw FileError(path.string(), FileLocation::byte(static_cast<std::int64_t>(e.byte)), "not valid JSON");
-  } catch (const nlohmann::json::exception& e) {  // out_of_range: a number too large for a double
-    throw FileError(path.string(), {}, std::string("not valid JSON: ") + e.what());
-  }
-  return truth_from_json(json, path.string());
+  return truth_from_json(parse_json_text(text, path.string()), path.string());
 }
 
 std::string truth_file_text(const Truth& truth) { return dump_json(truth_to_json(truth), 1) + "\n"; }

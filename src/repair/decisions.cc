@@ -34,14 +34,7 @@ int frame_index(const json& v, const std::string& path, const std::string& point
 }  // namespace
 
 DecisionsFile parse_decisions(std::string_view text, const std::string& path) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw FileError(path, FileLocation::byte(static_cast<std::int64_t>(e.byte)), fmt::format("invalid JSON: {}", e.what()));
-  } catch (const json::exception& e) {
-    throw FileError(path, {}, fmt::format("invalid JSON: {}", e.what()));
-  }
+  const json j = parse_json_text(text, path);
   if (!j.is_object()) fail(path, "", fmt::format("a decisions file is a JSON object, got {}", type_name(j)));
   for (const auto& [key, value] : j.items())
     if (key != "format" && key != "version" && key != "input" && key != "frames" && key != "markers" && key != "decisions")

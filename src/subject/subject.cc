@@ -343,16 +343,7 @@ Subject subject_from_json(const json& j, const std::string& path) {
 }
 
 Subject parse_subject(std::string_view text, const std::string& path) {
-  json j;
-  try {
-    j = json::parse(text);
-  } catch (const json::parse_error& e) {
-    throw FileError(path, FileLocation::byte(static_cast<std::int64_t>(e.byte)), fmt::format("invalid JSON: {}", e.what()));
-  } catch (const json::exception& e) {
-    // out_of_range 406: a number too large for a double ("1e400").
-    throw FileError(path, {}, fmt::format("invalid JSON: {}", e.what()));
-  }
-  return subject_from_json(j, path);
+  return subject_from_json(parse_json_text(text, path), path);
 }
 
 Subject read_subject(const std::filesystem::path& path) { return parse_subject(read_file(path), path.string()); }
