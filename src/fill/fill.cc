@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <utility>
 
 #include "fill/fill_internal.h"
@@ -11,9 +12,9 @@
 namespace kinrepair {
 namespace {
 
-constexpr std::array<FillMethod, 7> kMethods = {FillMethod::kLinear,  FillMethod::kSpline, FillMethod::kQuintic,
+constexpr std::array<FillMethod, 8> kMethods = {FillMethod::kLinear,  FillMethod::kSpline, FillMethod::kQuintic,
                                                 FillMethod::kPattern, FillMethod::kRigid,  FillMethod::kPca,
-                                                FillMethod::kPolynomial};
+                                                FillMethod::kPolynomial, FillMethod::kLocal};
 
 void check_options(const MarkerTake& take, const FillOptions& o) {
   auto require = [](bool ok, const std::string& what) {
@@ -36,6 +37,9 @@ void check_options(const MarkerTake& take, const FillOptions& o) {
   require(o.pca_min_cumulative_sv > 0 && o.pca_min_cumulative_sv <= 1, "pca_min_cumulative_sv must be in (0, 1]");
   require(o.pca_min_complete_frames >= 1, "pca_min_complete_frames must be >= 1");
   require(o.pca_span_window_frames >= 0, "pca_span_window_frames must be >= 0 (0 = the whole take)");
+  require(o.local_feature_markers >= 0, "local_feature_markers must be >= 0");
+  require(o.local_ridge >= 0 && std::isfinite(o.local_ridge), "local_ridge must be finite and >= 0");
+  require(o.local_window_frames >= 0, "local_window_frames must be >= 0 (0 = the whole take)");
 }
 
 // Frames [lo, hi] of a take (samples, validity and metadata), as a take of their own.
@@ -67,6 +71,7 @@ std::string_view fill_method_name(FillMethod method) {
     case FillMethod::kRigid: return "rigid";
     case FillMethod::kPca: return "pca";
     case FillMethod::kPolynomial: return "polynomial";
+    case FillMethod::kLocal: return "local";
   }
   return "unknown";
 }
@@ -117,6 +122,8 @@ FillReport fill_gaps(MarkerTake& take, FillMethod method, const FillOptions& opt
         results.push_back(fill_internal::fill_pattern(take, job, options));
       else if (method == FillMethod::kRigid)
         results.push_back(fill_internal::fill_rigid(take, job, options));
+      else if (method == FillMethod::kLocal)
+        results.push_back(fill_internal::fill_local(take, job, options));
       else
         results.push_back(fill_internal::fill_interpolating(take, job, method, options));
     }
@@ -169,6 +176,7 @@ SpanFill fill_span(const MarkerTake& take, int marker, int first, int last, Fill
   }
   fill_internal::GapResult r = method == FillMethod::kPattern ? fill_internal::fill_pattern(take, job, options)
                                : method == FillMethod::kRigid ? fill_internal::fill_rigid(take, job, options)
+                               : method == FillMethod::kLocal ? fill_internal::fill_local(take, job, options)
                                                               : fill_internal::fill_interpolating(take, job, method, options);
   out.filled = r.filled;
   out.why_not = std::move(r.why_not);

@@ -32,6 +32,8 @@ GapResult fill_interpolating(const MarkerTake& take, const GapJob& job, FillMeth
 // pattern and rigid: from donor markers valid over the gap.
 GapResult fill_pattern(const MarkerTake& take, const GapJob& job, const FillOptions& options);
 GapResult fill_rigid(const MarkerTake& take, const GapJob& job, const FillOptions& options);
+// local: a regression in the frame of three neighbours valid over the gap (FillOptions::local_*).
+GapResult fill_local(const MarkerTake& take, const GapJob& job, const FillOptions& options);
 // pca: every job at once (one decomposition per gapped marker), results in the order of `jobs`.
 std::vector<GapResult> fill_pca(const MarkerTake& take, const std::vector<GapJob>& jobs, const FillOptions& options);
 

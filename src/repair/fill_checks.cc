@@ -118,8 +118,8 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 
 // Limb check (IntervalFillOptions::limb_check): an interval of a marker whose whole limb was out of view
 // (no marker of its joints or below them seen throughout) has a reference that only bridged the limb's
-// two observed poses (interpolate_unobserved_joints). That bridge, the pattern / rigid fills from the
-// markers still in view, the marker's own spline and the PCA fill are tried on equally long spans before
+// two observed poses (interpolate_unobserved_joints). That bridge, the pattern / rigid / local fills from
+// the markers still in view, the marker's own spline and the PCA fill are tried on equally long spans before
 // and after (the nearest where the marker was seen, up to limb_check_search lengths out), with the same
 // markers hidden; the best fill replaces the kinematic one when it validates clearly better there
 // (PCA: limb_check_pca_factor). Returns true when it did.
@@ -142,7 +142,7 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
   const int c = iv.marker;
   const int length = iv.last - iv.first + 1;
   if (iv.first < 1 || iv.last > n - 2 || !unmarked.valid(iv.first - 1, c) || !unmarked.valid(iv.last + 1, c)) return false;
-  if (unmarked.rate > 0 && length > options.donor_check_max_s * unmarked.rate) return false;
+  if (unmarked.rate > 0 && length > options.limb_check_max_s * unmarked.rate) return false;
   // Which markers were out of view at each frame of the interval (that pattern is replayed on the spans
   // beside it), and in how many frames no marker on marker k's joints or below them was in view.
   std::vector<std::uint8_t> hidden(static_cast<std::size_t>(length) * m, 1), never_hidden(static_cast<std::size_t>(m), 1);
@@ -182,11 +182,13 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
 
   // Candidates: the donor fills from the markers in view, and the marker's own spline through the
   // interval (with the whole chain above a limb out of view, e.g. a lower body hidden for half a second,
-  // the bridge hangs the limb from a guessed pelvis; the marker's own smooth path is often closer).
-  constexpr int kCandidates = 3;
-  const FillMethod methods[kCandidates] = {FillMethod::kPattern, FillMethod::kRigid, FillMethod::kSpline};
-  double err_bridge = 0, err_fill[kCandidates] = {0, 0, 0};
-  int count = 0, fill_count[kCandidates] = {0, 0, 0};
+  // the bridge hangs the limb from a guessed pelvis; the marker's own smooth path is often closer), and
+  // the local fill from its neighbours' frame (a forearm marker from the other wrist marker, the hand
+  // and the elbow, as the rest of the take placed it).
+  constexpr int kCandidates = 4;
+  const FillMethod methods[kCandidates] = {FillMethod::kPattern, FillMethod::kRigid, FillMethod::kSpline, FillMethod::kLocal};
+  double err_bridge = 0, err_fill[kCandidates] = {0, 0, 0, 0};
+  int count = 0, fill_count[kCandidates] = {0, 0, 0, 0};
   std::vector<Eigen::Vector3d> skinned(static_cast<std::size_t>(m));
   for (int side = 0; side < 2; ++side) {
     const int a = validation_span_start(unmarked, c, iv.first, iv.last, side, options.limb_check_search);
@@ -227,7 +229,7 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
   // PCA from every marker in view, on the same spans (validation_span_start) with the occlusion replayed.
   FillOptions pca;
   pca.pca_span_window_frames = kPcaWindowLengths * length + kPcaWindowFrames;
-  const double pca_error = options.limb_check_pca_factor > 0
+  const double pca_error = options.limb_check_pca_factor > 0 && length <= options.limb_check_pca_max_s * unmarked.rate
                                ? fill_validation_error(unmarked, c, iv.first, iv.last, FillMethod::kPca, pca,
                                                        options.limb_check_search, true)
                                : -1.0;

@@ -94,10 +94,12 @@ void validate_fill(const IntervalFillOptions& f, const Checker& c) {
   c.at_least("donor_check_min_validation_frames", f.donor_check_min_validation_frames, 0);
   c.at_least_zero("donor_check_short_span_max_distance_m", f.donor_check_short_span_max_distance_m);
   c.at_least_zero("limb_check_factor", f.limb_check_factor);
+  c.at_least_zero("limb_check_max_s", f.limb_check_max_s);
   c.at_least("limb_check_search", f.limb_check_search, 0);
   c.at_least_zero("limb_check_hidden_root_factor", f.limb_check_hidden_root_factor);
   c.at_least_zero("limb_check_any_view_max_s", f.limb_check_any_view_max_s);
   c.at_least_zero("limb_check_pca_factor", f.limb_check_pca_factor);
+  c.at_least_zero("limb_check_pca_max_s", f.limb_check_pca_max_s);
   c.finite_at_least_zero("pose_offset_ridge", f.pose_offset_ridge);
   c.at_least("pose_offset_reach", f.pose_offset_reach, 0);
   c.at_least("body_fit_min_markers", f.body_fit_min_markers, 0);
@@ -127,6 +129,7 @@ void validate_robust(const RobustSolveOptions& r, const Checker& c, const std::s
   c.at_least("prior_max_markers", r.prior_max_markers, 0);
   c.at_least("prior_trunk_min_markers", r.prior_trunk_min_markers, 0);
   c.at_least_zero("hidden_fill_max_s", r.hidden_fill_max_s);
+  c.at_least_zero("hidden_fill_pca_max_s", r.hidden_fill_pca_max_s);
   c.at_least("hidden_fill_min_own_markers", r.hidden_fill_min_own_markers, 0);
   c.at_least_zero("hidden_fill_max_error_m", r.hidden_fill_max_error_m);
   c.at_least("hidden_fill_pca_window_lengths", r.hidden_fill_pca_window_lengths, 0);

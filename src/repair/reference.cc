@@ -73,7 +73,8 @@ std::vector<HiddenFill> fill_hidden_markers(const Subject& subject, const Marker
           pca.pca_span_window_frames = options.hidden_fill_pca_window_lengths * (e - f + 1) + options.hidden_fill_pca_window_frames;
           const double spline_error = fill_validation_error(cleaned, k, f, e, FillMethod::kSpline, spline, kSearchLengths);
           const bool spline_good = spline_error >= 0 && spline_error < options.hidden_fill_spline_good_m;
-          const double pca_error = options.hidden_fill_pca && !spline_good
+          const double pca_error = options.hidden_fill_pca && !spline_good &&
+                                           e - f + 1 <= options.hidden_fill_pca_max_s * (cleaned.rate > 0 ? cleaned.rate : 120.0)
                                        ? fill_validation_error(cleaned, k, f, e, FillMethod::kPca, pca, kSearchLengths, true)
                                        : -1.0;
           const bool use_pca = pca_error >= 0 && (spline_error < 0 || pca_error < spline_error);
@@ -802,6 +803,7 @@ std::vector<Setting> RobustSolveReference::settings() const {
           {"prior_max_markers", r.prior_max_markers},
           {"prior_trunk_min_markers", r.prior_trunk_min_markers},
           {"hidden_fill_max_s", r.hidden_fill_max_s},
+          {"hidden_fill_pca_max_s", r.hidden_fill_pca_max_s},
           {"hidden_fill_min_own_markers", r.hidden_fill_min_own_markers},
           {"hidden_fill_max_error_m", r.hidden_fill_max_error_m},
           {"hidden_fill_pca", r.hidden_fill_pca},

@@ -109,7 +109,7 @@ TEST(CliFill, BadMethodOrDonorIsAnErrorNamingIt) {
   auto r = run_cli("fill " + quoted(input) + " --method cubic -o " + quoted(tmp / "out.c3d"));
   EXPECT_EQ(r.exit_code, 1);
   EXPECT_NE(r.err.find("unknown fill method \"cubic\""), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find("linear, spline, quintic, pattern, rigid, pca, polynomial"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("linear, spline, quintic, pattern, rigid, pca, polynomial, local"), std::string::npos) << r.err;
   EXPECT_FALSE(std::filesystem::exists(tmp / "out.c3d"));
   r = run_cli("fill " + quoted(input) + " --method rigid --donors LFHD,NOSE -o " + quoted(tmp / "out.c3d"));
   EXPECT_EQ(r.exit_code, 1);

@@ -233,7 +233,7 @@ TEST(Methods, Registry) {
   ASSERT_GE(names.size(), 9u);
   EXPECT_EQ(names[0], "original");
   EXPECT_EQ(names[1], "ordinary-solve");
-  for (const char* fill : {"linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial"})
+  for (const char* fill : {"linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial", "local"})
     EXPECT_NE(std::find(names.begin(), names.end(), fill), names.end()) << fill;
   const std::vector<RepairMethodPtr> some = make_methods("linear,original,linear");
   ASSERT_EQ(some.size(), 2u);

@@ -58,7 +58,7 @@ Trajectory rigid_cluster(int extra_seed = 0) {
 }
 
 TEST(Fill, NamesRoundTripAndUnknownNamesListTheValidOnes) {
-  const std::vector<std::string> expected = {"linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial"};
+  const std::vector<std::string> expected = {"linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial", "local"};
   ASSERT_EQ(all_fill_methods().size(), expected.size());
   for (std::size_t k = 0; k < expected.size(); ++k) {
     EXPECT_EQ(fill_method_name(all_fill_methods()[k]), expected[k]);
@@ -147,6 +147,71 @@ TEST(Fill, RigidClusterIsFilledExactlyByRigid) {
     fill_gaps(t, FillMethod::kRigid, o);
     EXPECT_LT(max_error(t, truth, 2, 100, 219), 1e-9);
   }
+}
+
+TEST(Fill, LocalFillsARigidClusterExactly) {
+  // The cluster's other three markers are the frame; the unrelated markers' local positions, its
+  // features, get no weight when the marker's own local position never changes.
+  const Trajectory truth = rigid_cluster();
+  MarkerTake t = make_take(400, 8, truth);
+  remove(t, 2, 100, 219);
+  const FillReport r = fill_gaps(t, FillMethod::kLocal);
+  EXPECT_EQ(r.filled_samples, 120);
+  EXPECT_LT(max_error(t, truth, 2, 100, 219), 1e-9);
+}
+
+TEST(Fill, LocalFollowsAMarkerThatSlidesWithAnotherOnTheBody) {
+  // Marker 0 slides by s(t) along the body's z axis and marker 4 by 3 s(t), in a body that turns and
+  // moves; markers 1-3 ride on the body around marker 0, square to the slide (so their distances to it
+  // are the steadiest: they are the frame, marker 4 a feature). In that frame marker 0 sits at a linear
+  // function of marker 4's place: the local fill is exact without ridge, a rigid fill is not.
+  const Trajectory truth = [](int f, int m) -> Eigen::Vector3d {
+    const double t = f / 120.0;
+    const double slide = 0.02 * std::sin(2 * M_PI * 0.8 * t);
+    static const Eigen::Vector3d body[5] = {{0, 0, 0}, {0.1, 0, 0}, {0, 0.1, 0}, {-0.1, -0.05, 0}, {0, 0, 0.15}};
+    const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.9 * std::sin(1.3 * t), Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(0.4 * std::sin(2.1 * t + 0.3), Eigen::Vector3d::UnitX()))
+                                  .toRotationMatrix();
+    const Eigen::Vector3d c(0.5 * t, 0.2 * std::sin(t), 1.2);
+    Eigen::Vector3d local = body[m];
+    if (m == 0) local.z() += slide;
+    if (m == 4) local.z() += 3 * slide;
+    return c + r * local;
+  };
+  FillOptions exact;
+  exact.local_ridge = 0;
+  MarkerTake t = make_take(400, 5, truth);
+  remove(t, 0, 150, 269);
+  MarkerTake local = t, ridged = t, rigid = t;
+  fill_gaps(local, FillMethod::kLocal, exact);
+  EXPECT_LT(max_error(local, truth, 0, 150, 269), 1e-7);
+  fill_gaps(ridged, FillMethod::kLocal);  // the default ridge shrinks the slide a little
+  EXPECT_LT(max_error(ridged, truth, 0, 150, 269), 1e-3);
+  fill_gaps(rigid, FillMethod::kRigid);
+  EXPECT_GT(max_error(rigid, truth, 0, 150, 269), 0.01);
+}
+
+TEST(Fill, LocalSaysWhyItCannotFill) {
+  const Trajectory truth = rigid_cluster();
+  {
+    MarkerTake t = make_take(400, 3, truth);  // two neighbours: no frame
+    remove(t, 0, 100, 150);
+    const FillReport r = fill_gaps(t, FillMethod::kLocal);
+    ASSERT_EQ(r.gaps.size(), 1u);
+    EXPECT_FALSE(r.gaps[0].filled);
+    EXPECT_NE(r.gaps[0].why_not.find("fewer than 3 neighbours"), std::string::npos) << r.gaps[0].why_not;
+  }
+  {
+    MarkerTake t = make_take(40, 4, truth);  // too short a take to learn from
+    remove(t, 0, 10, 25);
+    const FillReport r = fill_gaps(t, FillMethod::kLocal);
+    EXPECT_FALSE(r.gaps[0].filled);
+    EXPECT_NE(r.gaps[0].why_not.find("too few frames"), std::string::npos) << r.gaps[0].why_not;
+  }
+  FillOptions bad;
+  bad.local_ridge = -1;
+  MarkerTake t = make_take(40, 4, truth);
+  EXPECT_THROW(fill_gaps(t, FillMethod::kLocal, bad), Error);
 }
 
 TEST(Fill, PatternFollowsATranslatingDonorExactly) {
@@ -466,7 +531,7 @@ TEST(Fill, EdgeGapsAreLeftUnlessAskedAndThenFilledByEachMethodsRule) {
     o.fill_edges = true;
     const FillReport on = fill_gaps(t, method, o);
     for (const auto& g : on.gaps) EXPECT_TRUE(g.filled) << fill_method_name(method) << ": " << g.why_not;
-    if (method == FillMethod::kRigid) {
+    if (method == FillMethod::kRigid || method == FillMethod::kLocal) {  // one border's frame or offset
       EXPECT_LT(max_error(t, truth, 2, 0, 29), 1e-9);
       EXPECT_LT(max_error(t, truth, 1, 280, 299), 1e-9);
     } else if (method != FillMethod::kPattern && method != FillMethod::kPca) {

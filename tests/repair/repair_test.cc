@@ -469,6 +469,7 @@ TEST(RepairTake, TheFillFollowsAPoseDependentOffsetOfTheMarker) {
     o.run.num_threads = 2;
     o.final_solve = false;
     o.fill.pose_offset_ridge = ridge;
+    o.fill.limb_check_factor = 0;  // the checks' local fill places LKNE from the shank well either way
     const RepairResult r = repair_take(p.s.subject, broken, o);
     double e = 0;
     for (int f = 600; f < 720; ++f) e += (r.repaired.position(f, p.marker) - p.pose_truth.position(f, p.marker)).norm();
@@ -552,8 +553,10 @@ TEST(RepairTake, AMarkerIsPlacedByTheOtherMarkersOfItsBodyWhereTheReferenceTurne
     o.final_solve = false;
     o.fill.body_fit_min_markers = min_markers;
     // The pose-dependent offsets off: their training frames beside the gap see the turned head too, and
-    // the test is about the alignment alone.
+    // the test is about the alignment alone; so is the limb check (its local fill places RFHD from the
+    // other head markers exactly).
     o.fill.pose_offset_ridge = 0;
+    o.fill.limb_check_factor = 0;
     const RepairResult r = repair_take(s.subject, broken, o, &reference);
     double sum = 0;
     *worst = 0;
@@ -576,6 +579,8 @@ TEST(RepairTake, AMarkerIsPlacedByTheOtherMarkersOfItsBodyWhereTheReferenceTurne
   RepairOptions o;
   o.final_solve = false;
   o.fill.pose_offset_ridge = 0;
+  o.fill.limb_check_factor = 0;
+  o.fill.distance_constraint_max_spread_m = 0;  // two steady neighbours fix a circle: the test is the alignment's
   const RepairResult r = repair_take(s.subject, two_seen, o, &reference);
   double sum = 0;
   for (int f = 240; f < 360; ++f) sum += (r.repaired.position(f, rfhd) - s.clean.position(f, rfhd)).norm();
@@ -1427,9 +1432,9 @@ TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {
   EXPECT_LE(error(with_check), error(bridge_only) + 1e-4) << error(with_check) << " " << error(bridge_only);
   EXPECT_LT(error(with_check), 0.03);
   // The pelvis was hidden too, so the bridge's validation counts limb_check_hidden_root_factor times:
-  // at 0 the bridge always wins, at 1e9 the best other fill does on every leg marker the check looks at
-  // (all but RTHI, which the template blends onto the pelvis, so its limb never counts as out of view;
-  // the pelvis markers are the root's and never checked either).
+  // at 0 the bridge always wins, at 1e9 the best other fill does on every leg marker (RTHI too, which
+  // the template blends onto the pelvis, so its limb never counts as out of view: every missing interval
+  // up to limb_check_any_view_max_s is checked whatever was in view; the pelvis markers are the root's).
   RepairOptions bridge_wins = on, bridge_loses = on;
   bridge_wins.fill.limb_check_hidden_root_factor = 0;
   bridge_loses.fill.limb_check_hidden_root_factor = 1e9;
@@ -1447,7 +1452,7 @@ TEST(RepairTake, AHiddenLowerBodyIsFilledNoWorseThanItsBridgeAlone) {
   };
   EXPECT_EQ(kinematic_fills(repair_take(s.subject, broken, bridge_wins)),
             "LTHI LKNE LSHN LANK LHEE LTOE LMT5 RTHI RKNE RSHN RANK RHEE RTOE RMT5 ");
-  EXPECT_EQ(kinematic_fills(repair_take(s.subject, broken, bridge_loses)), "RTHI ");
+  EXPECT_EQ(kinematic_fills(repair_take(s.subject, broken, bridge_loses)), "");
 }
 
 TEST(RepairTake, AShortGapOfASeenLimbIsCheckedToo) {
@@ -1693,7 +1698,8 @@ TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {
   // gap. On this smooth motion both are about as good (a donor fill or the marker's own spline for some
   // markers, within a few mm of the bridge), and the leg stays within 3 cm. With a factor that accepts
   // any other fill, exactly the leg's intervals get one (not the lone wrist gap, whose limb the
-  // reference saw).
+  // reference saw: with limb_check_any_view_max_s at the 0.25 s it had before the local fill joined the
+  // candidates, the rule for seen limbs leaves that 0.33 s gap alone).
   SyntheticTake s = synthetic_take(480);
   MarkerTake broken = s.clean;
   std::vector<int> leg;
@@ -1707,6 +1713,7 @@ TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {
   RepairOptions opt;
   opt.run.num_threads = 2;
   opt.final_solve = false;
+  opt.fill.limb_check_any_view_max_s = 0.25;
   auto leg_error = [&](const RepairResult& r, double& worst) {
     double sum = 0;
     worst = 0;
@@ -1733,7 +1740,7 @@ TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {
   for (const auto& iv : any.intervals) {
     if (iv.fill == "kinematic-cubic") continue;
     EXPECT_NE(std::find(leg.begin(), leg.end(), iv.marker), leg.end()) << broken.labels[iv.marker];
-    EXPECT_TRUE(iv.fill == "pattern" || iv.fill == "rigid" || iv.fill == "spline") << iv.fill;
+    EXPECT_TRUE(iv.fill == "pattern" || iv.fill == "rigid" || iv.fill == "spline" || iv.fill == "local") << iv.fill;
     ++replaced;
   }
   EXPECT_EQ(replaced, static_cast<int>(leg.size()));

@@ -17,9 +17,9 @@
 
 namespace kinrepair {
 
-enum class FillMethod { kLinear, kSpline, kQuintic, kPattern, kRigid, kPca, kPolynomial };
+enum class FillMethod { kLinear, kSpline, kQuintic, kPattern, kRigid, kPca, kPolynomial, kLocal };
 
-// "linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial".
+// "linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial", "local".
 std::string_view fill_method_name(FillMethod method);
 // The method with this name (exact, lower case). Throws kinrepair::Error listing the valid names.
 FillMethod parse_fill_method(std::string_view name);
@@ -69,6 +69,17 @@ struct FillOptions {
   // this many before and after the span (0 = the whole take). A window keeps a span's fill cheap on a
   // long take and its components those of the motion around it.
   int pca_span_window_frames = 0;
+  // local: the marker in a frame of its three steadiest neighbours in view (chosen as rigid chooses its
+  // donors), as a ridge regression on the shape of that frame and the local positions of the next
+  // local_feature_markers neighbours, fitted on the frames where all of them and the marker were seen
+  // (at most 2000, evenly thinned; within local_window_frames of the gap, 0 = the whole take), and moved
+  // to meet the marker at the gap's borders (the offsets blended across it in the local frame). A local
+  // model of the kind Tits, Tilmanne & Dutoit 2018 average: neighbours that are not one rigid body (a
+  // wrist marker from the other wrist marker, the hand and the elbow) still place the marker as they
+  // did in the rest of the take. local_ridge: the ridge weight per training frame on standardised features.
+  int local_feature_markers = 3;
+  double local_ridge = 1e-3;
+  int local_window_frames = 0;
 };
 
 // One gap of one marker and what happened to it.

@@ -164,6 +164,10 @@ struct RobustSolveOptions {
   int hidden_fill_min_own_markers = 3;
   double hidden_fill_max_error_m = 0.03;
   bool hidden_fill_pca = true;
+  // PCA is tried for gaps up to this long (seconds), the spline for gaps up to hidden_fill_max_s: PCA's
+  // validation over the window of a long gap cost the gaps profile's 135_02 repair 0.5 s of 3.4 for
+  // 0.006 cm (1.245 against 1.251).
+  double hidden_fill_pca_max_s = 1.0;
   int hidden_fill_pca_window_lengths = 4;
   int hidden_fill_pca_window_frames = 120;
   // PCA is not tried for a gap whose spline validates within this (metres): PCA's validation was most of

@@ -159,13 +159,17 @@ struct IntervalFillOptions {
   // short span and not for the interval. The demo's take lost 0.79 -> 1.02 cm to five such rigid fills
   // without this bar. 0 = no bar.
   double donor_check_short_span_max_distance_m = 0.6;
-  // Limb check: an interval (missing, up to donor_check_max_s) of a marker whose whole limb was out of view
+  // Limb check: an interval (missing, up to limb_check_max_s) of a marker whose whole limb was out of view
   // is one where the reference only bridged the limb between two observed poses. That bridge, the
-  // pattern and rigid fills from the markers in view and the marker's own spline are validated on equally
-  // long spans just before and after (the same markers hidden); a fill whose error there is below
-  // limb_check_factor times the bridge's replaces the kinematic fill (RepairInterval::fill "pattern",
-  // "rigid" or "spline"). 0 = off. docs/notes/repair-experiments.md.
+  // pattern and rigid fills from the markers in view, the marker's own spline and the local fill
+  // (FillOptions::local_*) are validated on equally long spans just before and after (the same markers
+  // hidden); a fill whose error there is below limb_check_factor times the bridge's replaces the
+  // kinematic fill (RepairInterval::fill "pattern", "rigid", "spline" or "local"). 0 = off.
+  // docs/notes/repair-experiments.md.
   double limb_check_factor = 1.0;
+  // The longest interval the limb check takes (seconds; 1 s, the donor check's, until the local fill
+  // came: up to 4 s took the gaps profile's 135_02 long gaps from 1.70 to 1.55 cm).
+  double limb_check_max_s = 4.0;
   // The limb check's spans may start up to this many interval lengths further out than the adjacent
   // ones when the marker has another gap there (validation_span_start); on the suite 0 -> 2 took 135_02's
   // medium gaps from 3.26 to 3.02 cm (docs/notes/repair-experiments.md).
@@ -179,8 +183,10 @@ struct IntervalFillOptions {
   // Missing intervals up to this long (seconds) get the limb check whatever was in view: over a short gap
   // the marker's own spline or a donor fill, validated the same way, often beats a reference that sits a
   // few cm off the path. 0.25 s (the evaluation's short bucket) took the suite's short gaps from 1.05 /
-  // 1.91 / 0.44 to 0.97 / 1.75 / 0.35 cm (135_02 / HDM05 / 01_01; docs/notes/repair-experiments.md). 0 = unobserved limbs only.
-  double limb_check_any_view_max_s = 0.25;
+  // 1.91 / 0.44 to 0.97 / 1.75 / 0.35 cm (135_02 / HDM05 / 01_01); longer was worse until the local fill
+  // joined the candidates, and with it every missing interval up to limb_check_max_s gains
+  // (docs/notes/repair-experiments.md). 0 = unobserved limbs only.
+  double limb_check_any_view_max_s = 4.0;
   // The PCA fill (Gloersen & Federolf 2016) from every marker in view is the limb check's last candidate,
   // validated on the same spans with the interval's occlusion replayed (fill_validation_error's
   // replay_occlusion) and decomposed over the frames within 4 interval lengths plus 120 frames of it. It
@@ -189,6 +195,10 @@ struct IntervalFillOptions {
   // HDM05's short gaps and swaps from 1.58 / 2.57 to 1.57 / 2.39 cm and changed neither 135_02 nor
   // 01_01; 1.0 took 135_02's medium gaps from 2.21 to 2.25 (docs/notes/repair-experiments.md). 0 = off.
   double limb_check_pca_factor = 0.5;
+  // ... for intervals up to this long (seconds): its decomposition over the window around a 4 s interval
+  // was most of the check's time, and it won no longer interval on the suite (the gaps profile's 135_02
+  // repair 4.05 -> 3.41 s, every figure the same).
+  double limb_check_pca_max_s = 1.0;
   // The border offsets D = X̂ - X are blended in the frame of the marker's main joint as the reference
   // poses it, not in lab axes: an offset that comes from the bone (the subject's marker placement, a
   // twist) turns with the limb through the interval. On the suite it took 135_02 from 1.789 to 1.721 cm
