@@ -32,6 +32,7 @@
 #include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/repair/decisions.h"
 #include "kinrepair/repair/invented.h"
+#include "kinrepair/repair/max_gap.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/repair/report.h"
 #include "kinrepair/repair/subject_fit.h"
@@ -102,25 +103,6 @@ struct RepairArgs {
   std::optional<DecisionsFile> decisions;
   RepairOptions options;
 };
-
-// --max-gap: "120" (frames) or "0.5s" (seconds) into the repair's limits.
-void parse_max_gap(const std::string& text, RepairOptions& options) {
-  if (text.empty()) return;
-  const bool seconds = text.back() == 's';
-  const std::string number = seconds ? text.substr(0, text.size() - 1) : text;
-  std::size_t used = 0;
-  double v = -1;
-  try {
-    v = std::stod(number, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != number.size() || !(v > 0) || !std::isfinite(v) || (!seconds && v != std::floor(v)) || v > 1e9)
-    throw Error("repair: --max-gap takes a number of frames (120) or of seconds (0.5s), greater than 0; got \"" +
-                text + "\"");
-  if (seconds) options.max_gap_s = v;
-  else options.max_gap_frames = static_cast<int>(v);
-}
 
 bool same_file(const fs::path& a, const fs::path& b) {
   std::error_code ec;
