@@ -22,6 +22,8 @@ option(KINREPAIR_INSTALL "Install the library, its headers, the CLI and the CMak
        ${KINREPAIR_TOP_LEVEL})
 option(KINREPAIR_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(KINREPAIR_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
+option(KINREPAIR_BUILD_PYTHON "Build the Python module kinrepair when pybind11 and Python's headers are found (python/)"
+       ${KINREPAIR_TOP_LEVEL})
 option(KINREPAIR_BUILD_TRAINER "Build the neural trainer kinrepair-train (needs LibTorch; tools/train)" OFF)
 # The one setting through which tests and benchmarks find the shared real data.
 set(KINREPAIR_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
@@ -92,6 +94,25 @@ target_compile_options(kinrepair-cli PRIVATE -Wall -Wextra)
 add_executable(kinrepair-make-templates tools/templates/make_templates.cc)
 target_link_libraries(kinrepair-make-templates PRIVATE kinrepair)
 target_compile_options(kinrepair-make-templates PRIVATE -Wall -Wextra)
+
+# The Python module (python/, docs/python.md). Not with the sanitizers or fuzzers: python would need their
+# runtimes preloaded, and the module adds no parser coverage there.
+if(KINREPAIR_BUILD_PYTHON)
+  if(KINREPAIR_SANITIZE OR KINREPAIR_BUILD_FUZZERS)
+    message(STATUS "kinrepair Python module: skipped (not built with the sanitizers or fuzzers)")
+  else()
+    find_package(Python3 3.8 QUIET COMPONENTS Interpreter Development.Module)
+    if(Python3_FOUND)
+      set(PYBIND11_FINDPYTHON ON)  # the Python3 found above, not pybind11's own search
+      find_package(pybind11 2.6 CONFIG QUIET)
+    endif()
+    if(Python3_FOUND AND pybind11_FOUND)
+      add_subdirectory(python)
+    else()
+      message(STATUS "kinrepair Python module: skipped (needs pybind11-dev and python3-dev)")
+    endif()
+  endif()
+endif()
 
 if(KINREPAIR_INSTALL)
   include(cmake/install.cmake)

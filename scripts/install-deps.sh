@@ -30,6 +30,10 @@ install_missing() {
 install_missing cmake ninja-build g++ pkg-config libeigen3-dev libfmt-dev nlohmann-json3-dev libcli11-dev libtbb-dev
 [[ "$set_name" == "--demo" ]] && exit 0
 
+# The Python module (python/, built when these are there) and its pytest suite. Matplotlib only makes
+# docs/images/python-trajectory.png (scripts/python_plot.py); the tests do not need it.
+install_missing pybind11-dev python3-dev python3-numpy python3-pytest
+
 # The tests and benchmarks.
 test_packages=(libgtest-dev libgmock-dev libbenchmark-dev)
 [[ "$set_name" == "--fuzz" ]] && test_packages+=(clang libclang-rt-14-dev)

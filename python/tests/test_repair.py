@@ -1,0 +1,140 @@
+# The repair and the other commands from Python against the CLI's outputs, bit for bit.
+import json
+import threading
+
+import numpy as np
+import pytest
+
+import kinrepair
+
+
+def without_timings(report):
+    # The report's times differ from run to run; everything else must be the CLI's.
+    report = json.loads(json.dumps(report))
+    report["summary"].pop("seconds", None)
+    report["summary"].pop("frames_per_second", None)
+    return report
+
+
+@pytest.fixture(scope="module")
+def cli_repair(take_01_01, tmp_path_factory, cli):
+    d = tmp_path_factory.mktemp("cli-repair")
+    cli("repair", take_01_01, "--template", "cmu41", "-o", d / "out.c3d", "--json", d / "out.json")
+    return d
+
+
+def test_repair_is_the_cli_repair_bit_for_bit(take_01_01, cli_repair, tmp_path):
+    take = kinrepair.read(take_01_01)
+    calls = []
+    repaired, report = kinrepair.repair(take, template="cmu41", output=str(cli_repair / "out.c3d"),
+                                        progress=lambda done, total: calls.append((done, total)))
+    # The same repaired samples, and the same file.
+    cli_take = kinrepair.read(cli_repair / "out.c3d")
+    np.testing.assert_array_equal(repaired.valid, cli_take.valid)
+    # (The file holds float millimetres: the metres read back are within a float's rounding.)
+    np.testing.assert_allclose(repaired.positions[repaired.valid], cli_take.positions[cli_take.valid], rtol=0, atol=1e-6)
+    kinrepair.write(repaired, tmp_path / "py.c3d")
+    assert (tmp_path / "py.c3d").read_bytes() == (cli_repair / "out.c3d").read_bytes()
+    # The report is the CLI's --json.
+    assert without_timings(report) == without_timings(json.loads((cli_repair / "out.json").read_text()))
+    assert report["summary"]["seconds"]["total"] > 0
+    # Progress: frames solved, never backwards, ending at the total.
+    assert calls and calls[-1][0] == calls[-1][1] > take.num_frames
+    assert all(a[0] <= b[0] for a, b in zip(calls, calls[1:]))
+    # The input take is untouched.
+    np.testing.assert_array_equal(take.valid, kinrepair.read(take_01_01).valid)
+
+
+def test_repair_keywords_are_the_cli_options(take_01_01, tmp_path, cli):
+    cli("repair", take_01_01, "--template", "cmu41", "--gaps-only", "--max-gap", "0.5s", "--exclude", "LFHD,RFHD",
+        "--refill-passes", "0", "-o", tmp_path / "cli.c3d", "--json", tmp_path / "cli.json")
+    repaired, report = kinrepair.repair(kinrepair.read(take_01_01), template="cmu41", gaps_only=True, max_gap="0.5s",
+                                        exclude=["LFHD", "RFHD"], refill_passes=0, output=str(tmp_path / "cli.c3d"))
+    kinrepair.write(repaired, tmp_path / "py.c3d")
+    assert (tmp_path / "py.c3d").read_bytes() == (tmp_path / "cli.c3d").read_bytes()
+    assert without_timings(report) == without_timings(json.loads((tmp_path / "cli.json").read_text()))
+
+
+def test_repair_errors_are_exceptions(take_01_01):
+    take = kinrepair.read(take_01_01)
+    with pytest.raises(kinrepair.Error, match="max-gap"):
+        kinrepair.repair(take, template="cmu41", max_gap="soon")
+    with pytest.raises(kinrepair.Error):
+        kinrepair.repair(take, template="no-such-template")
+    with pytest.raises(TypeError):
+        kinrepair.repair(take, no_such_option=1)
+
+
+@pytest.fixture(scope="module")
+def broken_01_01(take_01_01, tmp_path_factory, cli):
+    # 01_01's own gaps touch its first or last frame: a corrupted copy has gaps every fill fills.
+    path = tmp_path_factory.mktemp("broken") / "broken.c3d"
+    cli("corrupt", take_01_01, "-o", path, "--truth", path.with_suffix(".json"), "--seed", 1, "--profile", "gaps")
+    return path
+
+
+@pytest.mark.parametrize("method", ["linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial"])
+def test_fill_is_the_cli_fill(broken_01_01, tmp_path, cli, method):
+    cli("fill", broken_01_01, "--method", method, "--max-gap", "60", "-o", tmp_path / "cli.c3d")
+    filled, report = kinrepair.fill(kinrepair.read(broken_01_01), method, max_gap=60)
+    assert report["method"] == method and report["filled_samples"] > 0
+    kinrepair.write(filled, tmp_path / "py.c3d")
+    assert (tmp_path / "py.c3d").read_bytes() == (tmp_path / "cli.c3d").read_bytes()
+
+
+def test_fill_methods_listed():
+    assert kinrepair.FILL_METHODS == ["linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial"]
+
+
+def test_solve_releases_the_gil_and_gives_arrays(take_01_01):
+    take = kinrepair.read(take_01_01)
+    ticks = 0
+    done = threading.Event()
+    result = {}
+
+    def work():
+        result.update(kinrepair.solve(take, template="cmu41", allow_missing=True, threads=1))
+        done.set()
+
+    t = threading.Thread(target=work)
+    t.start()
+    while not done.is_set():  # this thread runs while the solve does: the GIL is not held by it
+        ticks += 1
+        done.wait(0.001)
+    t.join()
+    assert ticks > 10
+    frames = take.num_frames
+    assert result["channels"].shape == (frames, len(result["channel_names"]))
+    assert result["globals"].shape == (frames, len(result["joints"]), 4, 4)
+    np.testing.assert_allclose(result["globals"][:, :, 3, :], np.broadcast_to([0, 0, 0, 1], (frames, len(result["joints"]), 4)))
+    assert 0 < result["marker_rms"] < 0.05
+
+
+def test_progress_callable_that_raises(take_01_01):
+    def stop(done, total):
+        raise KeyError("stop")
+
+    with pytest.raises(KeyError):
+        kinrepair.solve(kinrepair.read(take_01_01), template="cmu41", allow_missing=True, progress=stop)
+
+
+def test_calibrate_gives_a_subject_the_repair_takes(take_01_01, tmp_path):
+    take = kinrepair.read(take_01_01)
+    subject, text = kinrepair.calibrate(take, template="cmu41")
+    assert len(subject.markers) == 41 and 0 < subject.calibration_rms < 0.05 and text
+    subject.save(tmp_path / "s.json")
+    again = kinrepair.read_subject(tmp_path / "s.json")
+    assert again.markers == subject.markers
+
+
+def test_corrupt_is_the_cli_corrupt_and_evaluate_scores_it(take_01_01, tmp_path, cli):
+    cli("corrupt", take_01_01, "-o", tmp_path / "cli.c3d", "--truth", tmp_path / "truth.json", "--seed", 3)
+    clean = kinrepair.read(take_01_01)
+    broken = kinrepair.corrupt(clean, seed=3)
+    kinrepair.write(broken, tmp_path / "py.c3d")
+    assert (tmp_path / "py.c3d").read_bytes() == (tmp_path / "cli.c3d").read_bytes()
+    assert broken.truth == json.loads((tmp_path / "truth.json").read_text())
+    linear, _ = kinrepair.fill(broken, "linear")
+    as_broken = kinrepair.evaluate(clean, broken, broken)["rows"][0]
+    scored = kinrepair.evaluate(clean, broken, linear, method="linear")["rows"][0]
+    assert scored["method"] == "linear" and scored["dpos_cm"] < as_broken["dpos_cm"]
