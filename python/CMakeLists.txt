@@ -19,7 +19,7 @@ if(KINREPAIR_BUILD_TESTS)
   # python/tests with pytest on the real data, against the CLI's outputs; skipped (77) without pytest
   # or numpy for this Python. Whole real takes: *Slow (not run under the sanitizers, where it is not built).
   add_test(NAME PythonSlow.Pytest
-    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python
+    COMMAND ${CMAKE_COMMAND} -E env PYTHONPATH=${PROJECT_BINARY_DIR}/python PYTHONDONTWRITEBYTECODE=1
             KINREPAIR_CLI=$<TARGET_FILE:kinrepair-cli> KINREPAIR_DATA_DIR=${KINREPAIR_DATA_DIR}
             ${CMAKE_CURRENT_SOURCE_DIR}/tests/run_pytest.sh ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/tests
             ${CMAKE_CURRENT_BINARY_DIR}/pytest-work)

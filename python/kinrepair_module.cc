@@ -843,5 +843,5 @@ first_frame=1, units='mm') makes one from arrays (NaN positions count as missing
         "evaluate(clean, corrupted, repaired, *, subject=None, method='python', threads=0) -> dict\n"
         "Scores a repair of `corrupted` (made by kinrepair.corrupt from `clean`) against the clean take, as\n"
         "`kinrepair eval` scores its methods (docs/accuracy.md): the eval JSON with one row (dpos_cm, and\n"
-        "drot_deg when a subject is given: a file, a Subject, or its template name via calibrate).");
+        "drot_deg when a subject is given: a subject file or a kinrepair.Subject).");
 }
