@@ -223,19 +223,22 @@ py::object json_to_python(const std::string& text) { return py::module_::import(
 
 // A ProgressCallback that calls a Python callable with (done, total) under the GIL. The library's
 // hooks must not throw: the first Python exception is kept and raised after the call (rethrow()).
+// The hook holds the callable as a borrowed pointer (this object owns it through the call): the library
+// copies and drops hooks with the GIL released, where no Python reference count may change.
 struct PyProgress {
   py::object callable;
   std::shared_ptr<std::exception_ptr> failure = std::make_shared<std::exception_ptr>();
 
   ProgressCallback callback() const {
     if (callable.is_none()) return {};
-    py::object f = callable;
+    PyObject* f = callable.ptr();
     auto failed = failure;
     return [f, failed](std::int64_t done, std::int64_t total) {
       py::gil_scoped_acquire gil;
       if (*failed) return;
       try {
-        f(done, total);
+        const py::handle callable(f);
+        callable(done, total);
       } catch (...) {
         *failed = std::current_exception();
       }
@@ -774,7 +777,8 @@ first_frame=1, units='mm') makes one from arrays (NaN positions count as missing
       t = read_take(path.string());
     }
     for (const Warning& w : t.warnings)
-      PyErr_WarnEx(PyExc_UserWarning, (path.string() + ": " + where_text(w)).c_str(), 1);
+      if (PyErr_WarnEx(PyExc_UserWarning, (path.string() + ": " + where_text(w)).c_str(), 1) < 0)
+        throw py::error_already_set();  // warnings turned into errors
     return t;
   }, py::arg("path"),
         "read(path) -> Take: a C3D or TRC file's markers (every other point, parameter, analog sample and\n"
