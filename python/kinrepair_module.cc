@@ -39,10 +39,12 @@
 #include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
 #include "kinrepair/neural/model.h"
+#include "kinrepair/neural/model_fit.h"
 #include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/repair/decisions.h"
 #include "kinrepair/repair/invented.h"
 #include "kinrepair/repair/max_gap.h"
+#include "kinrepair/repair/refusals.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/repair/report.h"
 #include "kinrepair/repair/subject_fit.h"
@@ -274,19 +276,6 @@ SubjectChoice subject_choice(const Take& take, const py::object& subject, const 
   return choose_subject(take.markers, so, take.path.empty() ? "take" : take.path);
 }
 
-// Model labels or joints the subject lacks ("" when it fits): cmd_repair.cc's rule for --reference.
-std::string model_misfit(const NeuralModel& model, const Subject& subject) {
-  std::vector<std::string> missing;
-  for (const auto& label : model.markers)
-    if (subject.layout.find(label) < 0) missing.push_back("marker " + label);
-  for (const auto& joint : model.joints)
-    if (subject.skeleton.find_joint(joint) < 0) missing.push_back("joint " + joint);
-  if (missing.empty()) return "";
-  return fmt::format("{} of the model's markers and joints are not in the subject ({}{})", missing.size(),
-                     fmt::join(missing.begin(), missing.begin() + std::min<std::size_t>(missing.size(), 5), ", "),
-                     missing.size() > 5 ? ", ..." : "");
-}
-
 const char* kRepairDoc = R"(Repairs a take as `kinrepair repair` does (docs/repair.md) and returns the repaired take and the
 report, the dict `kinrepair repair --json` writes. The keyword arguments are the CLI's options with
 '-' as '_' (defaults as there):
@@ -323,12 +312,8 @@ py::tuple py_repair(const Take& take, const py::object& subject, const std::stri
                  const py::object& decisions_path_obj, int threads, const py::object& output_obj,
                  const py::object& progress) {
   const std::string path = take.path.empty() ? "take" : take.path;
-  // The checks and order of cmd_repair.cc's repair_one, for one take.
-  for (const Warning& w : take.warnings)
-    if (w.kind == WarningKind::kTruncated && !allow_truncated)
-      throw Error(fmt::format("{}: {}{}{} (repair refuses a truncated take; --allow-truncated repairs the frames "
-                              "that are there)",
-                              path, w.where.to_string(), w.where.to_string().empty() ? "" : ": ", w.message));
+  // The steps and refusals of cmd_repair.cc's repair_one (repair/refusals.h), for one take.
+  if (!allow_truncated) refuse_truncated_take(take.warnings, path);
   if (take.markers.num_frames() == 0) throw Error(path + ": the take has no frames");
   if (blend != "cubic" && blend != "quintic") throw Error("repair: blend is 'cubic' or 'quintic', not '" + blend + "'");
   if (reference != "robust-solve" && reference != "neural" && reference != "auto")
@@ -392,17 +377,9 @@ py::tuple py_repair(const Take& take, const py::object& subject, const std::stri
 
   const std::string subject_path = py::isinstance<Subject>(subject) ? "" : path_text(subject);
   const SubjectFit fit = check_subject_fit(s, r.input_solve);
-  if (!subject.is_none() && !fit.fits && !force_subject)
-    throw Error(fmt::format("{}: {}: {} (the subject does not fit this take: another person's, or other markers? "
-                            "--force-subject repairs with it anyway)",
-                            path, subject_path.empty() ? "the subject" : subject_path, fit.describe()));
-  const RepairSummary summary = summarize_repair(r, take.markers);
-  const InventedSummary& invented = summary.invented;
-  if (max_invented && invented.max_fraction > *max_invented)
-    throw Error(fmt::format("{}: {:.1f} % of marker {}'s track would be invented (no observation near it), above "
-                            "--max-invented {} ({} markers with invented samples); nothing written",
-                            path, 100.0 * invented.max_fraction, take.markers.labels[invented.worst_column],
-                            *max_invented, invented.markers.size()));
+  if (!subject.is_none() && !force_subject)
+    refuse_misfit_subject(fit, path, subject_path.empty() ? "the subject" : subject_path);
+  if (max_invented) refuse_invented(summarize_repair(r, take.markers).invented, take.markers, *max_invented, path);
 
   RepairReportContext context;
   context.input_path = take.path;

@@ -29,10 +29,12 @@
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
+#include "kinrepair/neural/model_fit.h"
 #include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/repair/decisions.h"
 #include "kinrepair/repair/invented.h"
 #include "kinrepair/repair/max_gap.h"
+#include "kinrepair/repair/refusals.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/repair/report.h"
 #include "kinrepair/repair/subject_fit.h"
@@ -108,19 +110,6 @@ bool same_file(const fs::path& a, const fs::path& b) {
   std::error_code ec;
   if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
   return fs::absolute(a).lexically_normal() == fs::absolute(b).lexically_normal();
-}
-
-// Model labels or joints the subject lacks ("" when it fits).
-std::string model_misfit(const NeuralModel& model, const Subject& subject) {
-  std::vector<std::string> missing;
-  for (const auto& label : model.markers)
-    if (subject.layout.find(label) < 0) missing.push_back("marker " + label);
-  for (const auto& joint : model.joints)
-    if (subject.skeleton.find_joint(joint) < 0) missing.push_back("joint " + joint);
-  if (missing.empty()) return "";
-  return fmt::format("{} of the model's markers and joints are not in the subject ({}{})", missing.size(),
-                     fmt::join(missing.begin(), missing.begin() + std::min<std::size_t>(missing.size(), 5), ", "),
-                     missing.size() > 5 ? ", ..." : "");
 }
 
 // The reference a take is repaired with (--reference): null for the robust solve. auto: the neural
@@ -205,12 +194,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     take = marker_columns(all);
   }
   print_warnings(path, diag);
-  // A repaired file of a truncated take would silently be shorter than the session it came from.
-  for (const auto& w : diag.warnings)
-    if (w.kind == WarningKind::kTruncated && !a.allow_truncated)
-      throw Error(fmt::format("{}: {}{}{} (repair refuses a truncated take; --allow-truncated repairs the frames "
-                              "that are there)",
-                              path, w.where.to_string(), w.where.to_string().empty() ? "" : ": ", w.message));
+  if (!a.allow_truncated) refuse_truncated_take(diag.warnings, path);
   if (take.num_frames() == 0) throw Error(path + ": the take has no frames");
   const double read_seconds = since(t0);
   t0 = Clock::now();
@@ -253,10 +237,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   // A subject file of another body rewrites the take from that body: stop unless told to go on.
   // (Subjects calibrated here were fitted to this take.)
   const SubjectFit fit = check_subject_fit(subject, r.input_solve);
-  if (!a.subject.empty() && !fit.fits && !a.force_subject)
-    throw Error(fmt::format("{}: {}: {} (the subject does not fit this take: another person's, or other markers? "
-                            "--force-subject repairs with it anyway)",
-                            path, a.subject, fit.describe()));
+  if (!a.subject.empty() && !a.force_subject) refuse_misfit_subject(fit, path, a.subject);
 
   RepairReportContext context;
   context.input_path = path;
@@ -266,11 +247,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   context.decisions_path = a.decisions_path;
   const RepairSummary summary = summarize_repair(r, take);
   const InventedSummary& invented = summary.invented;
-  if (a.max_invented >= 0.0 && invented.max_fraction > a.max_invented)
-    throw Error(fmt::format("{}: {:.1f} % of marker {}'s track would be invented (no observation near it), above "
-                            "--max-invented {} ({} markers with invented samples); nothing written",
-                            path, 100.0 * invented.max_fraction, take.labels[invented.worst_column], a.max_invented,
-                            invented.markers.size()));
+  refuse_invented(invented, take, a.max_invented, path);
 
   // Every output is staged in full first and moved into place together (OutputSet): a failure on
   // any of them leaves none.
