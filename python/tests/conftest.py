@@ -21,10 +21,16 @@ def take_01_01(data_dir):
 
 
 @pytest.fixture(scope="session")
-def cli():
+def cli_path():
     path = os.environ.get("KINREPAIR_CLI")
     if not path or not os.path.isfile(path):
         pytest.skip("KINREPAIR_CLI does not name the kinrepair CLI")
+    return path
+
+
+@pytest.fixture(scope="session")
+def cli(cli_path):
+    path = cli_path
 
     def run(*args):
         subprocess.run([path, "-q", *map(str, args)], check=True)

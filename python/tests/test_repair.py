@@ -1,5 +1,6 @@
 # The repair and the other commands from Python against the CLI's outputs, bit for bit.
 import json
+import subprocess
 import threading
 
 import numpy as np
@@ -71,6 +72,17 @@ def broken_01_01(take_01_01, tmp_path_factory, cli):
     path = tmp_path_factory.mktemp("broken") / "broken.c3d"
     cli("corrupt", take_01_01, "-o", path, "--truth", path.with_suffix(".json"), "--seed", 1, "--profile", "gaps")
     return path
+
+
+def test_refusals_are_the_cli_errors(broken_01_01, cli_path):
+    # --max-invented 0 on a take with long gaps: the CLI's error line, as a kinrepair.Error.
+    run = subprocess.run([cli_path, "-q", "repair", str(broken_01_01), "--template", "cmu41", "--max-invented", "0",
+                          "-o", str(broken_01_01.with_name("x.c3d"))], capture_output=True, text=True)
+    assert run.returncode == 1
+    with pytest.raises(kinrepair.Error) as e:
+        kinrepair.repair(kinrepair.read(broken_01_01), template="cmu41", max_invented=0.0)
+    assert run.stderr.strip() == f"kinrepair: error: {e.value}" and "invented" in e.value.message
+    assert e.value.file is None and e.value.place is None  # not an error about a file's bytes
 
 
 @pytest.mark.parametrize("method", ["linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial"])
