@@ -26,6 +26,7 @@
 #include "core/json_text.h"
 #include "eval/report_json.h"
 #include "kinrepair/calibrate/from_markers.h"
+#include "kinrepair/calibrate/inputs.h"
 #include "kinrepair/calibrate/subject_for_take.h"
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/error.h"
@@ -34,6 +35,7 @@
 #include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/evaluate.h"
 #include "kinrepair/fill/fill.h"
+#include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/io/point_roles.h"
@@ -524,6 +526,65 @@ py::tuple py_calibrate(const Take& take, const std::string& template_name, bool 
   return py::make_tuple(subject, text);
 }
 
+// Channels, their names, the joints and each joint's global transform (frames x joints x 4 x 4) of a
+// motion; `lab` places the skeleton in the lab (metres), or null for skeleton units.
+py::dict motion_dict(const Skeleton& skeleton, const Motion& motion, const LabTransform* lab) {
+  std::vector<RigidTransform> globals;
+  {
+    py::gil_scoped_release release;
+    globals = forward_kinematics(skeleton, motion);
+  }
+  const int frames = motion.num_frames, channels = motion.num_channels, joints = skeleton.num_joints();
+  py::array_t<double> ch({frames, channels});
+  std::copy(motion.values.begin(), motion.values.end(), ch.mutable_data());
+  py::array_t<double> g({frames, joints, 4, 4});
+  double* out = g.mutable_data();
+  for (std::size_t i = 0; i < globals.size(); ++i, out += 16) {
+    const Eigen::Matrix3d rot = lab ? Eigen::Matrix3d(lab->rotation * globals[i].rotation) : globals[i].rotation;
+    const Eigen::Vector3d t = lab ? lab->to_lab(globals[i].translation) : globals[i].translation;
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) out[4 * a + b] = rot(a, b);
+      out[4 * a + 3] = t(a);
+    }
+    out[12] = out[13] = out[14] = 0.0;
+    out[15] = 1.0;
+  }
+  std::vector<std::string> channel_names, joint_names;
+  for (int j = 0; j < joints; ++j) {
+    const Joint& joint = skeleton.joint(j);
+    joint_names.push_back(joint.name);
+    for (Dof d : joint.channels) channel_names.push_back(joint.name + "." + dof_name(d));
+  }
+  return py::dict(py::arg("channels") = ch, py::arg("channel_names") = channel_names, py::arg("joints") = joint_names,
+                  py::arg("globals") = g, py::arg("frame_time") = motion.frame_time);
+}
+
+// The Motion of a dict's "channels" (frames x the skeleton's channels) and "frame_time".
+Motion motion_of(const py::dict& d, const Skeleton& skeleton) {
+  auto ch = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(d["channels"]);
+  if (!ch || ch.ndim() != 2 || ch.shape(1) != skeleton.num_channels())
+    throw Error(fmt::format("write_bvh: channels must be frames x {} (the skeleton's channels)", skeleton.num_channels()));
+  Motion m(static_cast<int>(ch.shape(0)), skeleton.num_channels(), d["frame_time"].cast<double>());
+  std::copy(ch.data(), ch.data() + ch.size(), m.values.begin());
+  return m;
+}
+
+py::dict py_read_motion(const fs::path& path, const py::object& skeleton) {
+  Diagnostics diag;
+  SkeletonMotion sm;
+  {
+    const std::string skeleton_path = path_text(skeleton);
+    py::gil_scoped_release release;
+    sm = read_skeleton_motion(path, skeleton_path, 0.0, &diag);
+  }
+  for (const Warning& w : diag.warnings)
+    if (PyErr_WarnEx(PyExc_UserWarning, (path.string() + ": " + where_text(w)).c_str(), 1) < 0)
+      throw py::error_already_set();
+  py::dict d = motion_dict(sm.skeleton, sm.motion, nullptr);
+  d["skeleton"] = py::cast(sm.skeleton);
+  return d;
+}
+
 py::dict py_solve(const Take& take, const py::object& subject, const std::string& template_name, bool auto_subject,
                bool allow_missing, int threads, const py::object& progress) {
   // As `kinrepair solve`: template names the bare template; no subject at all: the one the repair chooses.
@@ -540,40 +601,20 @@ py::dict py_solve(const Take& take, const py::object& subject, const std::string
   PyProgress hook{progress};
   options.progress = hook.callback();
   SolveResult r;
-  std::vector<RigidTransform> globals;
   {
     py::gil_scoped_release release;
     r = solve_take(s, take.markers, options);
-    globals = forward_kinematics(s.skeleton, r.motion);
   }
   hook.rethrow();
-  const int frames = r.motion.num_frames, channels = r.motion.num_channels, joints = s.skeleton.num_joints();
-  py::array_t<double> ch({frames, channels});
-  std::copy(r.motion.values.begin(), r.motion.values.end(), ch.mutable_data());
-  // Global transforms in the lab, metres: the lab transform applied to the skeleton's.
-  py::array_t<double> g({frames, joints, 4, 4});
-  double* out = g.mutable_data();
-  for (std::size_t i = 0; i < globals.size(); ++i, out += 16) {
-    const Eigen::Matrix3d rot = s.lab.rotation * globals[i].rotation;
-    const Eigen::Vector3d t = s.lab.to_lab(globals[i].translation);
-    for (int a = 0; a < 3; ++a) {
-      for (int b = 0; b < 3; ++b) out[4 * a + b] = rot(a, b);
-      out[4 * a + 3] = t(a);
-    }
-    out[12] = out[13] = out[14] = 0.0;
-    out[15] = 1.0;
-  }
-  std::vector<std::string> channel_names, joint_names;
-  for (int j = 0; j < joints; ++j) {
-    const Joint& joint = s.skeleton.joint(j);
-    joint_names.push_back(joint.name);
-    for (Dof d : joint.channels) channel_names.push_back(joint.name + "." + dof_name(d));
-  }
+  py::dict d = motion_dict(s.skeleton, r.motion, &s.lab);
   py::array_t<double> rms(static_cast<py::ssize_t>(r.rms.size()));
   std::copy(r.rms.begin(), r.rms.end(), rms.mutable_data());
-  return py::dict(py::arg("channels") = ch, py::arg("channel_names") = channel_names, py::arg("joints") = joint_names,
-                  py::arg("globals") = g, py::arg("rms") = rms, py::arg("marker_rms") = r.summary.marker_rms,
-                  py::arg("summary") = r.summary.to_string(), py::arg("subject") = s);
+  d["rms"] = rms;
+  d["marker_rms"] = r.summary.marker_rms;
+  d["summary"] = r.summary.to_string();
+  d["subject"] = py::cast(s);
+  d["skeleton"] = py::cast(s.skeleton);
+  return d;
 }
 
 py::object truth_dict(const Truth& t) { return json_to_python(truth_file_text(t)); }
@@ -666,6 +707,14 @@ PYBIND11_MODULE(kinrepair, m) {
         return fmt::format("<kinrepair.Subject {}: {} markers, {} joints>", s.name, s.layout.markers.size(),
                            s.skeleton.num_joints());
       });
+  py::class_<Skeleton>(m, "Skeleton", "A skeleton: joints, their channels and rest offsets (skeleton units).")
+      .def_property_readonly("joints", [](const Skeleton& k) {
+        std::vector<std::string> v;
+        for (int j = 0; j < k.num_joints(); ++j) v.push_back(k.joint(j).name);
+        return v;
+      })
+      .def_property_readonly("num_channels", &Skeleton::num_channels)
+      .def_property_readonly("metres_per_unit", &Skeleton::metres_per_unit);
   m.def("read_subject", [](const fs::path& path) { return read_subject(path); }, py::arg("path"),
         "Reads a subject file (kinrepair calibrate -o). Raises kinrepair.Error for a damaged one.");
 
@@ -812,7 +861,21 @@ first_frame=1, units='mm') makes one from arrays (NaN positions count as missing
         "bare built-in template; neither: the subject the repair would choose). Returns 'channels'\n"
         "(frames x channels: radians and skeleton units, BVH order, names in 'channel_names'), 'globals'\n"
         "(frames x joints x 4 x 4, each joint's transform in the lab, metres; names in 'joints'), 'rms'\n"
-        "(per frame, m), 'marker_rms', 'summary' (the CLI's line) and 'subject'. The GIL is released.");
+        "(per frame, m), 'marker_rms', 'summary' (the CLI's line), 'frame_time', 'subject' and 'skeleton'\n"
+        "(write_bvh writes it as the CLI's BVH). The GIL is released.");
+  m.def("read_motion", &py_read_motion, py::arg("path"), py::arg("skeleton") = py::none(),
+        "read_motion(path, skeleton=None) -> dict\n"
+        "A skeleton motion: a BVH, or an AMC with its ASF (skeleton=). The dict has solve()'s 'channels',\n"
+        "'channel_names', 'joints', 'globals' (in skeleton units: a motion file has no lab), 'frame_time'\n"
+        "and 'skeleton'.");
+  m.def("write_bvh", [](const py::dict& motion, const fs::path& path) {
+    const Skeleton skeleton = motion["skeleton"].cast<Skeleton>();
+    const Motion m = motion_of(motion, skeleton);
+    py::gil_scoped_release release;
+    write_bvh(path, skeleton, m);
+  }, py::arg("motion"), py::arg("path"),
+        "write_bvh(motion, path): a solve() or read_motion() dict (its 'skeleton', 'channels' and\n"
+        "'frame_time') as BVH, the file `kinrepair solve -o take.bvh` writes.");
   m.def("corrupt", &py_corrupt, py::arg("take"), py::kw_only(), py::arg("seed") = 1, py::arg("profile") = "default",
         py::arg("patterns") = py::none(),
         "corrupt(take, *, seed=1, profile='default', patterns=None) -> Take\n"

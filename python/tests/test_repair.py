@@ -122,6 +122,23 @@ def test_solve_releases_the_gil_and_gives_arrays(take_01_01):
     assert 0 < result["marker_rms"] < 0.05
 
 
+def test_solve_bvh_is_the_cli_solve(take_01_01, tmp_path, cli):
+    cli("solve", take_01_01, "--template", "cmu41", "-o", tmp_path / "cli.bvh")
+    result = kinrepair.solve(kinrepair.read(take_01_01), template="cmu41")
+    kinrepair.write_bvh(result, tmp_path / "py.bvh")
+    assert (tmp_path / "py.bvh").read_bytes() == (tmp_path / "cli.bvh").read_bytes()
+    motion = kinrepair.read_motion(tmp_path / "py.bvh")
+    # (The BVH gives every joint three rotation channels: more channels than the subject's skeleton.)
+    assert motion["joints"] == result["joints"] and len(motion["channels"]) == len(result["channels"])
+
+
+def test_read_motion_amc(data_dir):
+    d = data_dir / "takes" / "cmu-01_01"
+    motion = kinrepair.read_motion(d / "01_01.amc", skeleton=d / "01.asf")
+    assert motion["channels"].shape[1] == motion["skeleton"].num_channels == len(motion["channel_names"])
+    assert motion["globals"].shape == (motion["channels"].shape[0], len(motion["joints"]), 4, 4)
+
+
 def test_progress_callable_that_raises(take_01_01):
     def stop(done, total):
         raise KeyError("stop")
