@@ -147,13 +147,19 @@ def test_progress_callable_that_raises(take_01_01):
         kinrepair.solve(kinrepair.read(take_01_01), template="cmu41", allow_missing=True, progress=stop)
 
 
-def test_calibrate_gives_a_subject_the_repair_takes(take_01_01, tmp_path):
+def test_calibrate_is_the_cli_calibrate(take_01_01, tmp_path, cli):
+    cli("calibrate", "--markers", take_01_01, "--template", "cmu41", "-o", tmp_path / "cli.json")
     take = kinrepair.read(take_01_01)
     subject, text = kinrepair.calibrate(take, template="cmu41")
     assert len(subject.markers) == 41 and 0 < subject.calibration_rms < 0.05 and text
     subject.save(tmp_path / "s.json")
+    assert (tmp_path / "s.json").read_bytes() == (tmp_path / "cli.json").read_bytes()
     again = kinrepair.read_subject(tmp_path / "s.json")
     assert again.markers == subject.markers
+    # A Subject object repairs as its file does.
+    _, by_object = kinrepair.repair(take, subject=again, refill_passes=0)
+    _, by_file = kinrepair.repair(take, subject=str(tmp_path / "s.json"), refill_passes=0)
+    assert by_object["intervals"] == by_file["intervals"]
 
 
 def test_corrupt_is_the_cli_corrupt_and_evaluate_scores_it(take_01_01, tmp_path, cli):
