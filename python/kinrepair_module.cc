@@ -34,6 +34,7 @@
 #include "kinrepair/core/marker_take.h"
 #include "kinrepair/corrupt/corrupt.h"
 #include "kinrepair/eval/evaluate.h"
+#include "kinrepair/eval/methods.h"
 #include "kinrepair/fill/fill.h"
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
@@ -662,6 +663,66 @@ py::object py_evaluate(const Take& clean, const Take& corrupted, const Take& rep
   return json_to_python(dump_json(report_to_json(report)));
 }
 
+// `kinrepair eval`: cmd_eval.cc's steps, its subject rule (subject_for_command) and its JSON.
+py::object py_eval_methods(const Take& clean, const py::object& subject, const std::string& template_name,
+                           bool auto_subject, const std::string& methods_list, const std::vector<std::uint64_t>& seeds,
+                           const std::string& profile_name, const py::object& patterns, int threads,
+                           const py::object& progress) {
+  if (seeds.empty()) throw Error("eval_methods: no seed");
+  const CorruptionProfile profile = CorruptionProfile::named(profile_name);
+  const std::vector<RepairMethodPtr> methods = make_methods(methods_list);
+  Subject s;
+  std::string how;
+  if (!subject.is_none() && !py::isinstance<Subject>(subject)) {
+    how = path_text(subject);
+    s = read_subject(how);
+  } else if (!template_name.empty()) {
+    how = "template:" + template_name;
+    s = load_template(template_name);
+  } else {
+    SubjectChoice c = subject_choice(clean, subject, "", auto_subject, threads);
+    how = c.how;
+    s = std::move(c.subject);
+  }
+  const std::string pattern_dir = path_text(patterns);
+  PyProgress hook{progress};
+  EvalReport report;
+  std::vector<Corruption> corruptions;
+  long samples = 0;
+  bool have_patterns = false;
+  {
+    py::gil_scoped_release release;
+    GapPatternLibrary library;
+    if (!pattern_dir.empty()) {
+      if (!fs::is_directory(pattern_dir)) throw Error("eval: --patterns " + pattern_dir + " is not a folder");
+      library = GapPatternLibrary::load_default(pattern_dir);
+    }
+    have_patterns = !library.empty();
+    for (std::uint64_t seed : seeds) {
+      corruptions.push_back(corrupt_take(clean.markers, profile, seed, library.empty() ? nullptr : &library));
+      for (const CorruptedInterval& iv : corruptions.back().intervals) samples += iv.length();
+    }
+    EvalOptions options;
+    options.num_threads = threads;
+    options.progress = hook.callback();
+    report = evaluate(clean.markers, &s, corruptions, methods, options);
+  }
+  hook.rethrow();
+  nlohmann::json out = report_to_json(report);
+  out["take"] = clean.path;
+  out["subject"] = how;
+  out["profile"] = profile.name;
+  out["seeds"] = seeds;
+  out["frames"] = clean.markers.num_frames();
+  out["markers"] = clean.markers.num_markers();
+  out["rate"] = clean.markers.rate;
+  out["corrupted_samples"] = samples;
+  out["patterns"] = have_patterns;
+  out["clean_solve_seconds"] = report.clean_solve_seconds;
+  out["version"] = KINREPAIR_VERSION;
+  return json_to_python(dump_json(out));
+}
+
 }  // namespace
 
 PYBIND11_MODULE(kinrepair, m) {
@@ -882,6 +943,16 @@ first_frame=1, units='mm') makes one from arrays (NaN positions count as missing
         "Breaks a clean take the way real sessions break, as `kinrepair corrupt` (docs/accuracy.md):\n"
         "profiles 'default', 'gaps', 'swaps', 'holden', 'none'; patterns: the data folder for real gap\n"
         "patterns. The result's .truth is the truth.json as a dict (every corrupted interval).");
+  m.def("eval_methods", &py_eval_methods, py::arg("clean"), py::kw_only(), py::arg("subject") = py::none(),
+        py::arg("template") = "", py::arg("auto_subject") = false, py::arg("methods") = "all",
+        py::arg("seeds") = std::vector<std::uint64_t>{1, 2, 3, 4, 5}, py::arg("profile") = "default",
+        py::arg("patterns") = py::none(), py::arg("threads") = 0, py::arg("progress") = py::none(),
+        "eval_methods(clean, *, subject=None, template='', auto_subject=False, methods='all',\n"
+        "             seeds=[1, 2, 3, 4, 5], profile='default', patterns=None, threads=0, progress=None) -> dict\n"
+        "`kinrepair eval`: corrupts the clean take once per seed, runs every method (a comma-separated list,\n"
+        "or 'all') on the same corrupted takes and scores them (docs/accuracy.md). Returns the dict\n"
+        "`eval --json` writes, without its total 'seconds'. template: the bare template, as the CLI's.\n"
+        "progress(done, total) counts seed x method runs. The GIL is released.");
   m.def("evaluate", &py_evaluate, py::arg("clean"), py::arg("corrupted"), py::arg("repaired"), py::kw_only(),
         py::arg("subject") = py::none(), py::arg("method") = "python", py::arg("threads") = 0,
         "evaluate(clean, corrupted, repaired, *, subject=None, method='python', threads=0) -> dict\n"

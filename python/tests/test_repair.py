@@ -173,3 +173,19 @@ def test_corrupt_is_the_cli_corrupt_and_evaluate_scores_it(take_01_01, tmp_path,
     as_broken = kinrepair.evaluate(clean, broken, broken)["rows"][0]
     scored = kinrepair.evaluate(clean, broken, linear, method="linear")["rows"][0]
     assert scored["method"] == "linear" and scored["dpos_cm"] < as_broken["dpos_cm"]
+
+
+def test_eval_methods_is_the_cli_eval(take_01_01, tmp_path, cli):
+    cli("eval", "--clean", take_01_01, "--template", "cmu41", "--methods", "linear,spline", "--seeds", "2",
+        "--json", tmp_path / "cli.json")
+    runs = []
+    ours = kinrepair.eval_methods(kinrepair.read(take_01_01), template="cmu41", methods="linear,spline", seeds=[2],
+                                  progress=lambda done, total: runs.append((done, total)))
+    theirs = json.loads((tmp_path / "cli.json").read_text())
+    for report in (ours, theirs):  # times differ from run to run
+        report.pop("seconds", None)
+        report.pop("clean_solve_seconds")
+        for row in report["rows"]:
+            row.pop("seconds")
+    assert ours == theirs
+    assert runs == [(1, 2), (2, 2)]
