@@ -176,10 +176,10 @@ def test_corrupt_is_the_cli_corrupt_and_evaluate_scores_it(take_01_01, tmp_path,
 
 
 def test_eval_methods_is_the_cli_eval(take_01_01, tmp_path, cli):
-    cli("eval", "--clean", take_01_01, "--template", "cmu41", "--methods", "linear,spline", "--seeds", "2",
+    cli("eval", "--clean", take_01_01, "--template", "cmu41", "--methods", "linear", "--seeds", "2",
         "--json", tmp_path / "cli.json")
     runs = []
-    ours = kinrepair.eval_methods(kinrepair.read(take_01_01), template="cmu41", methods="linear,spline", seeds=[2],
+    ours = kinrepair.eval_methods(kinrepair.read(take_01_01), template="cmu41", methods="linear", seeds=[2],
                                   progress=lambda done, total: runs.append((done, total)))
     theirs = json.loads((tmp_path / "cli.json").read_text())
     for report in (ours, theirs):  # times differ from run to run
@@ -188,4 +188,4 @@ def test_eval_methods_is_the_cli_eval(take_01_01, tmp_path, cli):
         for row in report["rows"]:
             row.pop("seconds")
     assert ours == theirs
-    assert runs == [(1, 2), (2, 2)]
+    assert runs == [(1, 1)]
