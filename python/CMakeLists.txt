@@ -11,7 +11,8 @@ target_compile_options(kinrepair_python PRIVATE -Wall -Wextra)
 # the library alone, not globally (CMAKE_POSITION_INDEPENDENT_CODE) and not as a second PIC copy of it
 # (another full compile of src/): the CLI, tests and benchmarks stay non-PIC executables, and
 # -fno-semantic-interposition keeps the library's inlining across its own functions, which -fPIC alone
-# would give up for interposition a static library never sees.
+# would give up for interposition a static library never sees. (`kinrepair repair` of CMU 01_01, three runs
+# each at a load of 2.5: 2.02-2.21 s built so, 2.04-2.33 s without PIC.)
 set_target_properties(kinrepair PROPERTIES POSITION_INDEPENDENT_CODE ON)
 target_compile_options(kinrepair PRIVATE -fno-semantic-interposition)
 
