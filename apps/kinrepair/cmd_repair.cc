@@ -29,9 +29,12 @@
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
+#include "kinrepair/neural/model_fit.h"
 #include "kinrepair/neural/neural_reference.h"
 #include "kinrepair/repair/decisions.h"
 #include "kinrepair/repair/invented.h"
+#include "kinrepair/repair/max_gap.h"
+#include "kinrepair/repair/refusals.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/repair/report.h"
 #include "kinrepair/repair/subject_fit.h"
@@ -103,42 +106,10 @@ struct RepairArgs {
   RepairOptions options;
 };
 
-// --max-gap: "120" (frames) or "0.5s" (seconds) into the repair's limits.
-void parse_max_gap(const std::string& text, RepairOptions& options) {
-  if (text.empty()) return;
-  const bool seconds = text.back() == 's';
-  const std::string number = seconds ? text.substr(0, text.size() - 1) : text;
-  std::size_t used = 0;
-  double v = -1;
-  try {
-    v = std::stod(number, &used);
-  } catch (const std::exception&) {
-    used = 0;
-  }
-  if (used != number.size() || !(v > 0) || !std::isfinite(v) || (!seconds && v != std::floor(v)) || v > 1e9)
-    throw Error("repair: --max-gap takes a number of frames (120) or of seconds (0.5s), greater than 0; got \"" +
-                text + "\"");
-  if (seconds) options.max_gap_s = v;
-  else options.max_gap_frames = static_cast<int>(v);
-}
-
 bool same_file(const fs::path& a, const fs::path& b) {
   std::error_code ec;
   if (fs::exists(a, ec) && fs::exists(b, ec)) return fs::equivalent(a, b, ec);
   return fs::absolute(a).lexically_normal() == fs::absolute(b).lexically_normal();
-}
-
-// Model labels or joints the subject lacks ("" when it fits).
-std::string model_misfit(const NeuralModel& model, const Subject& subject) {
-  std::vector<std::string> missing;
-  for (const auto& label : model.markers)
-    if (subject.layout.find(label) < 0) missing.push_back("marker " + label);
-  for (const auto& joint : model.joints)
-    if (subject.skeleton.find_joint(joint) < 0) missing.push_back("joint " + joint);
-  if (missing.empty()) return "";
-  return fmt::format("{} of the model's markers and joints are not in the subject ({}{})", missing.size(),
-                     fmt::join(missing.begin(), missing.begin() + std::min<std::size_t>(missing.size(), 5), ", "),
-                     missing.size() > 5 ? ", ..." : "");
 }
 
 // The reference a take is repaired with (--reference): null for the robust solve. auto: the neural
@@ -223,12 +194,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     take = marker_columns(all);
   }
   print_warnings(path, diag);
-  // A repaired file of a truncated take would silently be shorter than the session it came from.
-  for (const auto& w : diag.warnings)
-    if (w.kind == WarningKind::kTruncated && !a.allow_truncated)
-      throw Error(fmt::format("{}: {}{}{} (repair refuses a truncated take; --allow-truncated repairs the frames "
-                              "that are there)",
-                              path, w.where.to_string(), w.where.to_string().empty() ? "" : ": ", w.message));
+  if (!a.allow_truncated) refuse_truncated_take(diag.warnings, path);
   if (take.num_frames() == 0) throw Error(path + ": the take has no frames");
   const double read_seconds = since(t0);
   t0 = Clock::now();
@@ -271,10 +237,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   // A subject file of another body rewrites the take from that body: stop unless told to go on.
   // (Subjects calibrated here were fitted to this take.)
   const SubjectFit fit = check_subject_fit(subject, r.input_solve);
-  if (!a.subject.empty() && !fit.fits && !a.force_subject)
-    throw Error(fmt::format("{}: {}: {} (the subject does not fit this take: another person's, or other markers? "
-                            "--force-subject repairs with it anyway)",
-                            path, a.subject, fit.describe()));
+  if (!a.subject.empty() && !a.force_subject) refuse_misfit_subject(fit, path, a.subject);
 
   RepairReportContext context;
   context.input_path = path;
@@ -284,11 +247,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   context.decisions_path = a.decisions_path;
   const RepairSummary summary = summarize_repair(r, take);
   const InventedSummary& invented = summary.invented;
-  if (a.max_invented >= 0.0 && invented.max_fraction > a.max_invented)
-    throw Error(fmt::format("{}: {:.1f} % of marker {}'s track would be invented (no observation near it), above "
-                            "--max-invented {} ({} markers with invented samples); nothing written",
-                            path, 100.0 * invented.max_fraction, take.labels[invented.worst_column], a.max_invented,
-                            invented.markers.size()));
+  refuse_invented(invented, take, a.max_invented, path);
 
   // Every output is staged in full first and moved into place together (OutputSet): a failure on
   // any of them leaves none.
