@@ -291,6 +291,7 @@ report, the dict `kinrepair repair --json` writes. The keyword arguments are the
   reference             'robust-solve', 'neural' or 'auto'
   gaps_only             fill missing samples only, never change a seen one
   no_evidence_rule      replace every sample detection marks (the paper's method)
+  no_distance_constraint  leave the kinematic fills where the blend put them (docs/repair.md, step 8)
   markers, exclude      lists of labels: change only these / never these
   max_gap               leave longer gaps missing: frames (120) or seconds ('0.5s')
   allow_truncated       repair a truncated C3D's complete frames
@@ -309,7 +310,8 @@ Example:
 py::tuple py_repair(const Take& take, const py::object& subject, const std::string& template_name, bool auto_subject,
                  const std::string& blend, double joint_position_threshold, double joint_rotation_threshold,
                  double marker_threshold, int padding, int refill_passes, const std::string& reference,
-                 bool gaps_only, bool no_evidence_rule, const std::vector<std::string>& markers,
+                 bool gaps_only, bool no_evidence_rule, bool no_distance_constraint,
+                 const std::vector<std::string>& markers,
                  const std::vector<std::string>& exclude, const py::object& max_gap, bool allow_truncated,
                  bool force_subject, const std::optional<double>& max_invented, double min_confidence,
                  const py::object& decisions_path_obj, int threads, const py::object& output_obj,
@@ -333,6 +335,7 @@ py::tuple py_repair(const Take& take, const py::object& subject, const std::stri
   options.refill_passes = refill_passes;
   options.gaps_only = gaps_only;
   if (no_evidence_rule) options.evidence.enabled = false;
+  if (no_distance_constraint) options.fill.distance_constraint_max_spread_m = 0;
   options.only_markers = markers;
   options.exclude_markers = exclude;
   options.min_confidence = min_confidence;
@@ -889,7 +892,7 @@ first_frame=1, units='mm') makes one from arrays (NaN positions count as missing
         py::arg("marker_threshold") = RepairOptions{}.detect.marker_distance_threshold_m,
         py::arg("padding") = RepairOptions{}.fill.padding_frames,
         py::arg("refill_passes") = RepairOptions{}.refill_passes, py::arg("reference") = "robust-solve",
-        py::arg("gaps_only") = false, py::arg("no_evidence_rule") = false,
+        py::arg("gaps_only") = false, py::arg("no_evidence_rule") = false, py::arg("no_distance_constraint") = false,
         py::arg("markers") = std::vector<std::string>{}, py::arg("exclude") = std::vector<std::string>{},
         py::arg("max_gap") = py::none(), py::arg("allow_truncated") = false, py::arg("force_subject") = false,
         py::arg("max_invented") = py::none(), py::arg("min_confidence") = 0.0, py::arg("decisions") = py::none(),

@@ -95,7 +95,7 @@ def test_fill_is_the_cli_fill(broken_01_01, tmp_path, cli, method):
 
 
 def test_fill_methods_listed():
-    assert kinrepair.FILL_METHODS == ["linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial"]
+    assert kinrepair.FILL_METHODS == ["linear", "spline", "quintic", "pattern", "rigid", "pca", "polynomial", "local"]
 
 
 def test_solve_releases_the_gil_and_gives_arrays(take_01_01):
