@@ -237,10 +237,12 @@ void add_score_command(CLI::App& app) {
     // The rows, in the order their names first appear, each with its files in the --truth order.
     std::vector<std::pair<std::string, std::vector<std::string>>> rows;
     for (const std::string& spec : args->repaired) {
-      auto [name, path] = split_repaired(spec, args->method);
+      // Not a structured binding: clang before C++20 cannot capture one in the lambda below.
+      const std::pair<std::string, std::string> named = split_repaired(spec, args->method);
+      const std::string& name = named.first;
       auto it = std::find_if(rows.begin(), rows.end(), [&](const auto& r) { return r.first == name; });
       if (it == rows.end()) it = rows.insert(rows.end(), {name, {}});
-      it->second.push_back(path);
+      it->second.push_back(named.second);
     }
     for (const auto& [name, files] : rows)
       if (files.size() != args->truths.size())
