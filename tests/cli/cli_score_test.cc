@@ -122,9 +122,9 @@ void expect_broken_scores_as_original(const std::string& profile) {
   expect_same_scores(row(rev, "original"), row(rev, "repaired"), 1e-12);
 }
 
-TEST(CliScore, BrokenTakeIsEvalsOriginalRowAndCleanScoresZero) { expect_broken_scores_as_original("gaps"); }
+TEST(CliScoreSlow, BrokenTakeIsEvalsOriginalRowAndCleanScoresZero) { expect_broken_scores_as_original("gaps"); }
 
-TEST(CliScore, BrokenTakeIsEvalsOriginalRowWithEveryKind) { expect_broken_scores_as_original("default"); }
+TEST(CliScoreSlow, BrokenTakeIsEvalsOriginalRowWithEveryKind) { expect_broken_scores_as_original("default"); }
 
 // The repair CLI's output scored is eval's kinematic-robust row (same subject, profile gaps, seed 1):
 // the broken file holds the clean take's samples exactly, so both repairs see the same input.
@@ -157,7 +157,7 @@ void expect_repair_scores_like_eval(const std::filesystem::path& clean, const st
   expect_same_scores(row(eval, "original"), row(score, "original"), 1e-9);
 }
 
-TEST(CliScore, RepairOutputScoresAsEvalsRow) {
+TEST(CliScoreSlow, RepairOutputScoresAsEvalsRow) {
   TempDir tmp;
   const auto clean = synth_take(tmp);
   const auto subject = tmp / "subject.json";
@@ -166,7 +166,7 @@ TEST(CliScore, RepairOutputScoresAsEvalsRow) {
   expect_repair_scores_like_eval(clean, subject, tmp);
 }
 
-TEST(CliScore, RepairOutputScoresAsEvalsRowOnHdm05) {
+TEST(CliScoreSlow, RepairOutputScoresAsEvalsRowOnHdm05) {
   KINREPAIR_REQUIRE_DATA();
   TempDir tmp;
   const auto dir = testing::data_file("takes/hdm05-dg");
