@@ -45,6 +45,8 @@ find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)
+# glTF export (src/io/gltf.cc): Debian's libtinygltf-dev, a shared library with the container code.
+find_package(TinyGLTF REQUIRED)
 
 # The library: every .cc under src/ (one folder per module, see README "Architecture").
 file(GLOB_RECURSE KINREPAIR_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cc)
@@ -66,7 +68,7 @@ target_compile_features(kinrepair PUBLIC cxx_std_20)
 # nlohmann_json is the library's own business (no public header includes it): header-only, so nothing
 # of it is linked or exported, and a program using the package needs no JSON library.
 target_link_libraries(kinrepair PUBLIC Eigen3::Eigen fmt::fmt Threads::Threads
-  PRIVATE TBB::tbb $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
+  PRIVATE TBB::tbb TinyGLTF::TinyGLTF $<BUILD_INTERFACE:nlohmann_json::nlohmann_json>)
 target_compile_options(kinrepair PRIVATE -Wall -Wextra -Wpedantic)
 target_compile_definitions(kinrepair PUBLIC KINREPAIR_VERSION="${PROJECT_VERSION}")
 # Where load_default_model finds the shipped neural models (src/neural/model.cc only).

@@ -9,7 +9,8 @@ add_executable(kinrepair_tests ${KINREPAIR_TEST_SOURCES} test_support.cc)
 # compile is a third of a Release build (3m41 -> 2m46 on 2 cores; the suite's run time the same, 57 s).
 target_compile_options(kinrepair_tests PRIVATE -O1)
 target_include_directories(kinrepair_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR} ${CMAKE_SOURCE_DIR}/src)
-target_link_libraries(kinrepair_tests PRIVATE kinrepair GTest::gtest GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json)
+target_link_libraries(kinrepair_tests PRIVATE kinrepair GTest::gtest GTest::gmock GTest::gtest_main nlohmann_json::nlohmann_json
+  TinyGLTF::TinyGLTF)  # the glTF tests read the .glb back with its loader
 target_compile_definitions(kinrepair_tests PRIVATE
   KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}"
   KINREPAIR_CLI_PATH="$<TARGET_FILE:kinrepair-cli>")
@@ -22,6 +23,7 @@ add_test(NAME include_cycles COMMAND ${CMAKE_COMMAND} -DROOT=${PROJECT_SOURCE_DI
 add_test(NAME include_cycles_fixture COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CURRENT_SOURCE_DIR}/include_cycles
          -P ${PROJECT_SOURCE_DIR}/cmake/check_include_cycles.cmake)
 set_tests_properties(include_cycles_fixture PROPERTIES PASS_REGULAR_EXPRESSION "a -> b -> a")
+add_subdirectory(gltf)  # the glTF viewer tests' cases and fixture (run by browser/ and blender/)
 add_subdirectory(browser)  # the HTML report in headless chromium (skipped without it)
 add_subdirectory(blender)  # Blender's BVH importer on our BVH (skipped without blender)
 add_subdirectory(install)  # cmake --install, then examples/repair_take built against the package

@@ -1,5 +1,5 @@
 // kinrepair repair TAKE... (--subject S.json | --template NAME | auto) (-o OUT.c3d | --out-dir DIR)
-//   [--bvh OUT.bvh] [--json REPORT.json] [--solve Y.bvh|Y.amc --solve-skeleton Y.asf] [options]
+//   [--bvh OUT.bvh] [--gltf OUT.glb] [--json REPORT.json] [--solve Y.bvh|Y.amc --solve-skeleton Y.asf] [options]
 #include <cmath>
 #include <algorithm>
 #include <atomic>
@@ -25,6 +25,7 @@
 #include "core/json_text.h"
 #include "kinrepair/core/text.h"
 #include "kinrepair/io/bvh.h"
+#include "kinrepair/io/gltf.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/io/file_info.h"
 #include "kinrepair/io/point_roles.h"
@@ -88,6 +89,8 @@ std::uint64_t sample_digest(const c3d::C3dFile& file) {
 struct RepairArgs {
   std::vector<std::string> takes;
   std::string subject, template_name, output, out_dir, bvh, json, report, solve, solve_skeleton, blend = "cubic";
+  std::string gltf;              // --gltf: the final solve and the repaired markers as glTF binary (one take)
+  bool gltf_no_markers = false;  // --gltf-no-markers
   // The robust solve by default: the shipped neural model (a first one, trained 48 min on 2 CPU threads)
   // is behind it on every row of the evaluation suite (docs/neural.md); auto becomes the default when
   // a model beats it.
@@ -153,7 +156,8 @@ struct TakeOutcome {
 };
 
 TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& out_c3d, const fs::path& out_bvh,
-                       const fs::path& out_json, const fs::path& out_html, int threads, bool frames_bar) {
+                       const fs::path& out_json, const fs::path& out_html, const fs::path& out_glb, int threads,
+                       bool frames_bar) {
   using Clock = std::chrono::steady_clock;
   auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
   auto t0 = Clock::now();
@@ -165,7 +169,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
   {
     // A wrong output path is said now, not after the repair (the outputs are checked again when written).
     std::vector<fs::path> planned;
-    for (const fs::path& p : {out_c3d, out_bvh, out_json, out_html})
+    for (const fs::path& p : {out_c3d, out_bvh, out_json, out_html, out_glb})
       if (!p.empty()) planned.push_back(p);
     OutputSet(inputs).check(planned);
   }
@@ -207,7 +211,7 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     check_decisions_fit(*a.decisions, take, a.decisions_path);
     options.decisions = a.decisions->decisions;
   }
-  options.final_solve = !out_bvh.empty() || !out_json.empty() || !out_html.empty();
+  options.final_solve = !out_bvh.empty() || !out_json.empty() || !out_html.empty() || !out_glb.empty();
 
   std::optional<Motion> user;
   if (!a.solve.empty()) {
@@ -266,6 +270,9 @@ TakeOutcome repair_one(RepairArgs& a, const std::string& path, const fs::path& o
     outputs.add(out_c3d, c3d::serialize(c3d::from_marker_take(all)));
   }
   if (!out_bvh.empty() && r.final) outputs.add(out_bvh, format_bvh(subject.skeleton, r.final->motion));
+  if (!out_glb.empty() && r.final)
+    outputs.add(out_glb, format_glb(subject.skeleton, r.final->motion, gltf_options_in_lab(subject, in.stem().string()),
+                                    a.gltf_no_markers ? nullptr : &r.repaired));
   const std::string report_text = out_json.empty() && out_html.empty() ? "" : repair_report_json(r, take, options, context);
   if (!out_json.empty()) outputs.add(out_json, report_text + "\n");
   if (!out_html.empty()) {
@@ -367,6 +374,10 @@ void add_repair_command(CLI::App& app) {
   out->excludes(dir);
   sub->add_option("--bvh", a->bvh, "BVH of the final solve of the repaired markers (one take)");
   sub->add_option("--json", a->json, "Report JSON: every interval and summary figures (one take)");
+  sub->add_option("--gltf", a->gltf,
+                  "glTF binary (.glb) of the final solve in the lab with the repaired markers (one take; "
+                  "docs/skeleton.md)");
+  sub->add_flag("--gltf-no-markers", a->gltf_no_markers, "Leave the markers out of the .glb");
   sub->add_option("--report", a->report, "Self-contained HTML report: 3D player, timeline, plots (one take)");
   sub->add_option("--solve", a->solve, "Your own solve of the take (.bvh, or .amc with --solve-skeleton) as Y");
   sub->add_option("--solve-skeleton", a->solve_skeleton, "ASF skeleton of --solve");
@@ -445,6 +456,7 @@ void add_repair_command(CLI::App& app) {
     if (a->takes.size() > 1 && a->out_dir.empty()) throw Error("repair: several takes need --out-dir");
     if (!a->out_dir.empty() && (!a->bvh.empty() || !a->json.empty() || !a->report.empty()))
       throw Error("repair: with --out-dir the .bvh, .json and .html go into the folder; drop --bvh/--json/--report");
+    if (!a->out_dir.empty() && !a->gltf.empty()) throw Error("repair: --gltf belongs to one take (without --out-dir)");
     if (!a->solve.empty() && a->takes.size() > 1) throw Error("repair: --solve belongs to one take");
     if (!a->decisions_path.empty()) {
       // Decisions name one take's intervals: one take per run, and the file read (and its errors said)
@@ -454,11 +466,11 @@ void add_repair_command(CLI::App& app) {
     }
     struct Job {
       std::string take;
-      fs::path c3d, bvh, json, html;
+      fs::path c3d, bvh, json, html, glb;
     };
     std::vector<Job> jobs;
     for (const auto& t : a->takes) {
-      Job j{t, a->output, a->bvh, a->json, a->report};
+      Job j{t, a->output, a->bvh, a->json, a->report, a->gltf};
       if (!a->out_dir.empty()) {
         std::error_code ec;
         if (fs::exists(a->out_dir, ec) && !fs::is_directory(a->out_dir, ec))
@@ -471,7 +483,7 @@ void add_repair_command(CLI::App& app) {
         j.json = fs::path(a->out_dir) / (stem.string() + ".json");
         j.html = fs::path(a->out_dir) / (stem.string() + ".html");
       }
-      for (const fs::path& o : {j.c3d, j.bvh, j.json, j.html})
+      for (const fs::path& o : {j.c3d, j.bvh, j.json, j.html, j.glb})
         if (!o.empty() && same_file(o, t)) throw Error(fmt::format("repair: {} would overwrite the input {}", o.string(), t));
       jobs.push_back(std::move(j));
     }
@@ -488,7 +500,7 @@ void add_repair_command(CLI::App& app) {
       for (std::size_t i; (i = next++) < jobs.size();) {
         const Job& j = jobs[i];
         try {
-          const TakeOutcome o = repair_one(*a, j.take, j.c3d, j.bvh, j.json, j.html, per_take, jobs.size() == 1);
+          const TakeOutcome o = repair_one(*a, j.take, j.c3d, j.bvh, j.json, j.html, j.glb, per_take, jobs.size() == 1);
           std::lock_guard lock(print);
           output_line(o.line);
           detail(o.detail);

@@ -1,4 +1,4 @@
-// kinrepair solve TAKE [--subject S.json | --template NAME] -o OUT.bvh [--json STATS] [--threads N]
+// kinrepair solve TAKE [--subject S.json | --template NAME] (-o OUT.bvh | --gltf OUT.glb) [--json STATS] [--threads N]
 #include <chrono>
 #include <cstdio>
 
@@ -14,6 +14,7 @@
 #include "kinrepair/calibrate/template.h"
 #include "kinrepair/core/file_io.h"
 #include "kinrepair/io/bvh.h"
+#include "kinrepair/io/gltf.h"
 #include "kinrepair/solve/solver.h"
 
 namespace kinrepair::cli {
@@ -31,9 +32,9 @@ nlohmann::json flag_names(std::uint8_t flags) {
 
 void add_solve_command(CLI::App& app) {
   struct Args {
-    std::string take, subject, template_name, output, json, compare_motion, compare_skeleton, compare_subject;
+    std::string take, subject, template_name, output, json, compare_motion, compare_skeleton, compare_subject, gltf;
     int threads = 0, compare_offset = 0;
-    bool allow_missing = false;
+    bool allow_missing = false, gltf_no_markers = false;
   };
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("solve", "Solve a skeleton motion from a labelled marker take");
@@ -41,7 +42,11 @@ void add_solve_command(CLI::App& app) {
   auto* subj = sub->add_option("--subject", args->subject, "Subject JSON (kinrepair calibrate)");
   auto* tmpl = sub->add_option("--template", args->template_name, "Built-in template instead, e.g. cmu41");
   subj->excludes(tmpl);
-  sub->add_option("-o,--output", args->output, "BVH to write, in the skeleton's units (never an input)")->required();
+  sub->add_option("-o,--output", args->output, "BVH to write, in the skeleton's units (never an input)");
+  sub->add_option("--gltf", args->gltf,
+                                   "glTF binary (.glb) of the solve in the lab, in metres, with the take's markers "
+                                   "(docs/skeleton.md)");
+  sub->add_flag("--gltf-no-markers", args->gltf_no_markers, "Leave the markers out of the .glb");
   sub->add_option("--json", args->json, "Statistics JSON to write (summary and per-frame residuals)");
   sub->add_option("--threads", args->threads, "Worker threads (0: all; the result does not depend on it)")
       ->check(CLI::NonNegativeNumber);
@@ -62,6 +67,7 @@ void add_solve_command(CLI::App& app) {
       "from it (docs/auto-subject.md); a note says which.\n"
       "Example:\n  kinrepair solve 135_02.c3d --template cmu41 -o 135_02.bvh --json stats.json");
   sub->callback([args] {
+    if (args->output.empty() && args->gltf.empty()) throw Error("solve: give -o OUT.bvh, --gltf OUT.glb or both");
     using Clock = std::chrono::steady_clock;
     auto since = [](Clock::time_point t) { return std::chrono::duration<double>(Clock::now() - t).count(); };
     auto t0 = Clock::now();
@@ -96,7 +102,11 @@ void add_solve_command(CLI::App& app) {
     if (!args->compare_subject.empty()) inputs.emplace_back(args->compare_subject);
     // The BVH and the statistics as a set (committed below).
     OutputSet outputs(inputs);
-    outputs.add(args->output, format_bvh(subject.skeleton, result.motion));
+    if (!args->output.empty()) outputs.add(args->output, format_bvh(subject.skeleton, result.motion));
+    if (!args->gltf.empty())
+      outputs.add(args->gltf, format_glb(subject.skeleton, result.motion,
+                                         gltf_options_in_lab(subject, std::filesystem::path(args->take).stem().string()),
+                                         args->gltf_no_markers ? nullptr : &take));
     std::printf("%s\n", result.summary.to_string().c_str());
 
     // Statistics: summary, per-marker and per-frame residuals.
@@ -192,7 +202,8 @@ void add_solve_command(CLI::App& app) {
     if (!args->json.empty()) outputs.add(args->json, dump_json(stats, 1) + "\n");
     outputs.commit();
     detail(fmt::format("solve: statistics, comparison and writing {:.2f} s", since(t0)));
-    status("wrote " + args->output);
+    status("wrote " + (args->output.empty() ? args->gltf : args->gltf.empty() ? args->output
+                                                                               : args->output + " and " + args->gltf));
   });
 }
 

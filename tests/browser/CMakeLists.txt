@@ -16,3 +16,16 @@ else()
 endif()
 add_test(NAME BrowserReportSlow.Chromium COMMAND ${browser_test_command})
 set_tests_properties(BrowserReportSlow.Chromium PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 600 RUN_SERIAL TRUE)
+
+# glTF viewer test: the .glb files of tests/gltf/make_cases.sh through the Khronos validator (npm
+# gltf-validator) and three.js's GLTFLoader in headless chromium, joint positions against forward
+# kinematics (gltf_browser_test.mjs). Exit 77 (skipped) when node, chromium or web/node_modules is missing.
+if(KINREPAIR_NODE_FOR_TESTS)
+  set(gltf_test_command ${KINREPAIR_NODE_FOR_TESTS} ${CMAKE_CURRENT_SOURCE_DIR}/gltf_browser_test.mjs
+      --cli $<TARGET_FILE:kinrepair-cli> --expected $<TARGET_FILE:gltf_expected>
+      --work ${CMAKE_CURRENT_BINARY_DIR}/gltf --data ${KINREPAIR_DATA_DIR})
+else()
+  set(gltf_test_command sh -c "echo 'node not found: glTF browser test skipped'; exit 77")
+endif()
+add_test(NAME BrowserGltfSlow.ValidatorAndThreeJs COMMAND ${gltf_test_command})
+set_tests_properties(BrowserGltfSlow.ValidatorAndThreeJs PROPERTIES SKIP_RETURN_CODE 77 TIMEOUT 300 RUN_SERIAL TRUE)
