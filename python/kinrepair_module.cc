@@ -38,7 +38,9 @@
 #include "kinrepair/fill/fill.h"
 #include "kinrepair/io/bvh.h"
 #include "kinrepair/io/c3d.h"
+#include "kinrepair/io/convert.h"
 #include "kinrepair/io/file_info.h"
+#include "kinrepair/io/gltf.h"
 #include "kinrepair/io/point_roles.h"
 #include "kinrepair/io/trc.h"
 #include "kinrepair/neural/model.h"
@@ -940,6 +942,42 @@ first_frame=1, units='mm') makes one from arrays (NaN positions count as missing
   }, py::arg("motion"), py::arg("path"),
         "write_bvh(motion, path): a solve() or read_motion() dict (its 'skeleton', 'channels' and\n"
         "'frame_time') as BVH, the file `kinrepair solve -o take.bvh` writes.");
+  m.def("write_gltf", [](const py::dict& motion, const fs::path& path, const py::object& markers,
+                         const py::object& metres_per_unit, const py::object& name) {
+    const Skeleton skeleton = motion["skeleton"].cast<Skeleton>();
+    const Motion m = motion_of(motion, skeleton);
+    GltfWriteOptions options;
+    options.name = name.is_none() ? path.stem().string() : name.cast<std::string>();
+    if (motion.contains("subject")) {
+      // A solve: placed in its lab (Z-up, metres), like `kinrepair solve --gltf`.
+      options = gltf_options_in_lab(motion["subject"].cast<Subject>(), options.name);
+    } else {
+      // A motion file: its own Y-up space, in metres by the given, known or guessed unit (as `convert`).
+      options.up_axis = 1;
+      if (!metres_per_unit.is_none()) {
+        options.placement.scale = metres_per_unit.cast<double>();
+      } else if (skeleton.metres_per_unit() > 0.0) {
+        options.placement.scale = skeleton.metres_per_unit();
+      } else {
+        const BvhUnitGuess guess = bvh_unit_guess(skeleton);
+        options.placement.scale = guess.metres_per_unit;
+        const std::string text = fmt::format("{}: the motion's unit is not known: taken as {}; give metres_per_unit=",
+                                             path.string(), guess.name);
+        if (PyErr_WarnEx(PyExc_UserWarning, text.c_str(), 1) < 0) throw py::error_already_set();
+      }
+    }
+    const Take* take = markers.is_none() ? nullptr : markers.cast<const Take*>();
+    py::gil_scoped_release release;
+    write_glb(path, skeleton, m, options, take ? &take->markers : nullptr);
+  }, py::arg("motion"), py::arg("path"), py::kw_only(), py::arg("markers") = py::none(),
+        py::arg("metres_per_unit") = py::none(), py::arg("name") = py::none(),
+        "write_gltf(motion, path, *, markers=None, metres_per_unit=None, name=None)\n"
+        "A solve() or read_motion() dict as glTF binary (.glb; docs/skeleton.md): the skeleton as nodes\n"
+        "with its animation and a skinned stick figure, in metres. A solve() is placed in its lab (Z-up\n"
+        "turned Y-up), as `kinrepair solve --gltf`; markers= (a Take of the same frames) adds its markers.\n"
+        "A read_motion() stays in its own Y-up space, its unit the ASF's, metres_per_unit=, or guessed\n"
+        "from its size with a warning (a BVH), as `kinrepair convert take.bvh take.glb`. name: the scene's\n"
+        "and animation's (default the file's stem; the CLI uses the input's).");
   m.def("corrupt", &py_corrupt, py::arg("take"), py::kw_only(), py::arg("seed") = 1, py::arg("profile") = "default",
         py::arg("patterns") = py::none(),
         "corrupt(take, *, seed=1, profile='default', patterns=None) -> Take\n"

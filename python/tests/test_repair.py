@@ -132,6 +132,25 @@ def test_solve_bvh_is_the_cli_solve(take_01_01, tmp_path, cli):
     assert motion["joints"] == result["joints"] and len(motion["channels"]) == len(result["channels"])
 
 
+def test_gltf_is_the_cli_gltf(take_01_01, data_dir, tmp_path, cli):
+    # A solve with its markers: the bytes `kinrepair solve --gltf` writes.
+    cli("solve", take_01_01, "--template", "cmu41", "--gltf", tmp_path / "cli.glb")
+    take = kinrepair.read(take_01_01)
+    result = kinrepair.solve(take, template="cmu41")
+    kinrepair.write_gltf(result, tmp_path / "py.glb", markers=take, name="01_01")
+    assert (tmp_path / "py.glb").read_bytes() == (tmp_path / "cli.glb").read_bytes()
+    # A motion file: the bytes of `kinrepair convert`, the BVH's unit guessed with a warning or given.
+    bvh = data_dir / "takes" / "cmu-01_01" / "01_01.bvh"
+    cli("convert", bvh, tmp_path / "conv.glb")
+    with pytest.warns(UserWarning, match="taken as CMU ASF units"):
+        kinrepair.write_gltf(kinrepair.read_motion(bvh), tmp_path / "conv-py.glb", name="01_01")
+    assert (tmp_path / "conv-py.glb").read_bytes() == (tmp_path / "conv.glb").read_bytes()
+    kinrepair.write_gltf(kinrepair.read_motion(bvh), tmp_path / "cm.glb", metres_per_unit=0.01)
+    assert (tmp_path / "cm.glb").read_bytes() != (tmp_path / "conv.glb").read_bytes()
+    with pytest.raises(kinrepair.Error, match="markers have 120 frames"):
+        kinrepair.write_gltf(result, tmp_path / "bad.glb", markers=kinrepair.Take(np.zeros((120, 2, 3))))
+
+
 def test_read_motion_amc(data_dir):
     d = data_dir / "takes" / "cmu-01_01"
     motion = kinrepair.read_motion(d / "01_01.amc", skeleton=d / "01.asf")
