@@ -35,7 +35,11 @@ cmake --build build-asan -j"$jobs"
 # under the sanitizers and add no parser coverage; they ran in step 1, and the solver and
 # calibration code is exercised here by their synthetic tests. Convention for new tests: a suite
 # whose name ends in "Slow" (e.g. FillSlow, RepairSlow) runs whole real takes and is skipped here.
+# Three CLI tests run whole repairs of real takes (40-53 s each here) to check what the CLI says and
+# writes, which the release run checks; their repair code runs here in the repair's own tests.
 heavy='^(CalibrateReal|CliCalibrate|CliSolve)[.]|^SolveTake[.]RobustColdStart|^CalibFromMarkers[.]RealTake|^[A-Za-z0-9_]*Slow[.]'
+heavy+='|^CliRoles[.]RepairChangesMarkersOnly$|^CliBadInput[.]InventedTracksAreReportedAndRefusedOnRequest$'
+heavy+='|^CliEval[.]BadArgumentsAreClearErrors$'
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs" -E "$heavy"
 
