@@ -281,6 +281,9 @@ SubjectChoice subject_choice(const Take& take, const py::object& subject, const 
   return choose_subject(take.markers, so, take.path.empty() ? "take" : take.path);
 }
 
+// A motion as solve() gives it (defined below, with the other motion helpers).
+py::dict motion_dict(const Skeleton& skeleton, const Motion& motion, const LabTransform* lab);
+
 const char* kRepairDoc = R"(Repairs a take as `kinrepair repair` does (docs/repair.md) and returns the repaired take and the
 report, the dict `kinrepair repair --json` writes. The keyword arguments are the CLI's options with
 '-' as '_' (defaults as there):
@@ -304,6 +307,8 @@ report, the dict `kinrepair repair --json` writes. The keyword arguments are the
   threads               worker threads (0: all)
   output                the path the report names as "output" (the take is not written: kinrepair.write)
   progress              a callable progress(done, total), frames solved over the repair's solves
+  final_solve           also return the final solve of the repaired markers, as a third value: solve()'s
+                        dict, which write_bvh and write_gltf write as `repair --bvh` and `--gltf` do
 The GIL is released while the repair runs. Raises kinrepair.Error as the CLI fails.
 Example:
   repaired, report = kinrepair.repair(kinrepair.read('01_01.c3d'), template='cmu41')
@@ -317,7 +322,7 @@ py::tuple py_repair(const Take& take, const py::object& subject, const std::stri
                  const std::vector<std::string>& exclude, const py::object& max_gap, bool allow_truncated,
                  bool force_subject, const std::optional<double>& max_invented, double min_confidence,
                  const py::object& decisions_path_obj, int threads, const py::object& output_obj,
-                 const py::object& progress) {
+                 const py::object& progress, bool final_solve) {
   const std::string path = take.path.empty() ? "take" : take.path;
   // The steps and refusals of cmd_repair.cc's repair_one (repair/refusals.h), for one take.
   if (!allow_truncated) refuse_truncated_take(take.warnings, path);
@@ -404,7 +409,12 @@ py::tuple py_repair(const Take& take, const py::object& subject, const std::stri
   out.trc = take.trc;
   out.markers = std::move(r.repaired);
   out.filled = std::move(r.changed);
-  return py::make_tuple(std::move(out), json_to_python(report));
+  if (!final_solve) return py::make_tuple(std::move(out), json_to_python(report));
+  if (!r.final) throw Error(path + ": the repair made no final solve");
+  py::dict motion = motion_dict(s.skeleton, r.final->motion, &s.lab);
+  motion["subject"] = py::cast(s);
+  motion["skeleton"] = py::cast(s.skeleton);
+  return py::make_tuple(std::move(out), json_to_python(report), std::move(motion));
 }
 
 py::array take_positions(py::object self) {
@@ -898,7 +908,8 @@ first_frame=1, units='mm') makes one from arrays (NaN positions count as missing
         py::arg("markers") = std::vector<std::string>{}, py::arg("exclude") = std::vector<std::string>{},
         py::arg("max_gap") = py::none(), py::arg("allow_truncated") = false, py::arg("force_subject") = false,
         py::arg("max_invented") = py::none(), py::arg("min_confidence") = 0.0, py::arg("decisions") = py::none(),
-        py::arg("threads") = 0, py::arg("output") = py::none(), py::arg("progress") = py::none());
+        py::arg("threads") = 0, py::arg("output") = py::none(), py::arg("progress") = py::none(),
+        py::arg("final_solve") = false);
 
   m.def("fill", &py_fill, py::arg("take"), py::arg("method"), py::kw_only(), py::arg("max_gap") = 0,
         py::arg("max_gap_seconds") = 0.0, py::arg("fill_edges") = false, py::arg("donors") = std::vector<std::string>{},

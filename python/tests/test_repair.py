@@ -46,6 +46,17 @@ def test_repair_is_the_cli_repair_bit_for_bit(take_01_01, cli_repair, tmp_path):
     np.testing.assert_array_equal(take.valid, kinrepair.read(take_01_01).valid)
 
 
+def test_final_solve_is_the_cli_bvh_and_gltf(take_01_01, tmp_path, cli):
+    cli("repair", take_01_01, "--template", "cmu41", "-o", tmp_path / "cli.c3d", "--bvh", tmp_path / "cli.bvh",
+        "--gltf", tmp_path / "cli.glb")
+    repaired, report, motion = kinrepair.repair(kinrepair.read(take_01_01), template="cmu41", final_solve=True)
+    kinrepair.write_bvh(motion, tmp_path / "py.bvh")
+    assert (tmp_path / "py.bvh").read_bytes() == (tmp_path / "cli.bvh").read_bytes()
+    kinrepair.write_gltf(motion, tmp_path / "py.glb", markers=repaired, name="01_01")
+    assert (tmp_path / "py.glb").read_bytes() == (tmp_path / "cli.glb").read_bytes()
+    assert motion["globals"].shape[:2] == (repaired.num_frames, len(motion["joints"]))
+
+
 def test_repair_keywords_are_the_cli_options(take_01_01, tmp_path, cli):
     cli("repair", take_01_01, "--template", "cmu41", "--gaps-only", "--max-gap", "0.5s", "--exclude", "LFHD,RFHD",
         "--refill-passes", "0", "-o", tmp_path / "cli.c3d", "--json", tmp_path / "cli.json")
