@@ -16,6 +16,7 @@
 #include "kinrepair/eval/methods.h"
 #include "kinrepair/fill/fill.h"
 #include "kinrepair/io/bvh.h"
+#include "kinrepair/io/gltf.h"
 #include "kinrepair/io/c3d.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/repair/report.h"
@@ -49,8 +50,9 @@ void add_demo_command(CLI::App& app) {
       "Walks the built-in cmu41 subject procedurally (our own code, no licensed data), skins its 41 markers\n"
       "(0.5 mm sensor noise), corrupts them as real sessions break (occlusion gaps of every length, label\n"
       "swaps, spikes, shifts, noise bursts; the truth is kept), repairs the broken take with `kinrepair\n"
-      "repair`'s method, writes clean.c3d, broken.c3d, truth.json, repaired.c3d, repaired.bvh, report.json\n"
-      "and report.html, and scores the repair against the truth beside a linear fill and the broken take.\n"
+      "repair`'s method, writes clean.c3d, broken.c3d, truth.json, repaired.c3d, repaired.bvh, repaired.glb,\n"
+      "report.json and report.html, and scores the repair against the truth beside a linear fill and the\n"
+      "broken take.\n"
       "With --auto-subject the repair knows nothing of the marker set: it builds its subject from the broken\n"
       "take, as `kinrepair repair` does for a marker set no template fits.\n"
       "Example:\n  kinrepair demo --out-dir demo && xdg-open demo/report.html\n"
@@ -111,6 +113,8 @@ void add_demo_command(CLI::App& app) {
                        r.seconds.fill, r.seconds.refill_solve, r.seconds.final_solve));
     c3d::write(dir / "repaired.c3d", c3d::from_marker_take(r.repaired));
     write_bvh(dir / "repaired.bvh", repair_subject.skeleton, r.final->motion);
+    write_glb(dir / "repaired.glb", repair_subject.skeleton, r.final->motion,
+              gltf_options_in_lab(repair_subject, "repaired"), &r.repaired);
     RepairReportContext context;
     context.input_path = (dir / "broken.c3d").string();
     context.output_path = (dir / "repaired.c3d").string();

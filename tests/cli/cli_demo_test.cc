@@ -24,7 +24,7 @@ TEST(CliDemoSlow, MakesBreaksRepairsAndScores) {
   testing::TempDir dir;
   const auto r = testing::run_cli("demo --out-dir " + testing::quoted(dir / "d") + " --frames 900 --threads 2");
   ASSERT_EQ(r.exit_code, 0) << r.err;
-  for (const char* f : {"clean.c3d", "broken.c3d", "truth.json", "repaired.c3d", "repaired.bvh", "report.json",
+  for (const char* f : {"clean.c3d", "broken.c3d", "truth.json", "repaired.c3d", "repaired.bvh", "repaired.glb", "report.json",
                         "report.html"})
     EXPECT_TRUE(std::filesystem::exists(dir / "d" / f)) << f;
   const double broken = score_of(r.out, "broken take"), linear = score_of(r.out, "linear fill"),
