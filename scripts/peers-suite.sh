@@ -13,6 +13,8 @@ set -euo pipefail
 
 ROOT="$(cd "$(dirname "$0")/.." && pwd)"
 cd "$ROOT"
+# shellcheck source=lib/splice-tables.sh
+. "$ROOT/scripts/lib/splice-tables.sh"
 DATA="${KINREPAIR_DATA_DIR:-$ROOT/../shared/data}"
 PEERS="${KINREPAIR_PEERS_DIR:-$ROOT/../shared/peers}"
 BUILD="${KINREPAIR_BUILD_DIR:-build}"
@@ -136,20 +138,6 @@ for entry in "${SUITE[@]}"; do
 done
 
 # Splice the tables between the markers.
-BEGIN='<!-- peers-suite:begin (written by scripts/peers-suite.sh; do not edit) -->'
-END='<!-- peers-suite:end -->'
-grep -qF "$BEGIN" "$DOC" && grep -qF "$END" "$DOC" || { echo "peers-suite: markers missing in $DOC" >&2; exit 1; }
-awk -v begin="$BEGIN" -v end="$END" -v tables="$OUT" '
-  $0 == begin { print; print ""; while ((getline line < tables) > 0) print line; skip = 1; next }
-  $0 == end { skip = 0 }
-  !skip { print }
-' "$DOC" >"$WORK/accuracy.md"
 total=$(echo "$(date +%s.%N) - $start" | bc)
-if [ "$CHECK" = 1 ]; then
-  if cmp -s "$WORK/accuracy.md" "$DOC"; then echo "$DOC is up to date"; else
-    diff -u "$DOC" "$WORK/accuracy.md" | head -40; echo "$DOC would change" >&2; exit 1; fi
-else
-  cp "$WORK/accuracy.md" "$DOC"
-  echo "wrote $DOC"
-fi
+splice_tables peers-suite "$DOC" "$OUT" "$WORK" "$CHECK"
 printf 'peers suite: %.0f s in all\n' "$total"

@@ -61,13 +61,7 @@ void add_eval_command(CLI::App& app) {
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("eval", "Evaluate repair methods on corrupted copies of a clean take");
   sub->add_option("--clean", args->clean, "Clean labelled take (.c3d, .trc)")->required();
-  auto* subj = sub->add_option("--subject", args->subject, "Subject JSON of the take (kinrepair calibrate)");
-  auto* tmpl = sub->add_option("--template", args->template_name, "Built-in template instead, e.g. cmu41 (bare)");
-  auto* autos = sub->add_flag("--auto-subject", args->auto_subject,
-                              "The automatic subject built from the clean take, even when a template fits");
-  subj->excludes(tmpl);
-  autos->excludes(subj);
-  autos->excludes(tmpl);
+  add_clean_take_subject_options(*sub, args->subject, args->template_name, args->auto_subject);
   sub->add_option("--methods", args->methods, "all, or a comma-separated list of methods")->capture_default_str();
   sub->add_option("--seeds", args->seeds, "Seeds of the corrupted takes: 1-5, 7, 1,3,8-9")->capture_default_str();
   sub->add_option("--profile", args->profile, "Corruption profile: default, gaps, swaps, holden, none (the clean take as it is)")

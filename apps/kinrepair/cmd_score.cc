@@ -204,13 +204,7 @@ void add_score_command(CLI::App& app) {
                   "[NAME=]FILE: a repaired take; one per --truth for each NAME, in the --truth order")
       ->required();
   sub->add_option("--method", args->method, "Row name of the --repaired files given without NAME=")->capture_default_str();
-  auto* subj = sub->add_option("--subject", args->subject, "Subject JSON of the take (kinrepair calibrate)");
-  auto* tmpl = sub->add_option("--template", args->template_name, "Built-in template instead, e.g. cmu41 (bare)");
-  auto* autos = sub->add_flag("--auto-subject", args->auto_subject,
-                              "The automatic subject built from the clean take, even when a template fits");
-  subj->excludes(tmpl);
-  autos->excludes(subj);
-  autos->excludes(tmpl);
+  add_clean_take_subject_options(*sub, args->subject, args->template_name, args->auto_subject);
   sub->add_option("--json", args->json, "Scores JSON to write (eval's format)");
   sub->add_option("--markdown", args->markdown, "Markdown tables to write (eval's)");
   sub->add_option("--threads", args->threads, "Worker threads (0: all; the scores do not depend on it)")

@@ -54,6 +54,11 @@ void output_line(const std::string& line);
 Subject subject_for_command(const std::string& subject_path, const std::string& template_name, bool force_auto,
                             const MarkerTake& take, const std::string& take_path, int threads, std::string* how);
 
+// The subject options of `eval` and `score`, which work on a clean take: --subject FILE, --template NAME (the
+// bare template) and --auto-subject, each excluding the others.
+void add_clean_take_subject_options(CLI::App& sub, std::string& subject, std::string& template_name,
+                                    bool& auto_subject);
+
 // The progress of a command's long part on stderr: a bar on a terminal, a plain line every 10 s
 // otherwise (nothing at all for shorter runs), nothing with --quiet. While it lives the messages above
 // are printed above it. `total` 0: set later by callback().

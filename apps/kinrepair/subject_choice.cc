@@ -24,4 +24,15 @@ Subject subject_for_command(const std::string& subject_path, const std::string& 
   return std::move(choice.subject);
 }
 
+void add_clean_take_subject_options(CLI::App& sub, std::string& subject, std::string& template_name,
+                                    bool& auto_subject) {
+  auto* subj = sub.add_option("--subject", subject, "Subject JSON of the take (kinrepair calibrate)");
+  auto* tmpl = sub.add_option("--template", template_name, "Built-in template instead, e.g. cmu41 (bare)");
+  auto* autos = sub.add_flag("--auto-subject", auto_subject,
+                             "The automatic subject built from the clean take, even when a template fits");
+  subj->excludes(tmpl);
+  autos->excludes(subj);
+  autos->excludes(tmpl);
+}
+
 }  // namespace kinrepair::cli
