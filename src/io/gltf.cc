@@ -373,7 +373,7 @@ std::string format_glb(const Skeleton& skeleton, const Motion& motion, const Glt
       tinygltf::Node mesh_node;
       mesh_node.name = "stick figure";
       mesh_node.mesh = add_mesh(model, bin, "stick figure", figure,
-                                add_material(model, "bones", {0.85, 0.85, 0.8, 1.0}), true);
+                                add_material(model, "bones", {0.45, 0.47, 0.52, 1.0}), true);
       mesh_node.skin = 0;
       scene_nodes.push_back(add_node(model, mesh_node));
     }

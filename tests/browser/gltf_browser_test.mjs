@@ -1,7 +1,7 @@
 // glTF viewer test (registered in ctest as BrowserGltfSlow.ValidatorAndThreeJs).
 //
 //   node tests/browser/gltf_browser_test.mjs --cli build/kinrepair --expected build/tests/gltf/gltf_expected \
-//        --work /tmp/kr-gltf --data ../shared/data
+//        --work /tmp/kr-gltf --data ../shared/data [--screenshot docs/images/gltf.png]
 //
 // Makes the .glb cases of tests/gltf/make_cases.sh (convert of AMC and BVH; solves and a repair with the
 // CMU template, the HDM05 skeleton and the automatic subject), then
@@ -135,6 +135,45 @@ window.measure = async (url, names, frames, frameTime) => {
     markers: markers ? markers.children.length : 0,
   };
 };
+// Renders a .glb at a time (seconds) into the page, the camera framing the whole scene: the picture in docs/.
+window.show = async (url, time) => {
+  const gltf = await new GLTFLoader().loadAsync(url);
+  const mixer = new THREE.AnimationMixer(gltf.scene);
+  const action = mixer.clipAction(gltf.animations[0]);
+  action.setLoop(THREE.LoopOnce, 1);
+  action.clampWhenFinished = true;
+  action.play();
+  mixer.setTime(time);
+  const scene = new THREE.Scene();
+  scene.background = new THREE.Color(0xf4f4f2);
+  scene.add(gltf.scene);
+  scene.add(new THREE.HemisphereLight(0xffffff, 0x666666, 2.5));
+  const sun = new THREE.DirectionalLight(0xffffff, 2.0);
+  sun.position.set(3, 6, 4);
+  scene.add(sun);
+  gltf.scene.updateMatrixWorld(true);
+  // The box of the joints and the markers in view at that time (a skinned mesh's own box is its bind pose).
+  const box = new THREE.Box3();
+  const p = new THREE.Vector3(), s = new THREE.Vector3();
+  gltf.scene.traverse((o) => {
+    if (o.isSkinnedMesh) for (const bone of o.skeleton.bones) box.expandByPoint(bone.getWorldPosition(p));
+    else if (o.isMesh && o.getWorldScale(s).x > 0) box.expandByPoint(o.getWorldPosition(p));
+  });
+  const centre = box.getCenter(new THREE.Vector3()), size = box.getSize(new THREE.Vector3());
+  const grid = new THREE.GridHelper(6, 24, 0x999999, 0xcccccc);
+  grid.position.set(centre.x, box.min.y, centre.z);
+  scene.add(grid);
+  const camera = new THREE.PerspectiveCamera(35, 4 / 3, 0.01, 100);
+  const distance = 0.75 * Math.max(size.y, size.x, size.z) / Math.tan((35 * Math.PI) / 360);
+  camera.position.set(centre.x + 0.6 * distance, centre.y + 0.2 * distance, centre.z + 0.78 * distance);
+  camera.lookAt(centre);
+  const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
+  renderer.setSize(800, 600);
+  document.body.style.margin = '0';
+  document.body.appendChild(renderer.domElement);
+  renderer.render(scene, camera);
+  return true;
+};
 window.ready = true;
 </script></body></html>`;
 
@@ -143,14 +182,15 @@ const browser = await playwright.chromium.launchPersistentContext(profile, {
   executablePath: chromium,
   headless: true,
   args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-    '--disable-background-networking', '--disable-component-update', '--disable-sync'],
+    '--disable-background-networking', '--disable-component-update', '--disable-sync',
+    '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
 });
 try {
   const page = browser.pages()[0] || (await browser.newPage());
   const errors = [];
   page.on('console', (m) => { if (m.type() === 'error') errors.push(m.text()); });
   page.on('pageerror', (e) => errors.push(String(e)));
-  await page.route(`${origin}/**`, async (route) => {
+  await browser.route(`${origin}/**`, async (route) => {
     const path = new URL(route.request().url()).pathname;
     if (path === '/index.html') return route.fulfill({ contentType: 'text/html', body: page_html });
     if (path.startsWith('/three/')) {
@@ -187,6 +227,19 @@ try {
     check(got.bones === names.length, `three.js: ${c.name}: the stick figure is skinned to ${got.bones} bones`);
     if (c.name.startsWith('solve') || c.name.startsWith('repair'))
       check(got.markers > 0, `three.js: ${c.name}: ${got.markers} markers`);
+  }
+  if (args.screenshot) {
+    // The solve of CMU 01_01 with the cmu41 template: the stick figure among the take's markers.
+    const c = cases.find((x) => x.name === 'solve-cmu41-01_01') || cases[0];
+    const shot = await browser.newPage();
+    await shot.setViewportSize({ width: 800, height: 600 });
+    shot.on('pageerror', (e) => errors.push(String(e)));
+    await shot.goto(`${origin}/index.html`);
+    await shot.waitForFunction(() => window.ready === true, null, { timeout: 30000 });
+    await shot.evaluate(([url, t]) => window.show(url, t), [`${origin}/cases/${c.glb.split('/').pop()}`,
+      c.expected.frames[1] * c.expected.frame_time]);
+    await shot.screenshot({ path: resolve(args.screenshot) });
+    console.log(`wrote ${args.screenshot} (${c.name} at frame ${c.expected.frames[1]})`);
   }
   check(errors.length === 0, `no errors in the page${errors.length ? `: ${errors.slice(0, 3).join(' | ')}` : ''}`);
 } finally {
