@@ -45,6 +45,12 @@ find_package(CLI11 REQUIRED)
 find_package(fmt REQUIRED)
 find_package(Threads REQUIRED)
 find_package(TBB REQUIRED)
+# XXH3 hashes of a batch's inputs and outputs (src/batch/hash.cc): libxxhash-dev's header, used inline
+# (XXH_INLINE_ALL), so nothing is linked and the installed package needs nothing more.
+find_path(KINREPAIR_XXHASH_INCLUDE_DIR xxhash.h)
+if(NOT KINREPAIR_XXHASH_INCLUDE_DIR)
+  message(FATAL_ERROR "xxhash.h not found: install libxxhash-dev (scripts/install-deps.sh --demo)")
+endif()
 
 # The library: every .cc under src/ (one folder per module, see README "Architecture").
 file(GLOB_RECURSE KINREPAIR_SOURCES CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/src/*.cc)
@@ -61,7 +67,7 @@ add_library(kinrepair STATIC ${KINREPAIR_SOURCES} ${KINREPAIR_TEMPLATES_CC})
 add_library(kinrepair::kinrepair ALIAS kinrepair)  # the same name as the installed package's target
 target_include_directories(kinrepair
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>
-  PRIVATE ${PROJECT_SOURCE_DIR}/src)
+  PRIVATE ${PROJECT_SOURCE_DIR}/src ${KINREPAIR_XXHASH_INCLUDE_DIR})
 target_compile_features(kinrepair PUBLIC cxx_std_20)
 # nlohmann_json is the library's own business (no public header includes it): header-only, so nothing
 # of it is linked or exported, and a program using the package needs no JSON library.

@@ -27,7 +27,7 @@ install_missing() {
 }
 
 # The library and the CLI.
-install_missing cmake ninja-build g++ pkg-config libeigen3-dev libfmt-dev nlohmann-json3-dev libcli11-dev libtbb-dev
+install_missing cmake ninja-build g++ pkg-config libeigen3-dev libfmt-dev nlohmann-json3-dev libcli11-dev libtbb-dev libxxhash-dev
 [[ "$set_name" == "--demo" ]] && exit 0
 
 # The Python module (python/, built when these are there) and its pytest suite. Matplotlib only makes

@@ -26,6 +26,7 @@ void add_score_command(CLI::App& app);
 void add_repair_command(CLI::App& app);
 void add_report_command(CLI::App& app);
 void add_demo_command(CLI::App& app);
+void add_batch_command(CLI::App& app);
 
 // --quiet and --verbose, options of the tool and of every command (add_output_flags).
 struct Verbosity {

@@ -40,6 +40,7 @@ int main(int argc, char** argv) {
   kinrepair::cli::add_repair_command(app);
   kinrepair::cli::add_report_command(app);
   kinrepair::cli::add_demo_command(app);
+  kinrepair::cli::add_batch_command(app);
   // --quiet and --verbose before the command or among its options.
   kinrepair::cli::add_output_flags(app);
   for (CLI::App* sub : app.get_subcommands({})) kinrepair::cli::add_output_flags(*sub);
