@@ -35,3 +35,5 @@ target_link_libraries(kinrepair_neural_tests PRIVATE kinrepair GTest::gtest GTes
 target_compile_definitions(kinrepair_neural_tests PRIVATE
   KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}"
   KINREPAIR_CLI_PATH="$<TARGET_FILE:kinrepair-cli>")
+add_subdirectory(batch)    # kinrepair batch: local runs, resuming, kills, the Slurm scripts
+add_subdirectory(slurm)    # kinrepair batch on a one-node Slurm started here (skipped without slurm-wlm, munge)

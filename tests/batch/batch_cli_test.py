@@ -1,0 +1,250 @@
+#!/usr/bin/env python3
+"""CLI tests of `kinrepair batch` (docs/batch.md).
+
+usage: batch_cli_test.py CASE KINREPAIR WORKDIR [DATA_DIR]
+
+Fast cases (CliBatch.*) on small takes made by `kinrepair synth`; slow ones (CliBatchSlow.*) on the
+real takes of DATA_DIR. Exit 0: passed, 1: failed, 77: skipped (says why).
+"""
+import json
+import os
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+from batch_testlib import (check, check_summary, compare_take_outputs, fail, no_partial_files, read,  # noqa: E402
+                           run)
+
+CASE, CLI, WORK = sys.argv[1], sys.argv[2], sys.argv[3]
+DATA = sys.argv[4] if len(sys.argv) > 4 else ""
+
+
+def fresh(name):
+    d = os.path.join(WORK, CASE, name)
+    shutil.rmtree(d, ignore_errors=True)
+    os.makedirs(d)
+    return d
+
+
+def synth_takes(folder, specs):
+    """Small walker takes: (name, frames, seed)."""
+    for name, frames, seed in specs:
+        run([CLI, "-q", "synth", "-o", os.path.join(folder, name + ".c3d"), "--frames", str(frames), "--seed",
+             str(seed)], expect=0)
+
+
+def batch(*args, expect=None):
+    return run([CLI, "batch"] + list(args), expect=expect)
+
+
+def mtimes(out, names):
+    return {n: os.stat(os.path.join(out, n + ".c3d")).st_mtime_ns for n in names}
+
+
+def case_resume_skip_fail_retry():
+    takes = fresh("takes")
+    synth_takes(takes, [("walk1", 240, 1), ("walk2", 300, 2)])
+    with open(os.path.join(takes, "broken.c3d"), "wb") as f:
+        f.write(b"\x02\x50not a c3d file at all" * 10)
+    out = os.path.join(WORK, CASE, "out")
+    shutil.rmtree(out, ignore_errors=True)
+    names = ["walk1", "walk2"]
+    p = batch(takes, "--out-dir", out, "--template", "cmu41", expect=1)
+    check("1 of 3 takes failed" in p.stderr, "no failure count: " + p.stderr)
+    check("broken.c3d" in p.stderr, "the failed take is not named: " + p.stderr)
+    summary = check_summary(out, names + ["broken"], {"broken": "failed"})
+    broken = [t for t in summary["takes"] if t["name"] == "broken"][0]
+    check("broken.c3d" in broken["error"], "the failure's error is not the repair's: " + broken["error"])
+    check(not os.path.exists(os.path.join(out, "broken.c3d")), "a failed take has outputs")
+    no_partial_files(out)
+
+    # Again: nothing repaired (outputs untouched), the failure said and kept.
+    before = mtimes(out, names)
+    p = batch(takes, "--out-dir", out, "--template", "cmu41", expect=1)
+    check("0 repaired, 2 up to date, 1 failed" in p.stderr, "rerun did not skip: " + p.stderr)
+    check("failed in an earlier run, skipped (--retry-failed)" in p.stderr, p.stderr)
+    check(mtimes(out, names) == before, "a complete take was written again")
+
+    # --retry-failed runs the failed one again (and it fails again, still alone).
+    p = batch(takes, "--out-dir", out, "--template", "cmu41", "--retry-failed", expect=1)
+    check("0 repaired, 2 up to date, 1 failed" in p.stderr and "earlier run" not in p.stderr, p.stderr)
+
+    # A damaged output is repaired again; the other take is not.
+    with open(os.path.join(out, "walk2.bvh"), "ab") as f:
+        f.write(b"x")
+    os.remove(os.path.join(takes, "broken.c3d"))  # gone from the folder: no longer in the batch
+    p = batch(takes, "--out-dir", out, "--template", "cmu41", expect=0)
+    check("1 repaired, 1 up to date, 0 failed" in p.stderr, "damaged output not redone: " + p.stderr)
+    check(mtimes(out, ["walk1"]) == {"walk1": before["walk1"]}, "walk1 was written again")
+    check_summary(out, names)
+
+    # Changed settings: every take again; a changed input: that take again.
+    p = batch(takes, "--out-dir", out, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
+    check("2 repaired, 0 up to date" in p.stderr, "changed settings did not rerun: " + p.stderr)
+    synth_takes(takes, [("walk1", 240, 5)])
+    p = batch(takes, "--out-dir", out, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
+    check("1 repaired, 1 up to date" in p.stderr, "changed input did not rerun: " + p.stderr)
+    # The outputs are those of `kinrepair repair` of the take alone.
+    alone = fresh("alone")
+    run([CLI, "-q", "repair", os.path.join(takes, "walk1.c3d"), "--template", "cmu41", "-o", os.path.join(alone, "walk1.c3d"),
+         "--refill-passes", "0"], expect=0)
+    check(read(os.path.join(alone, "walk1.c3d")) == read(os.path.join(out, "walk1.c3d")),
+          "batch output differs from kinrepair repair's")
+
+
+def case_manifest():
+    takes = fresh("takes")
+    synth_takes(takes, [("a", 240, 3)])
+    os.makedirs(os.path.join(takes, "other"))
+    shutil.copy(os.path.join(takes, "a.c3d"), os.path.join(takes, "other", "a.c3d"))
+    m = os.path.join(takes, "list.csv")
+    with open(m, "w") as f:
+        f.write("take,subject,name\n# comment\na.c3d,cmu41,first\nother/a.c3d,cmu41,second\n")
+    out = fresh("out")
+    batch(m, "--out-dir", out, "-j", "2", expect=0)
+    check_summary(out, ["first", "second"])
+    check(read(os.path.join(out, "first.c3d")) == read(os.path.join(out, "second.c3d")), "same take, other bytes")
+    # The text form, and a take listed that is not there: recorded, the other done.
+    t = os.path.join(takes, "list.txt")
+    with open(t, "w") as f:
+        f.write("a.c3d cmu41\nmissing.c3d cmu41\n")
+    out2 = fresh("out2")
+    p = batch(t, "--out-dir", out2, expect=1)
+    check("missing.c3d" in p.stderr, p.stderr)
+    check_summary(out2, ["a", "missing"], {"missing": "failed"})
+
+
+def case_bad_input():
+    takes = fresh("takes")
+    out = os.path.join(WORK, CASE, "out")
+    m = os.path.join(takes, "m.txt")
+    with open(m, "w") as f:
+        f.write("a.c3d\n\nb.c3d cmu41 extra\n")
+    p = batch(m, "--out-dir", out, expect=1)
+    check("m.txt: line 3: more than TAKE and SUBJECT" in p.stderr, p.stderr)
+    with open(m, "w") as f:
+        f.write("a.c3d nosuch\n")
+    p = batch(m, "--out-dir", out, expect=1)
+    check("line 1" in p.stderr and "nosuch" in p.stderr, p.stderr)
+    p = batch(os.path.join(takes, "none.csv"), "--out-dir", out, expect=1)
+    check("none.csv: no such file or folder" in p.stderr, p.stderr)
+    synth_takes(takes, [("a", 200, 1)])
+    p = batch(takes, "--out-dir", out, "--", "--refil-passes", "0", expect=1)
+    check("repair options after --" in p.stderr and "refil-passes" in p.stderr, p.stderr)
+    check(not os.path.exists(os.path.join(out, "a.c3d")), "repaired despite bad options")
+    p = batch(takes, "--out-dir", out, "--", "--json", "x.json", expect=1)
+    check("--json is set per take by the batch" in p.stderr, p.stderr)
+    afile = os.path.join(takes, "afile")
+    open(afile, "w").close()
+    p = batch(takes, "--out-dir", afile, expect=1)
+    check("names a file, not a folder" in p.stderr, p.stderr)
+    # The outputs of a take inside its own folder would be the input itself.
+    p = batch(takes, "--out-dir", takes, expect=1)
+    check("would overwrite the input" in p.stderr, p.stderr)
+    check(read(os.path.join(takes, "a.c3d"))[:2] != b"", "input damaged")
+
+
+def case_slurm_scripts():
+    """--slurm's scripts, run by sh here without Slurm (#SBATCH lines are comments): the shards and the
+    summary job give the outputs of a plain local run."""
+    takes = fresh("takes")
+    synth_takes(takes, [("s1", 400, 1), ("s2", 200, 2), ("s3", 240, 3)])
+    names = ["s1", "s2", "s3"]
+    local = fresh("local")
+    batch(takes, "--out-dir", local, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
+    out = fresh("slurm-out")
+    p = batch(takes, "--out-dir", out, "--template", "cmu41", "--slurm", "--shards", "2", "--", "--refill-passes", "0",
+              expect=0)
+    check("wrote 2 shards of 3 takes (840 frames)" in p.stdout, p.stdout)
+    sd = os.path.join(out, "slurm")
+    # By frames: the 400-frame take alone, the other two together.
+    shard0 = read(os.path.join(sd, "shard-000.csv"), "r").splitlines()
+    shard1 = read(os.path.join(sd, "shard-001.csv"), "r").splitlines()
+    check(len(shard0) == 2 and "s1.c3d" in shard0[1], "shard 0: {}".format(shard0))
+    check(len(shard1) == 3, "shard 1: {}".format(shard1))
+    array = read(os.path.join(sd, "array.sbatch"), "r")
+    check("#SBATCH --array=0-1" in array and os.path.realpath(CLI) in array, array)
+    for task in (0, 1):
+        run(["sh", os.path.join(sd, "array.sbatch")], expect=0, env=dict(os.environ, SLURM_ARRAY_TASK_ID=str(task)))
+    check(not os.path.exists(os.path.join(out, "summary.json")), "an array task wrote the summary")
+    run(["sh", os.path.join(sd, "merge.sbatch")], expect=0)
+    check_summary(out, names)
+    compare_take_outputs(local, out, names)
+
+
+def real_manifest(folder):
+    """The real takes: CMU 01_01, CMU 135_02 and HDM05 dg, each with its default subject."""
+    m = os.path.join(folder, "real.txt")
+    with open(m, "w") as f:
+        for t in ("takes/hdm05-dg/HDM_dg_06-03_03_120.c3d", "takes/cmu-01_01/01_01.c3d", "takes/cmu-135_02/135_02.c3d"):
+            f.write(os.path.join(DATA, t) + "\n")
+    return m, ["HDM_dg_06-03_03_120", "01_01", "135_02"]
+
+
+def wait_for_records(out, count, proc, timeout=600):
+    """Waits until `count` takes have records (or the process ended)."""
+    state = os.path.join(out, ".kinrepair-batch")
+    end = time.time() + timeout
+    while time.time() < end:
+        n = len([f for f in os.listdir(state) if f.endswith(".record.json")]) if os.path.isdir(state) else 0
+        if n >= count or proc.poll() is not None:
+            return n
+        time.sleep(0.05)
+    fail("timed out waiting for {} records".format(count))
+
+
+def case_killed_twice_equals_uninterrupted():
+    if not os.path.isdir(os.path.join(DATA, "takes")):
+        print("skipped: no real data at " + DATA)
+        sys.exit(77)
+    work = fresh("work")
+    m, names = real_manifest(work)
+    whole = os.path.join(work, "whole")
+    t0 = time.time()
+    batch(m, "--out-dir", whole, "-j", "2", expect=0)
+    print("uninterrupted: {:.1f} s".format(time.time() - t0))
+    out = os.path.join(work, "killed")
+    # Killed twice: once with SIGKILL as soon as the first take is done (the others mid-take), once
+    # with SIGTERM half a second into the rerun (mid-take); then resumed to the end.
+    for sig, wait_records, delay in ((signal.SIGKILL, 1, 0.0), (signal.SIGTERM, 0, 0.5)):
+        proc = subprocess.Popen([CLI, "batch", m, "--out-dir", out, "-j", "2"], stdout=subprocess.DEVNULL,
+                                stderr=subprocess.PIPE)
+        n = wait_for_records(out, wait_records, proc)
+        time.sleep(delay)
+        check(proc.poll() is None, "the batch ended before it could be killed ({} records)".format(n))
+        proc.send_signal(sig)
+        proc.wait()
+        time.sleep(0.2)  # the repairs die with it (PR_SET_PDEATHSIG)
+        no_partial_files(out)
+        done = len([f for f in os.listdir(os.path.join(out, ".kinrepair-batch")) if f.endswith(".record.json")])
+        print("killed with {} after {} takes done".format(signal.Signals(sig).name, done))
+        check(done < len(names), "every take was done before the kill: the test killed nothing")
+    p = batch(m, "--out-dir", out, "-j", "2", expect=0)
+    check("up to date" in p.stderr and "0 failed" in p.stderr, p.stderr)
+    no_partial_files(out)
+    compare_take_outputs(whole, out, names)
+    check_summary(out, names)
+    check_summary(whole, names)
+    s_whole = json.loads(read(os.path.join(whole, "summary.json")))
+    s_out = json.loads(read(os.path.join(out, "summary.json")))
+    for a, b in zip(s_whole["takes"], s_out["takes"]):
+        a.pop("seconds")
+        b.pop("seconds")
+    check(s_whole["takes"] == s_out["takes"], "the summaries differ beyond the timings")
+
+
+CASES = {
+    "resume_skip_fail_retry": case_resume_skip_fail_retry,
+    "manifest": case_manifest,
+    "bad_input": case_bad_input,
+    "slurm_scripts": case_slurm_scripts,
+    "killed_twice_equals_uninterrupted": case_killed_twice_equals_uninterrupted,
+}
+
+if __name__ == "__main__":
+    start = time.time()
+    CASES[CASE]()
+    print("passed: {} ({:.1f} s)".format(CASE, time.time() - start))
