@@ -2,7 +2,8 @@
 # Installs the Debian 12 packages kinrepair needs, only those that are missing.
 # Usage: scripts/install-deps.sh [--demo | --fuzz]
 #   --demo   only what the library and the CLI need (the quick start: scripts/quickstart.sh)
-#   (none)   also GoogleTest, Google Benchmark, and the browser test's chromium, node + npm and web/node_modules
+#   (none)   also GoogleTest, Google Benchmark, Slurm and munge (tests/slurm), and the browser test's chromium,
+#            node + npm and web/node_modules
 #   --fuzz   all of that, and clang + libFuzzer for the fuzz targets and the sanitizer build (scripts/test.sh)
 set -euo pipefail
 root=$(cd "$(dirname "$0")/.." && pwd)
@@ -38,6 +39,9 @@ install_missing pybind11-dev python3-dev python3-numpy python3-pytest
 test_packages=(libgtest-dev libgmock-dev libbenchmark-dev)
 [[ "$set_name" == "--fuzz" ]] && test_packages+=(clang libclang-rt-14-dev)
 install_missing "${test_packages[@]}"
+
+# The Slurm test (tests/slurm, SlurmSlow): a one-node cluster the test starts itself (it skips without them).
+install_missing slurm-wlm munge
 
 # The HTML report's front end and its browser test (tests/browser): Debian's chromium, node + npm
 # (Debian's, unless a node is already there), and web/node_modules from web/package-lock.json.

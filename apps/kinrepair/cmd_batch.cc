@@ -165,7 +165,7 @@ ChildResult run_repair(const std::string& exe, const std::vector<std::string>& a
   if (pid < 0) return {false, false, "", std::string("cannot start the repair: ") + std::strerror(errno)};
   if (pid == 0) {
     // The repair dies with the batch: a killed batch leaves no repair running on to write behind
-    // the rerun's back.
+    // the rerun's back. (The signal follows the forking thread, which waits here until the child ends.)
     prctl(PR_SET_PDEATHSIG, SIGKILL);
     if (getppid() != parent) _exit(127);
     const int out = open(out_s.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
@@ -290,7 +290,7 @@ Outcome run_take(const BatchArgs& a, const std::string& exe, const fs::path& out
 
 // The summary of every take of the batch, from the records and the takes' own reports.
 void write_summary(const fs::path& out_dir, const std::vector<BatchTake>& takes, const std::vector<std::string>& keys,
-                   const std::string& title) {
+                   const std::vector<std::string>& unreadable, const std::string& title) {
   std::vector<BatchSummaryRow> rows;
   for (std::size_t i = 0; i < takes.size(); ++i) {
     const BatchTake& t = takes[i];
@@ -317,7 +317,7 @@ void write_summary(const fs::path& out_dir, const std::vector<BatchTake>& takes,
       }
     } else if (keys[i].empty()) {
       row.status = "failed";
-      row.error = "cannot read the take";
+      row.error = unreadable[i];
     }
     rows.push_back(std::move(row));
   }
@@ -394,8 +394,9 @@ void write_slurm(const BatchArgs& a, const std::vector<BatchTake>& takes, const 
   std::string extra;
   for (const std::string& o : a.sbatch_options) extra += "#SBATCH " + o + "\n";
   const std::string cpus = std::to_string(a.cpus_per_task);
-  std::vector<std::string> array_cmd = {exe, "batch", "SHARD", "--out-dir", abs_out.string(), "--no-summary",
-                                        "--jobs", cpus};
+  // One take per allotted core, one thread each: the task keeps to its share of the node.
+  std::vector<std::string> array_cmd = {exe,    "batch", "SHARD",     "--out-dir", abs_out.string(), "--no-summary",
+                                        "--jobs", cpus,   "--threads", "1"};
   array_cmd.insert(array_cmd.end(), settings.begin(), settings.end());
   array_cmd.insert(array_cmd.end(), tail.begin(), tail.end());
   std::string array_line = shell_words(array_cmd);
@@ -484,17 +485,18 @@ void run_batch(BatchArgs& a) {
     return;
   }
   // The keys first (each input read once): a take that cannot be read is recorded failed, not fatal.
-  std::vector<std::string> keys(takes.size());
+  std::vector<std::string> keys(takes.size()), unreadable(takes.size());
   for (std::size_t i = 0; i < takes.size(); ++i) {
     try {
       keys[i] = take_key(takes[i], a);
     } catch (const Error& e) {
+      unreadable[i] = e.what();
       if (!a.summary_only) print_error(fmt::format("{}: {}", takes[i].source, e.what()));
     }
   }
   const std::string title = "kinrepair batch: " + a.source;
   if (a.summary_only) {
-    write_summary(out_dir, takes, keys, title);
+    write_summary(out_dir, takes, keys, unreadable, title);
     status(fmt::format("wrote {}", (out_dir / "summary.json").string()));
     return;
   }
@@ -516,7 +518,7 @@ void run_batch(BatchArgs& a) {
           rec.name = takes[i].name;
           rec.input = takes[i].path.string();
           rec.status = BatchStatus::kFailed;
-          rec.error = "cannot read the take";
+          rec.error = unreadable[i];
           write_batch_record(out_dir, rec);
         } else {
           o = run_take(a, exe, out_dir, takes[i], keys[i], threads, print);
@@ -539,7 +541,7 @@ void run_batch(BatchArgs& a) {
   for (auto& t : pool) t.join();
   bar->finish();
   bar.reset();
-  if (!a.no_summary) write_summary(out_dir, takes, keys, title);
+  if (!a.no_summary) write_summary(out_dir, takes, keys, unreadable, title);
   status(fmt::format("batch: {} takes: {} repaired, {} up to date, {} failed{}{}", takes.size(), done.load(),
                      skipped.load(), failed.load(),
                      interrupted > 0 ? fmt::format(", {} interrupted", interrupted.load()) : "",

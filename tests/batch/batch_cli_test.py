@@ -114,7 +114,9 @@ def case_manifest():
     out2 = fresh("out2")
     p = batch(t, "--out-dir", out2, expect=1)
     check("missing.c3d" in p.stderr, p.stderr)
-    check_summary(out2, ["a", "missing"], {"missing": "failed"})
+    summary = check_summary(out2, ["a", "missing"], {"missing": "failed"})
+    error = [t for t in summary["takes"] if t["name"] == "missing"][0]["error"]
+    check("missing.c3d" in error and "cannot open" in error, "the summary does not say why: " + error)
 
 
 def case_bad_input():
