@@ -463,9 +463,19 @@ void run_batch(BatchArgs& a) {
       throw Error(fmt::format("batch: --template {}: not a built-in template ({})", a.template_name, fmt::join(names, ", ")));
   }
   check_repair_options(a.repair_options);
-  const std::vector<BatchTake> takes = read_batch_takes(a.source);
+  std::vector<BatchTake> takes = read_batch_takes(a.source);
   const fs::path out_dir(a.out_dir);
   std::error_code ec;
+  if (fs::is_directory(a.source, ec)) {
+    // An output folder inside the folder of takes: its repaired takes are not takes of the batch.
+    const fs::path out_abs = fs::weakly_canonical(fs::absolute(out_dir), ec);
+    std::erase_if(takes, [&](const BatchTake& t) {
+      const fs::path p = fs::weakly_canonical(fs::absolute(t.path), ec);
+      const auto rel = p.lexically_relative(out_abs);
+      return !rel.empty() && *rel.begin() != "..";
+    });
+    if (takes.empty()) throw Error(fmt::format("{}: lists no take outside the output folder", a.source));
+  }
   if (fs::exists(out_dir, ec) && !fs::is_directory(out_dir, ec))
     throw Error(fmt::format("{}: --out-dir names a file, not a folder", a.out_dir));
   fs::create_directories(batch_state_dir(out_dir), ec);

@@ -81,6 +81,13 @@ def case_resume_skip_fail_retry():
     check(mtimes(out, ["walk1"]) == {"walk1": before["walk1"]}, "walk1 was written again")
     check_summary(out, names)
 
+    # An output folder inside the folder of takes: its repaired takes are not taken for takes.
+    inner = os.path.join(takes, "repaired")
+    batch(takes, "--out-dir", inner, "--template", "cmu41", expect=0)
+    p = batch(takes, "--out-dir", inner, "--template", "cmu41", expect=0)
+    check("batch: 2 takes: 0 repaired, 2 up to date" in p.stderr, "the output folder's takes were listed: " + p.stderr)
+    shutil.rmtree(inner)
+
     # Changed settings: every take again; a changed input: that take again.
     p = batch(takes, "--out-dir", out, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
     check("2 repaired, 0 up to date" in p.stderr, "changed settings did not rerun: " + p.stderr)

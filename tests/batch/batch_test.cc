@@ -99,12 +99,13 @@ TEST(BatchManifest, FolderListsTakesBelowItByRelativeName) {
 }
 
 TEST(BatchShards, BalanceFramesLongestFirst) {
-  // 100+10 / 60+50 / 40+30+20: the greedy plan, each shard in listed order.
+  // Longest first into the lightest: 100 | 60 | 50, 40 -> third (90), 30 -> second (90), 20 -> second
+  // (the first of the lightest, 110), 10 -> third (100). Each shard in listed order.
   const auto shards = plan_shards({10, 100, 20, 60, 30, 50, 40}, 3);
   ASSERT_EQ(shards.size(), 3u);
-  EXPECT_EQ(shards[0], (std::vector<std::size_t>{0, 1}));
-  EXPECT_EQ(shards[1], (std::vector<std::size_t>{3, 5}));
-  EXPECT_EQ(shards[2], (std::vector<std::size_t>{2, 4, 6}));
+  EXPECT_EQ(shards[0], (std::vector<std::size_t>{1}));
+  EXPECT_EQ(shards[1], (std::vector<std::size_t>{2, 3, 4}));
+  EXPECT_EQ(shards[2], (std::vector<std::size_t>{0, 5, 6}));
   EXPECT_EQ(plan_shards({5, 5}, 8).size(), 2u);  // no empty shards
 }
 
