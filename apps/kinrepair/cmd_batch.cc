@@ -466,9 +466,11 @@ void run_batch(BatchArgs& a) {
   std::vector<BatchTake> takes = read_batch_takes(a.source);
   const fs::path out_dir(a.out_dir);
   std::error_code ec;
-  if (fs::is_directory(a.source, ec)) {
+  const fs::path out_abs = fs::weakly_canonical(fs::absolute(out_dir), ec);
+  const fs::path inside = out_abs.lexically_relative(fs::weakly_canonical(fs::absolute(a.source), ec));
+  if (fs::is_directory(a.source, ec) && !inside.empty() && inside != "." && *inside.begin() != "..") {
     // An output folder inside the folder of takes: its repaired takes are not takes of the batch.
-    const fs::path out_abs = fs::weakly_canonical(fs::absolute(out_dir), ec);
+    // (The folder itself as the output folder is refused below: the outputs would be the inputs.)
     std::erase_if(takes, [&](const BatchTake& t) {
       const fs::path p = fs::weakly_canonical(fs::absolute(t.path), ec);
       const auto rel = p.lexically_relative(out_abs);
