@@ -6,7 +6,7 @@ if(NOT Python3_Interpreter_FOUND)
   message(STATUS "kinrepair batch CLI tests: skipped (no python3)")
   return()
 endif()
-foreach(case resume_skip_fail_retry manifest bad_input slurm_scripts)
+foreach(case resume_skip_fail_retry redo_what_changed manifest bad_input slurm_scripts)
   add_test(NAME CliBatch.${case}
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/batch_cli_test.py ${case}
                    $<TARGET_FILE:kinrepair-cli> ${CMAKE_CURRENT_BINARY_DIR}/work ${KINREPAIR_DATA_DIR})

@@ -45,8 +45,9 @@ def mtimes(out, names):
 
 
 def case_resume_skip_fail_retry():
+    """Failures recorded and kept apart; complete takes skipped; --retry-failed."""
     takes = fresh("takes")
-    synth_takes(takes, [("walk1", 240, 1), ("walk2", 300, 2)])
+    synth_takes(takes, [("walk1", 120, 1), ("walk2", 150, 2)])
     with open(os.path.join(takes, "broken.c3d"), "wb") as f:
         f.write(b"\x02\x50not a c3d file at all" * 10)
     out = os.path.join(WORK, CASE, "out")
@@ -72,10 +73,19 @@ def case_resume_skip_fail_retry():
     p = batch(takes, "--out-dir", out, "--template", "cmu41", "--retry-failed", expect=1)
     check("0 repaired, 2 up to date, 1 failed" in p.stderr and "earlier run" not in p.stderr, p.stderr)
 
+
+def case_redo_what_changed():
+    """A damaged output, other settings, a changed input: those takes again, the others not."""
+    takes = fresh("takes")
+    synth_takes(takes, [("walk1", 120, 1), ("walk2", 150, 2)])
+    out = os.path.join(WORK, CASE, "out")
+    shutil.rmtree(out, ignore_errors=True)
+    names = ["walk1", "walk2"]
+    batch(takes, "--out-dir", out, "--template", "cmu41", expect=0)
+    before = mtimes(out, names)
     # A damaged output is repaired again; the other take is not.
     with open(os.path.join(out, "walk2.bvh"), "ab") as f:
         f.write(b"x")
-    os.remove(os.path.join(takes, "broken.c3d"))  # gone from the folder: no longer in the batch
     p = batch(takes, "--out-dir", out, "--template", "cmu41", expect=0)
     check("1 repaired, 1 up to date, 0 failed" in p.stderr, "damaged output not redone: " + p.stderr)
     check(mtimes(out, ["walk1"]) == {"walk1": before["walk1"]}, "walk1 was written again")
@@ -91,7 +101,7 @@ def case_resume_skip_fail_retry():
     # Changed settings: every take again; a changed input: that take again.
     p = batch(takes, "--out-dir", out, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
     check("2 repaired, 0 up to date" in p.stderr, "changed settings did not rerun: " + p.stderr)
-    synth_takes(takes, [("walk1", 240, 5)])
+    synth_takes(takes, [("walk1", 120, 5)])
     p = batch(takes, "--out-dir", out, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
     check("1 repaired, 1 up to date" in p.stderr, "changed input did not rerun: " + p.stderr)
     # The outputs are those of `kinrepair repair` of the take alone.
@@ -104,7 +114,7 @@ def case_resume_skip_fail_retry():
 
 def case_manifest():
     takes = fresh("takes")
-    synth_takes(takes, [("a", 240, 3)])
+    synth_takes(takes, [("a", 120, 3)])
     os.makedirs(os.path.join(takes, "other"))
     shutil.copy(os.path.join(takes, "a.c3d"), os.path.join(takes, "other", "a.c3d"))
     m = os.path.join(takes, "list.csv")
@@ -140,7 +150,7 @@ def case_bad_input():
     check("line 1" in p.stderr and "nosuch" in p.stderr, p.stderr)
     p = batch(os.path.join(takes, "none.csv"), "--out-dir", out, expect=1)
     check("none.csv: no such file or folder" in p.stderr, p.stderr)
-    synth_takes(takes, [("a", 200, 1)])
+    synth_takes(takes, [("a", 120, 1)])
     p = batch(takes, "--out-dir", out, "--", "--refil-passes", "0", expect=1)
     check("repair options after --" in p.stderr and "refil-passes" in p.stderr, p.stderr)
     check(not os.path.exists(os.path.join(out, "a.c3d")), "repaired despite bad options")
@@ -160,16 +170,16 @@ def case_slurm_scripts():
     """--slurm's scripts, run by sh here without Slurm (#SBATCH lines are comments): the shards and the
     summary job give the outputs of a plain local run."""
     takes = fresh("takes")
-    synth_takes(takes, [("s1", 400, 1), ("s2", 200, 2), ("s3", 240, 3)])
+    synth_takes(takes, [("s1", 200, 1), ("s2", 100, 2), ("s3", 120, 3)])
     names = ["s1", "s2", "s3"]
     local = fresh("local")
     batch(takes, "--out-dir", local, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
     out = fresh("slurm-out")
     p = batch(takes, "--out-dir", out, "--template", "cmu41", "--slurm", "--shards", "2", "--", "--refill-passes", "0",
               expect=0)
-    check("wrote 2 shards of 3 takes (840 frames)" in p.stdout, p.stdout)
+    check("wrote 2 shards of 3 takes (420 frames)" in p.stdout, p.stdout)
     sd = os.path.join(out, "slurm")
-    # By frames: the 400-frame take alone, the other two together.
+    # By frames: the 200-frame take alone, the other two together.
     shard0 = read(os.path.join(sd, "shard-000.csv"), "r").splitlines()
     shard1 = read(os.path.join(sd, "shard-001.csv"), "r").splitlines()
     check(len(shard0) == 2 and "s1.c3d" in shard0[1], "shard 0: {}".format(shard0))
@@ -247,6 +257,7 @@ def case_killed_twice_equals_uninterrupted():
 
 CASES = {
     "resume_skip_fail_retry": case_resume_skip_fail_retry,
+    "redo_what_changed": case_redo_what_changed,
     "manifest": case_manifest,
     "bad_input": case_bad_input,
     "slurm_scripts": case_slurm_scripts,
