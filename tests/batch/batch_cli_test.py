@@ -194,6 +194,47 @@ def case_slurm_scripts():
     compare_take_outputs(local, out, names)
 
 
+def case_index_sorts_in_chromium():
+    """index.html in headless chromium: the table sorts by a column, both ways, by number."""
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if not chromium:
+        print("skipped: chromium not found (scripts/install-deps.sh installs it with the test dependencies)")
+        sys.exit(77)
+    takes = fresh("takes")
+    synth_takes(takes, [("long", 200, 1), ("short", 100, 2), ("mid", 150, 3)])
+    with open(os.path.join(takes, "broken.c3d"), "wb") as f:
+        f.write(b"not a c3d")
+    out = fresh("out")
+    batch(takes, "--out-dir", out, "--template", "cmu41", expect=1)
+    # A page beside index.html that loads it in a frame, clicks the "frames" head twice and writes
+    # the takes' order after each click into its own body, which --dump-dom prints.
+    probe = os.path.join(out, "probe.html")
+    with open(probe, "w") as f:
+        f.write("""<!DOCTYPE html><html><body><iframe id="f" src="index.html"></iframe><pre id="r"></pre><script>
+document.getElementById('f').onload = function () {
+  var d = this.contentDocument, r = [];
+  var order = function () {
+    return Array.prototype.map.call(d.getElementById('takes').tBodies[0].rows,
+                                    function (row) { return row.cells[0].getAttribute('data-v'); }).join(',');
+  };
+  r.push('initial=' + order());
+  var frames = d.getElementById('takes').tHead.rows[0].cells[2];
+  frames.click(); r.push('up=' + order());
+  frames.click(); r.push('down=' + order());
+  document.getElementById('r').textContent = r.join(' ');
+};
+</script></body></html>""")
+    p = run([chromium, "--headless", "--no-sandbox", "--disable-gpu", "--allow-file-access-from-files",
+             "--virtual-time-budget=5000", "--dump-dom", "file://" + probe], timeout=120)
+    got = dict(kv.split("=", 1) for kv in p.stdout.split('<pre id="r">', 1)[-1].split("</pre>", 1)[0].split())
+    check("up" in got, "chromium gave no result:\n" + p.stdout[-2000:] + p.stderr[-2000:])
+    # Worst first: the failed take, then by share filled; by frames up: short, mid, long (the failed
+    # take has none: last); down: long, mid, short, then the failed take.
+    check(got["initial"].split(",")[0] == "broken", "not worst first: " + got["initial"])
+    check(got["up"] == "short,mid,long,broken", "sorted up by frames: " + got["up"])
+    check(got["down"] == "long,mid,short,broken", "sorted down by frames: " + got["down"])
+
+
 def real_manifest(folder):
     """The real takes: CMU 01_01, CMU 135_02 and HDM05 dg, each with its default subject."""
     m = os.path.join(folder, "real.txt")
@@ -261,6 +302,7 @@ CASES = {
     "manifest": case_manifest,
     "bad_input": case_bad_input,
     "slurm_scripts": case_slurm_scripts,
+    "index_sorts_in_chromium": case_index_sorts_in_chromium,
     "killed_twice_equals_uninterrupted": case_killed_twice_equals_uninterrupted,
 }
 
