@@ -133,13 +133,16 @@ class Cluster:
                 end = time.time() + 15
                 while time.time() < end and os.path.exists(self.path(pidfile)):
                     time.sleep(0.2)
-                try:  # still there after 15 s: ended by signal
-                    os.kill(int(read(self.path(pidfile), "r")), signal.SIGKILL)
+                try:  # still there after 15 s: ended by signal (if the pid is still that daemon's)
+                    pid = int(read(self.path(pidfile), "r"))
+                    if read("/proc/{}/comm".format(pid), "r").strip() == pidfile.split(".")[0]:
+                        os.kill(pid, signal.SIGKILL)
                 except (OSError, ValueError):
                     pass
         if self.munge_pid:
             try:
-                os.kill(self.munge_pid, signal.SIGTERM)
+                if read("/proc/{}/comm".format(self.munge_pid), "r").strip() == "munged":
+                    os.kill(self.munge_pid, signal.SIGTERM)
             except OSError:
                 pass
             self.munge_pid = None
