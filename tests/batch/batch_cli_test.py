@@ -235,65 +235,75 @@ document.getElementById('f').onload = function () {
     check(got["down"] == "long,mid,short,broken", "sorted down by frames: " + got["down"])
 
 
-def real_manifest(folder):
-    """The real takes: CMU 01_01, CMU 135_02 and HDM05 dg, each with its default subject."""
-    m = os.path.join(folder, "real.txt")
-    with open(m, "w") as f:
-        for t in ("takes/hdm05-dg/HDM_dg_06-03_03_120.c3d", "takes/cmu-01_01/01_01.c3d", "takes/cmu-135_02/135_02.c3d"):
-            f.write(os.path.join(DATA, t) + "\n")
-    return m, ["HDM_dg_06-03_03_120", "01_01", "135_02"]
-
-
 def wait_for_records(out, count, proc, timeout=600):
     """Waits until `count` takes have records (or the process ended)."""
     state = os.path.join(out, ".kinrepair-batch")
     end = time.time() + timeout
     while time.time() < end:
-        n = len([f for f in os.listdir(state) if f.endswith(".record.json")]) if os.path.isdir(state) else 0
+        n = records(state)
         if n >= count or proc.poll() is not None:
             return n
-        time.sleep(0.05)
+        time.sleep(0.02)
     fail("timed out waiting for {} records".format(count))
 
 
+def records(state):
+    n = 0
+    for _, _, files in os.walk(state):
+        n += len([f for f in files if f.endswith(".record.json")])
+    return n
+
+
 def case_killed_twice_equals_uninterrupted():
+    """Every take of the shared data folder (98 files: the three real takes, every C3D and TRC test file;
+    16 of them cannot be repaired and are recorded failed), run once uninterrupted and once killed
+    twice and resumed: the same outputs, the same failures, nothing half written."""
     if not os.path.isdir(os.path.join(DATA, "takes")):
         print("skipped: no real data at " + DATA)
         sys.exit(77)
     work = fresh("work")
-    m, names = real_manifest(work)
     whole = os.path.join(work, "whole")
     t0 = time.time()
-    batch(m, "--out-dir", whole, "-j", "2", expect=0)
+    p = batch(DATA, "--out-dir", whole, "-j", "2")
+    check(p.returncode in (0, 1), "the batch itself failed:\n" + p.stderr[-3000:])
     print("uninterrupted: {:.1f} s".format(time.time() - t0))
+    summary = json.loads(read(os.path.join(whole, "summary.json")))
+    names = [t["name"] for t in summary["takes"]]
+    statuses = {t["name"]: t["status"] for t in summary["takes"]}
+    done = [n for n in names if statuses[n] == "done"]
+    check(len(done) >= 3 and "takes/cmu-01_01/01_01" in done, "the real takes were not repaired: {}".format(done))
+    for n in names:
+        if statuses[n] == "failed":
+            check(not os.path.exists(os.path.join(whole, n + ".c3d")), n + ": failed, yet it has outputs")
+    check_summary(whole, names, statuses)
+
     out = os.path.join(work, "killed")
-    # Killed twice: once with SIGKILL as soon as the first take is done (the others mid-take), once
-    # with SIGTERM half a second into the rerun (mid-take); then resumed to the end.
-    for sig, wait_records, delay in ((signal.SIGKILL, 1, 0.0), (signal.SIGTERM, 0, 0.5)):
-        proc = subprocess.Popen([CLI, "batch", m, "--out-dir", out, "-j", "2"], stdout=subprocess.DEVNULL,
+    state = os.path.join(out, ".kinrepair-batch")
+    # Killed twice: with SIGKILL once a fifth of the takes have records, with SIGTERM at half of them;
+    # each time with repairs in progress. Then resumed to the end.
+    for sig, fraction in ((signal.SIGKILL, 0.2), (signal.SIGTERM, 0.5)):
+        proc = subprocess.Popen([CLI, "batch", DATA, "--out-dir", out, "-j", "2"], stdout=subprocess.DEVNULL,
                                 stderr=subprocess.PIPE)
-        n = wait_for_records(out, wait_records, proc)
-        time.sleep(delay)
+        n = wait_for_records(out, int(fraction * len(names)), proc)
         check(proc.poll() is None, "the batch ended before it could be killed ({} records)".format(n))
         proc.send_signal(sig)
         proc.wait()
         time.sleep(0.2)  # the repairs die with it (PR_SET_PDEATHSIG)
         no_partial_files(out)
-        done = len([f for f in os.listdir(os.path.join(out, ".kinrepair-batch")) if f.endswith(".record.json")])
-        print("killed with {} after {} takes done".format(signal.Signals(sig).name, done))
-        check(done < len(names), "every take was done before the kill: the test killed nothing")
-    p = batch(m, "--out-dir", out, "-j", "2", expect=0)
-    check("up to date" in p.stderr and "0 failed" in p.stderr, p.stderr)
+        print("killed with {} after {} of {} takes".format(signal.Signals(sig).name, records(state), len(names)))
+        check(records(state) < len(names), "every take was done before the kill: the test killed nothing")
+    p = batch(DATA, "--out-dir", out, "-j", "2")
+    check(p.returncode == (0 if len(done) == len(names) else 1), "resumed run: exit {}\n{}".format(p.returncode, p.stderr[-3000:]))
+    check(" up to date" in p.stderr, p.stderr[-2000:])
     no_partial_files(out)
-    compare_take_outputs(whole, out, names)
-    check_summary(out, names)
-    check_summary(whole, names)
-    s_whole = json.loads(read(os.path.join(whole, "summary.json")))
+    compare_take_outputs(whole, out, done)
+    check_summary(out, names, statuses)
     s_out = json.loads(read(os.path.join(out, "summary.json")))
-    for a, b in zip(s_whole["takes"], s_out["takes"]):
-        a.pop("seconds")
-        b.pop("seconds")
-    check(s_whole["takes"] == s_out["takes"], "the summaries differ beyond the timings")
+    for a, b in zip(summary["takes"], s_out["takes"]):
+        a.pop("seconds", None)
+        b.pop("seconds", None)
+    check(summary["takes"] == s_out["takes"], "the summaries differ beyond the timings")
+    print("{} takes: {} done, {} failed, equal".format(len(names), len(done), len(names) - len(done)))
 
 
 CASES = {
