@@ -7,11 +7,16 @@ if(NOT Python3_Interpreter_FOUND)
   message(STATUS "kinrepair batch CLI tests: skipped (no python3)")
   return()
 endif()
+# setup: the walker's subject the other cases repair with (calibrated once; a fixture).
+add_test(NAME CliBatch.setup
+         COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/batch_cli_test.py setup
+                 $<TARGET_FILE:kinrepair-cli> ${CMAKE_CURRENT_BINARY_DIR}/work)
+set_tests_properties(CliBatch.setup PROPERTIES FIXTURES_SETUP batch_subject TIMEOUT 120)
 foreach(case resume_skip_fail_retry redo_what_changed manifest bad_input slurm_scripts index_sorts_in_chromium)
   add_test(NAME CliBatch.${case}
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/batch_cli_test.py ${case}
                    $<TARGET_FILE:kinrepair-cli> ${CMAKE_CURRENT_BINARY_DIR}/work ${KINREPAIR_DATA_DIR})
-  set_tests_properties(CliBatch.${case} PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77)
+  set_tests_properties(CliBatch.${case} PROPERTIES TIMEOUT 120 SKIP_RETURN_CODE 77 FIXTURES_REQUIRED batch_subject)
 endforeach()
 add_test(NAME CliBatchSlow.killed_twice_equals_uninterrupted
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/batch_cli_test.py killed_twice_equals_uninterrupted

@@ -36,6 +36,24 @@ def synth_takes(folder, specs):
              str(seed)], expect=0)
 
 
+def shared_subject():
+    """A subject of the synthetic walker, calibrated once (the `setup` case, a CTest fixture) and given
+    to the takes as --subject: a template's calibration per take would be most of each repair's time
+    (0.7 s of 0.8 s on 120 frames, and ~30x that under the sanitizers)."""
+    path = os.path.join(WORK, "subject.json")
+    if not os.path.isfile(path):
+        os.makedirs(WORK, exist_ok=True)
+        take = os.path.join(WORK, "subject-take.c3d")
+        run([CLI, "-q", "synth", "-o", take, "--frames", "120", "--seed", "1"], expect=0)
+        run([CLI, "-q", "calibrate", "--markers", take, "--template", "cmu41", "-o", path + ".tmp"], expect=0)
+        os.replace(path + ".tmp", path)
+    return path
+
+
+def case_setup():
+    shared_subject()
+
+
 def batch(*args, expect=None):
     return run([CLI, "batch"] + list(args), expect=expect)
 
@@ -53,7 +71,7 @@ def case_resume_skip_fail_retry():
     out = os.path.join(WORK, CASE, "out")
     shutil.rmtree(out, ignore_errors=True)
     names = ["walk1", "walk2"]
-    p = batch(takes, "--out-dir", out, "--template", "cmu41", expect=1)
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=1)
     check("1 of 3 takes failed" in p.stderr, "no failure count: " + p.stderr)
     check("broken.c3d" in p.stderr, "the failed take is not named: " + p.stderr)
     summary = check_summary(out, names + ["broken"], {"broken": "failed"})
@@ -64,13 +82,13 @@ def case_resume_skip_fail_retry():
 
     # Again: nothing repaired (outputs untouched), the failure said and kept.
     before = mtimes(out, names)
-    p = batch(takes, "--out-dir", out, "--template", "cmu41", expect=1)
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=1)
     check("0 repaired, 2 up to date, 1 failed" in p.stderr, "rerun did not skip: " + p.stderr)
     check("failed in an earlier run, skipped (--retry-failed)" in p.stderr, p.stderr)
     check(mtimes(out, names) == before, "a complete take was written again")
 
     # --retry-failed runs the failed one again (and it fails again, still alone).
-    p = batch(takes, "--out-dir", out, "--template", "cmu41", "--retry-failed", expect=1)
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--retry-failed", expect=1)
     check("0 repaired, 2 up to date, 1 failed" in p.stderr and "earlier run" not in p.stderr, p.stderr)
 
 
@@ -81,32 +99,32 @@ def case_redo_what_changed():
     out = os.path.join(WORK, CASE, "out")
     shutil.rmtree(out, ignore_errors=True)
     names = ["walk1", "walk2"]
-    batch(takes, "--out-dir", out, "--template", "cmu41", expect=0)
+    batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=0)
     before = mtimes(out, names)
     # A damaged output is repaired again; the other take is not.
     with open(os.path.join(out, "walk2.bvh"), "ab") as f:
         f.write(b"x")
-    p = batch(takes, "--out-dir", out, "--template", "cmu41", expect=0)
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=0)
     check("1 repaired, 1 up to date, 0 failed" in p.stderr, "damaged output not redone: " + p.stderr)
     check(mtimes(out, ["walk1"]) == {"walk1": before["walk1"]}, "walk1 was written again")
     check_summary(out, names)
 
     # An output folder inside the folder of takes: its repaired takes are not taken for takes.
     inner = os.path.join(takes, "repaired")
-    batch(takes, "--out-dir", inner, "--template", "cmu41", expect=0)
-    p = batch(takes, "--out-dir", inner, "--template", "cmu41", expect=0)
+    batch(takes, "--out-dir", inner, "--subject", shared_subject(), expect=0)
+    p = batch(takes, "--out-dir", inner, "--subject", shared_subject(), expect=0)
     check("batch: 2 takes: 0 repaired, 2 up to date" in p.stderr, "the output folder's takes were listed: " + p.stderr)
     shutil.rmtree(inner)
 
     # Changed settings: every take again; a changed input: that take again.
-    p = batch(takes, "--out-dir", out, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--", "--refill-passes", "0", expect=0)
     check("2 repaired, 0 up to date" in p.stderr, "changed settings did not rerun: " + p.stderr)
     synth_takes(takes, [("walk1", 120, 5)])
-    p = batch(takes, "--out-dir", out, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--", "--refill-passes", "0", expect=0)
     check("1 repaired, 1 up to date" in p.stderr, "changed input did not rerun: " + p.stderr)
     # The outputs are those of `kinrepair repair` of the take alone.
     alone = fresh("alone")
-    run([CLI, "-q", "repair", os.path.join(takes, "walk1.c3d"), "--template", "cmu41", "-o", os.path.join(alone, "walk1.c3d"),
+    run([CLI, "-q", "repair", os.path.join(takes, "walk1.c3d"), "--subject", shared_subject(), "-o", os.path.join(alone, "walk1.c3d"),
          "--refill-passes", "0"], expect=0)
     check(read(os.path.join(alone, "walk1.c3d")) == read(os.path.join(out, "walk1.c3d")),
           "batch output differs from kinrepair repair's")
@@ -119,7 +137,7 @@ def case_manifest():
     shutil.copy(os.path.join(takes, "a.c3d"), os.path.join(takes, "other", "a.c3d"))
     m = os.path.join(takes, "list.csv")
     with open(m, "w") as f:
-        f.write("take,subject,name\n# comment\na.c3d,cmu41,first\nother/a.c3d,cmu41,second\n")
+        f.write("take,subject,name\n# comment\na.c3d,{0},first\nother/a.c3d,{0},second\n".format(shared_subject()))
     out = fresh("out")
     batch(m, "--out-dir", out, "-j", "2", expect=0)
     check_summary(out, ["first", "second"])
@@ -127,7 +145,7 @@ def case_manifest():
     # The text form, and a take listed that is not there: recorded, the other done.
     t = os.path.join(takes, "list.txt")
     with open(t, "w") as f:
-        f.write("a.c3d cmu41\nmissing.c3d cmu41\n")
+        f.write("a.c3d {0}\nmissing.c3d {0}\n".format(shared_subject()))
     out2 = fresh("out2")
     p = batch(t, "--out-dir", out2, expect=1)
     check("missing.c3d" in p.stderr, p.stderr)
@@ -173,9 +191,9 @@ def case_slurm_scripts():
     synth_takes(takes, [("s1", 200, 1), ("s2", 100, 2), ("s3", 120, 3)])
     names = ["s1", "s2", "s3"]
     local = fresh("local")
-    batch(takes, "--out-dir", local, "--template", "cmu41", "--", "--refill-passes", "0", expect=0)
+    batch(takes, "--out-dir", local, "--subject", shared_subject(), "--", "--refill-passes", "0", expect=0)
     out = fresh("slurm-out")
-    p = batch(takes, "--out-dir", out, "--template", "cmu41", "--slurm", "--shards", "2", "--", "--refill-passes", "0",
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--slurm", "--shards", "2", "--", "--refill-passes", "0",
               expect=0)
     check("wrote 2 shards of 3 takes (420 frames)" in p.stdout, p.stdout)
     sd = os.path.join(out, "slurm")
@@ -205,7 +223,7 @@ def case_index_sorts_in_chromium():
     with open(os.path.join(takes, "broken.c3d"), "wb") as f:
         f.write(b"not a c3d")
     out = fresh("out")
-    batch(takes, "--out-dir", out, "--template", "cmu41", expect=1)
+    batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=1)
     # A page beside index.html that loads it in a frame, clicks the "frames" head twice and writes
     # the takes' order after each click into its own body, which --dump-dom prints.
     probe = os.path.join(out, "probe.html")
@@ -307,6 +325,7 @@ def case_killed_twice_equals_uninterrupted():
 
 
 CASES = {
+    "setup": case_setup,
     "resume_skip_fail_retry": case_resume_skip_fail_retry,
     "redo_what_changed": case_redo_what_changed,
     "manifest": case_manifest,
