@@ -51,6 +51,9 @@ def shared_subject():
 
 
 def case_setup():
+    # Made anew each run: a subject of an earlier build is not this build's calibration.
+    if os.path.exists(os.path.join(WORK, "subject.json")):
+        os.remove(os.path.join(WORK, "subject.json"))
     shared_subject()
 
 
