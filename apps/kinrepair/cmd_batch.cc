@@ -410,10 +410,10 @@ void write_slurm(const BatchArgs& a, const std::vector<BatchTake>& takes, const 
                           "#SBATCH --cpus-per-task={}\n"
                           "#SBATCH --output={}/logs/array-%A_%a.out\n"
                           "{}"
-                          "shard=$(printf '{}/shard-%03d.csv' \"$SLURM_ARRAY_TASK_ID\")\n"
+                          "shard=$(printf '%s/shard-%03d.csv' {} \"$SLURM_ARRAY_TASK_ID\")\n"
                           "exec {}\n",
                           a.source, plan, shards.size() - 1, cpus, fs::absolute(dir).string(),
-                          extra, fs::absolute(dir).string(), array_line));
+                          extra, shell_quote(fs::absolute(dir).string()), array_line));
   std::vector<std::string> merge_cmd = {exe, "batch", fs::absolute(dir / "all.csv").string(), "--out-dir",
                                         abs_out.string(), "--summary-only"};
   merge_cmd.insert(merge_cmd.end(), settings.begin(), settings.end());

@@ -195,7 +195,7 @@ def case_slurm_scripts():
     names = ["s1", "s2", "s3"]
     local = fresh("local")
     batch(takes, "--out-dir", local, "--subject", shared_subject(), "--", "--refill-passes", "0", expect=0)
-    out = fresh("slurm-out")
+    out = fresh("slurm out")  # a space: the scripts quote their paths
     p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--slurm", "--shards", "2", "--", "--refill-passes", "0",
               expect=0)
     check("wrote 2 shards of 3 takes (420 frames)" in p.stdout, p.stdout)
