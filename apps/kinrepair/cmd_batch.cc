@@ -595,7 +595,9 @@ void add_batch_command(CLI::App& app) {
   sub->add_option("--cpus-per-task", a->cpus_per_task, "--slurm: cores of each array task (its --jobs)")
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
-  sub->add_option("--sbatch", a->sbatch_options, "--slurm: an #SBATCH line for both jobs (e.g. --sbatch=--partition=debug)");
+  sub->add_option("--sbatch", a->sbatch_options,
+                  "--slurm: an #SBATCH line for both jobs (e.g. --sbatch=--partition=debug; once per line)")
+      ->allow_extra_args(false);  // one value each time: the takes after it are not taken for lines
   sub->add_option("--binary", a->binary, "--slurm: the kinrepair the jobs run (default: this one; same path on the nodes)");
   sub->footer(
       "Each take is repaired as `kinrepair repair TAKE -o NAME.c3d --bvh --json --report` would (run as a child\n"

@@ -196,8 +196,8 @@ def case_slurm_scripts():
     local = fresh("local")
     batch(takes, "--out-dir", local, "--subject", shared_subject(), "--", "--refill-passes", "0", expect=0)
     out = fresh("slurm out")  # a space: the scripts quote their paths
-    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--slurm", "--shards", "2", "--", "--refill-passes", "0",
-              expect=0)
+    p = batch("--sbatch=--partition=debug", takes, "--out-dir", out, "--subject", shared_subject(), "--slurm", "--shards", "2",
+              "--sbatch=--time=10", "--", "--refill-passes", "0", expect=0)
     check("wrote 2 shards of 3 takes (420 frames)" in p.stdout, p.stdout)
     sd = os.path.join(out, "slurm")
     # By frames: the 200-frame take alone, the other two together.
@@ -207,6 +207,9 @@ def case_slurm_scripts():
     check(len(shard1) == 3, "shard 1: {}".format(shard1))
     array = read(os.path.join(sd, "array.sbatch"), "r")
     check("#SBATCH --array=0-1" in array and os.path.realpath(CLI) in array, array)
+    merge = read(os.path.join(sd, "merge.sbatch"), "r")
+    for script in (array, merge):
+        check("#SBATCH --partition=debug\n#SBATCH --time=10\n" in script, "no --sbatch lines:\n" + script)
     for task in (0, 1):
         run(["sh", os.path.join(sd, "array.sbatch")], expect=0, env=dict(os.environ, SLURM_ARRAY_TASK_ID=str(task)))
     check(not os.path.exists(os.path.join(out, "summary.json")), "an array task wrote the summary")

@@ -189,7 +189,8 @@ def main():
     print("local run: {:.1f} s".format(time.time() - t0))
 
     out = os.path.join(WORK, "slurm")
-    run([CLI, "batch", manifest, "--out-dir", out, "--slurm", "--shards", "3", "--cpus-per-task", "1"], expect=0)
+    run([CLI, "batch", manifest, "--out-dir", out, "--slurm", "--shards", "3", "--cpus-per-task", "1",
+         "--sbatch=--partition=debug"], expect=0)
     submit = os.path.join(out, "slurm", "submit.sh")
     # Shard 0 holds the longest take (135_02): its task is killed in the middle of the take.
     check("135_02.c3d" in read(os.path.join(out, "slurm", "shard-000.csv"), "r"), "shard 0 is not the longest take")
