@@ -69,6 +69,8 @@ std::string self_executable() {
 // The repair options are checked as `kinrepair repair` would check them, before any take is run: a
 // misspelt option is said once, not once per take. The repair's callback is replaced, so nothing runs.
 void check_repair_options(const std::vector<std::string>& options) {
+  if (!options.empty() && (options[0].empty() || options[0][0] != '-'))
+    throw Error(fmt::format("batch: one folder or manifest, not also \"{}\" (repair options go after --)", options[0]));
   for (const std::string& o : options)
     for (const char* own : kOwnOptions)
       if (o == own || (o.rfind(std::string(own) + "=", 0) == 0 && own[1] == '-'))

@@ -175,6 +175,8 @@ def case_bad_input():
     p = batch(takes, "--out-dir", out, "--", "--refil-passes", "0", expect=1)
     check("repair options after --" in p.stderr and "refil-passes" in p.stderr, p.stderr)
     check(not os.path.exists(os.path.join(out, "a.c3d")), "repaired despite bad options")
+    p = batch(takes, os.path.join(takes, "a.c3d"), "--out-dir", out, expect=1)
+    check("one folder or manifest, not also" in p.stderr, p.stderr)
     p = batch(takes, "--out-dir", out, "--", "--json", "x.json", expect=1)
     check("--json is set per take by the batch" in p.stderr, p.stderr)
     afile = os.path.join(takes, "afile")
