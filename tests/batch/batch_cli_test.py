@@ -68,7 +68,7 @@ def mtimes(out, names):
 def case_resume_skip_fail_retry():
     """Failures recorded and kept apart; complete takes skipped; --retry-failed."""
     takes = fresh("takes")
-    synth_takes(takes, [("walk1", 120, 1), ("walk2", 150, 2)])
+    synth_takes(takes, [("walk1", 60, 1), ("walk2", 70, 2)])
     with open(os.path.join(takes, "broken.c3d"), "wb") as f:
         f.write(b"\x02\x50not a c3d file at all" * 10)
     out = os.path.join(WORK, CASE, "out")
@@ -96,46 +96,39 @@ def case_resume_skip_fail_retry():
 
 
 def case_redo_what_changed():
-    """A damaged output, other settings, a changed input: those takes again, the others not."""
+    """A damaged output, a changed input, other settings: those takes again, the others not. The
+    output folder is inside the folder of takes: its repaired takes are never taken for takes."""
     takes = fresh("takes")
-    synth_takes(takes, [("walk1", 120, 1), ("walk2", 150, 2)])
-    out = os.path.join(WORK, CASE, "out")
-    shutil.rmtree(out, ignore_errors=True)
+    synth_takes(takes, [("walk1", 60, 1), ("walk2", 70, 2)])
+    out = os.path.join(takes, "repaired")
     names = ["walk1", "walk2"]
     batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=0)
     before = mtimes(out, names)
-    # A damaged output is repaired again; the other take is not.
+    # A damaged output is repaired again; the other take is not (and "2 takes": not the outputs).
     with open(os.path.join(out, "walk2.bvh"), "ab") as f:
         f.write(b"x")
     p = batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=0)
-    check("1 repaired, 1 up to date, 0 failed" in p.stderr, "damaged output not redone: " + p.stderr)
+    check("batch: 2 takes: 1 repaired, 1 up to date, 0 failed" in p.stderr, "damaged output not redone: " + p.stderr)
     check(mtimes(out, ["walk1"]) == {"walk1": before["walk1"]}, "walk1 was written again")
     check_summary(out, names)
-
-    # An output folder inside the folder of takes: its repaired takes are not taken for takes.
-    inner = os.path.join(takes, "repaired")
-    batch(takes, "--out-dir", inner, "--subject", shared_subject(), expect=0)
-    p = batch(takes, "--out-dir", inner, "--subject", shared_subject(), expect=0)
-    check("batch: 2 takes: 0 repaired, 2 up to date" in p.stderr, "the output folder's takes were listed: " + p.stderr)
-    shutil.rmtree(inner)
-
-    # Changed settings: every take again; a changed input: that take again.
+    # A changed input: that take again; other settings: every take again.
+    synth_takes(takes, [("walk1", 60, 5)])
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=0)
+    check("batch: 2 takes: 1 repaired, 1 up to date" in p.stderr, "changed input did not rerun: " + p.stderr)
     p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--", "--refill-passes", "0", expect=0)
-    check("2 repaired, 0 up to date" in p.stderr, "changed settings did not rerun: " + p.stderr)
-    synth_takes(takes, [("walk1", 120, 5)])
-    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--", "--refill-passes", "0", expect=0)
-    check("1 repaired, 1 up to date" in p.stderr, "changed input did not rerun: " + p.stderr)
+    check("batch: 2 takes: 2 repaired, 0 up to date" in p.stderr, "changed settings did not rerun: " + p.stderr)
+    check_summary(out, names)
     # The outputs are those of `kinrepair repair` of the take alone.
     alone = fresh("alone")
-    run([CLI, "-q", "repair", os.path.join(takes, "walk1.c3d"), "--subject", shared_subject(), "-o", os.path.join(alone, "walk1.c3d"),
-         "--refill-passes", "0"], expect=0)
+    run([CLI, "-q", "repair", os.path.join(takes, "walk1.c3d"), "--subject", shared_subject(), "-o",
+         os.path.join(alone, "walk1.c3d"), "--refill-passes", "0"], expect=0)
     check(read(os.path.join(alone, "walk1.c3d")) == read(os.path.join(out, "walk1.c3d")),
           "batch output differs from kinrepair repair's")
 
 
 def case_manifest():
     takes = fresh("takes")
-    synth_takes(takes, [("a", 120, 3)])
+    synth_takes(takes, [("a", 60, 3)])
     os.makedirs(os.path.join(takes, "other"))
     shutil.copy(os.path.join(takes, "a.c3d"), os.path.join(takes, "other", "a.c3d"))
     m = os.path.join(takes, "list.csv")
@@ -171,7 +164,7 @@ def case_bad_input():
     check("line 1" in p.stderr and "nosuch" in p.stderr, p.stderr)
     p = batch(os.path.join(takes, "none.csv"), "--out-dir", out, expect=1)
     check("none.csv: no such file or folder" in p.stderr, p.stderr)
-    synth_takes(takes, [("a", 120, 1)])
+    synth_takes(takes, [("a", 60, 1)])
     p = batch(takes, "--out-dir", out, "--", "--refil-passes", "0", expect=1)
     check("repair options after --" in p.stderr and "refil-passes" in p.stderr, p.stderr)
     check(not os.path.exists(os.path.join(out, "a.c3d")), "repaired despite bad options")
@@ -193,16 +186,16 @@ def case_slurm_scripts():
     """--slurm's scripts, run by sh here without Slurm (#SBATCH lines are comments): the shards and the
     summary job give the outputs of a plain local run."""
     takes = fresh("takes")
-    synth_takes(takes, [("s1", 200, 1), ("s2", 100, 2), ("s3", 120, 3)])
+    synth_takes(takes, [("s1", 100, 1), ("s2", 50, 2), ("s3", 60, 3)])
     names = ["s1", "s2", "s3"]
     local = fresh("local")
     batch(takes, "--out-dir", local, "--subject", shared_subject(), "--", "--refill-passes", "0", expect=0)
     out = fresh("slurm out")  # a space: the scripts quote their paths
     p = batch("--sbatch=--partition=debug", takes, "--out-dir", out, "--subject", shared_subject(), "--slurm", "--shards", "2",
               "--sbatch=--time=10", "--", "--refill-passes", "0", expect=0)
-    check("wrote 2 shards of 3 takes (420 frames)" in p.stdout, p.stdout)
+    check("wrote 2 shards of 3 takes (210 frames)" in p.stdout, p.stdout)
     sd = os.path.join(out, "slurm")
-    # By frames: the 200-frame take alone, the other two together.
+    # By frames: the 100-frame take alone, the other two together.
     shard0 = read(os.path.join(sd, "shard-000.csv"), "r").splitlines()
     shard1 = read(os.path.join(sd, "shard-001.csv"), "r").splitlines()
     check(len(shard0) == 2 and "s1.c3d" in shard0[1], "shard 0: {}".format(shard0))
@@ -227,7 +220,7 @@ def case_index_sorts_in_chromium():
         print("skipped: chromium not found (scripts/install-deps.sh installs it with the test dependencies)")
         sys.exit(77)
     takes = fresh("takes")
-    synth_takes(takes, [("long", 200, 1), ("short", 100, 2), ("mid", 150, 3)])
+    synth_takes(takes, [("long", 100, 1), ("short", 50, 2), ("mid", 70, 3)])
     with open(os.path.join(takes, "broken.c3d"), "wb") as f:
         f.write(b"not a c3d")
     out = fresh("out")
