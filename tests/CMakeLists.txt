@@ -25,7 +25,7 @@ add_test(NAME include_cycles_fixture COMMAND ${CMAKE_COMMAND} -DROOT=${CMAKE_CUR
 set_tests_properties(include_cycles_fixture PROPERTIES PASS_REGULAR_EXPRESSION "a -> b -> a")
 add_subdirectory(gltf)  # the glTF viewer tests' cases and fixture (run by browser/ and blender/)
 add_subdirectory(browser)  # the HTML report in headless chromium (skipped without it)
-add_subdirectory(blender)  # Blender's BVH importer on our BVH (skipped without blender)
+add_subdirectory(blender)  # Blender's BVH and glTF importers on our files (skipped without blender)
 add_subdirectory(install)  # cmake --install, then examples/repair_take built against the package
 
 # The neural suite alone (its tests are also in kinrepair_tests): a quick target while working on
@@ -37,3 +37,5 @@ target_link_libraries(kinrepair_neural_tests PRIVATE kinrepair GTest::gtest GTes
 target_compile_definitions(kinrepair_neural_tests PRIVATE
   KINREPAIR_DATA_DIR="${KINREPAIR_DATA_DIR}"
   KINREPAIR_CLI_PATH="$<TARGET_FILE:kinrepair-cli>")
+add_subdirectory(batch)    # kinrepair batch: local runs, resuming, kills, the Slurm scripts
+add_subdirectory(slurm)    # kinrepair batch on a one-node Slurm started here (skipped without slurm-wlm, munge)
