@@ -45,6 +45,7 @@ struct BatchArgs {
   std::vector<std::string> repair_options;  // after `--`: passed to every take's repair
   int jobs = 0, threads = 0;
   bool retry_failed = false, no_summary = false, summary_only = false;
+  bool gltf = false;  // --gltf: each take's final solve also as NAME.glb
   // --slurm
   bool slurm = false;
   int shards = 0, cpus_per_task = 2;
@@ -55,7 +56,7 @@ struct BatchArgs {
 // Repair options the batch sets itself, per take, and must not be given after `--`.
 const char* const kOwnOptions[] = {"-o",         "--output",         "--out-dir", "--bvh",          "--json",
                                    "--report",   "--solve",          "--solve-skeleton", "--decisions", "--subject",
-                                   "--template", "--auto-subject",   "--threads", "-q",             "--quiet",
+                                   "--template", "--auto-subject",   "--threads", "-q",             "--quiet", "--gltf",
                                    "-v",         "--verbose",        "-h",        "--help"};
 
 // The path of this very binary: the children and the cluster's jobs run it.
@@ -121,6 +122,7 @@ std::string take_key(const BatchTake& t, const BatchArgs& a) {
   }
   h.add(std::to_string(a.repair_options.size()));
   for (const std::string& o : a.repair_options) h.add(o);
+  if (a.gltf) h.add("--gltf");  // (only then: the keys of runs without it are those of earlier versions)
   return h.hex();
 }
 
@@ -135,7 +137,8 @@ TakeFiles take_files(const fs::path& out_dir, const BatchTake& t) {
   return {out_dir / name.parent_path(), name.filename().string()};
 }
 
-const char* const kExtensions[] = {".c3d", ".bvh", ".json", ".html"};
+// The outputs a take can have; .glb only with --gltf (a record lists the ones written).
+const char* const kExtensions[] = {".c3d", ".bvh", ".json", ".html", ".glb"};
 
 struct ChildResult {
   bool ok = false;
@@ -251,6 +254,7 @@ Outcome run_take(const BatchArgs& a, const std::string& exe, const fs::path& out
   // so, the same wherever the output folder is (a local run and a cluster run give the same bytes).
   args.insert(args.end(), {"-o", files.stem + ".c3d", "--bvh", files.stem + ".bvh", "--json", files.stem + ".json",
                            "--report", files.stem + ".html", "--threads", std::to_string(threads)});
+  if (a.gltf) args.insert(args.end(), {"--gltf", files.stem + ".glb"});
   args.insert(args.end(), a.repair_options.begin(), a.repair_options.end());
   const auto t0 = std::chrono::steady_clock::now();
   const ChildResult r = run_repair(exe, args, files.dir, state / (t.name + ".out"), state / (t.name + ".log"));
@@ -376,6 +380,7 @@ void write_slurm(const BatchArgs& a, const std::vector<BatchTake>& takes, const 
   if (!a.template_name.empty()) settings.insert(settings.end(), {"--template", a.template_name});
   if (a.auto_subject) settings.push_back("--auto-subject");
   if (a.retry_failed) settings.push_back("--retry-failed");
+  if (a.gltf) settings.push_back("--gltf");
   std::vector<std::string> tail;
   if (!a.repair_options.empty()) {
     tail.push_back("--");
@@ -589,6 +594,8 @@ void add_batch_command(CLI::App& app) {
   sub->add_option("--threads", a->threads, "Threads of each take's repair (default: cores / jobs)")
       ->check(CLI::NonNegativeNumber);
   sub->add_flag("--retry-failed", a->retry_failed, "Repair again the takes that failed in an earlier run");
+  sub->add_flag("--gltf", a->gltf,
+                "Also write DIR/<take>.glb: the final solve with the repaired markers as glTF (docs/skeleton.md)");
   sub->add_flag("--no-summary", a->no_summary, "Do not write summary.json, summary.csv and index.html (a shard)");
   sub->add_flag("--summary-only", a->summary_only, "Only write the summary of what earlier runs did");
   sub->add_flag("--slurm", a->slurm,

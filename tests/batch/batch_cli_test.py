@@ -126,6 +126,37 @@ def case_redo_what_changed():
           "batch output differs from kinrepair repair's")
 
 
+def case_gltf():
+    """--gltf: each take's .glb as `kinrepair repair --gltf` writes it, in the records and the key."""
+    takes = fresh("takes")
+    synth_takes(takes, [("walk1", 60, 1), ("walk2", 70, 2)])
+    out = os.path.join(WORK, CASE, "out")
+    shutil.rmtree(out, ignore_errors=True)
+    names = ["walk1", "walk2"]
+    batch(takes, "--out-dir", out, "--subject", shared_subject(), "--gltf", expect=0)
+    alone = fresh("alone")
+    run([CLI, "-q", "repair", os.path.join(takes, "walk1.c3d"), "--subject", shared_subject(), "-o",
+         os.path.join(alone, "walk1.c3d"), "--gltf", os.path.join(alone, "walk1.glb")], expect=0)
+    check(read(os.path.join(alone, "walk1.glb")) == read(os.path.join(out, "walk1.glb")),
+          "batch .glb differs from kinrepair repair --gltf's")
+    check(read(os.path.join(out, "walk2.glb"))[:4] == b"glTF", "walk2.glb is not a glTF binary")
+    record = json.loads(read(os.path.join(out, ".kinrepair-batch", "walk1.record.json")))
+    check("walk1.glb" in record["outputs"], "the record does not list the .glb: " + json.dumps(record))
+    check_summary(out, names)
+    # Up to date with --gltf; a damaged .glb is made again; without --gltf the settings changed.
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--gltf", expect=0)
+    check("2 takes: 0 repaired, 2 up to date" in p.stderr, "rerun with --gltf did not skip: " + p.stderr)
+    with open(os.path.join(out, "walk2.glb"), "ab") as f:
+        f.write(b"x")
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--gltf", expect=0)
+    check("2 takes: 1 repaired, 1 up to date" in p.stderr, "damaged .glb not redone: " + p.stderr)
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=0)
+    check("2 takes: 2 repaired, 0 up to date" in p.stderr, "dropping --gltf did not rerun: " + p.stderr)
+    # A path of its own after -- would be one file for every take: refused.
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), "--", "--gltf", "x.glb", expect=1)
+    check("--gltf is set per take by the batch" in p.stderr, p.stderr)
+
+
 def case_manifest():
     takes = fresh("takes")
     synth_takes(takes, [("a", 60, 3)])
@@ -329,6 +360,7 @@ CASES = {
     "setup": case_setup,
     "resume_skip_fail_retry": case_resume_skip_fail_retry,
     "redo_what_changed": case_redo_what_changed,
+    "gltf": case_gltf,
     "manifest": case_manifest,
     "bad_input": case_bad_input,
     "slurm_scripts": case_slurm_scripts,
