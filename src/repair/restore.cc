@@ -2,6 +2,7 @@
 // bit (gaps only, markers kept out, intervals below min_confidence or rejected by a person), and the
 // changed-sample mask of the result is made from the intervals that remain.
 #include <algorithm>
+#include <cstring>
 #include <map>
 #include <tuple>
 
@@ -91,6 +92,30 @@ void leave_reviewed_intervals(const MarkerTake& input, const RepairOptions& opti
       if (low) ++result.accepted_below_confidence;
       kept.push_back(iv);
     }
+  }
+  // A relabelled swap is one change: its intervals exchanged samples between labels, so leaving one half
+  // as it was while the other keeps the sample it took would show that sample under both labels. A kept
+  // relabelled interval that holds, at a frame of a left relabelled interval, that interval's input
+  // sample (bit for bit) is left too, for the same reason (a rejection wins over an acceptance of the
+  // other half), until no more are found (swaps of three labels).
+  auto same_bits = [](const Eigen::Vector3d& a, const Eigen::Vector3d& b) {
+    return std::memcmp(a.data(), b.data(), 3 * sizeof(double)) == 0;
+  };
+  for (std::size_t li = 0; li < result.left_intervals.size(); ++li) {
+    const LeftInterval left = result.left_intervals[li];
+    const RepairInterval& a = left.interval;
+    if (a.reason != IntervalReason::kRelabelled) continue;
+    std::erase_if(kept, [&](const RepairInterval& b) {
+      if (b.reason != IntervalReason::kRelabelled || b.marker == a.marker) return false;
+      for (int f = std::max(a.first, b.first); f <= std::min(a.last, b.last); ++f)
+        if (input.valid(f, a.marker) && result.repaired.valid(f, b.marker) &&
+            same_bits(result.repaired.position(f, b.marker), input.position(f, a.marker))) {
+          result.left_intervals.push_back({b, left.why});
+          if (b.confidence < options.min_confidence) --result.accepted_below_confidence;  // it was counted kept
+          return true;
+        }
+      return false;
+    });
   }
   result.intervals = std::move(kept);
   // As they were, bit for bit: position and validity (a missing sample stays missing).

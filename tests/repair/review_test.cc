@@ -102,6 +102,36 @@ TEST(RepairReview, ARejectedIntervalIsLeftAndAnAcceptedOneKeptBelowMinConfidence
   EXPECT_EQ(r.result.repaired.position(7, 0), Eigen::Vector3d(9, 9, 7));
 }
 
+TEST(RepairReview, RejectingOneHalfOfARelabelledSwapLeavesTheOtherHalfToo) {
+  // A and B swapped on frames 10-14 in the input; the repair gave each its own sample back (two relabelled
+  // intervals). Rejecting A's half alone would leave B's sample under both labels.
+  for (const char* rejected : {"A", "B"}) {
+    Reviewed r = reviewed();
+    r.result.repaired = r.input;
+    r.result.intervals.clear();
+    for (int m : {0, 1}) {
+      RepairInterval iv = interval(m, 10, 14, 0.9);
+      iv.reason = IntervalReason::kRelabelled;
+      r.result.intervals.push_back(iv);
+    }
+    r.result.intervals.push_back(interval(2, 10, 19, 1.0));  // another marker's interval: kept
+    for (int f = 10; f <= 14; ++f) {
+      r.result.repaired.set(f, 0, r.input.position(f, 1));
+      r.result.repaired.set(f, 1, r.input.position(f, 0));
+    }
+    RepairOptions o;
+    o.decisions = {{rejected, 10, 14, IntervalDecision::Kind::kReject}, {"C", 10, 19, IntervalDecision::Kind::kAccept}};
+    leave_reviewed_intervals(r.input, o, r.result);
+    ASSERT_EQ(r.result.left_intervals.size(), 2u) << rejected;
+    for (const LeftInterval& left : r.result.left_intervals) EXPECT_EQ(left.why, LeftReason::kRejected);
+    ASSERT_EQ(r.result.intervals.size(), 1u);
+    EXPECT_EQ(r.result.intervals[0].marker, 2);
+    expect_as_input(r.result.repaired, r.input, 0, 10, 14);
+    expect_as_input(r.result.repaired, r.input, 1, 10, 14);
+    for (int f = 10; f <= 14; ++f) EXPECT_NE(r.result.repaired.position(f, 0), r.result.repaired.position(f, 1));
+  }
+}
+
 TEST(RepairReview, ADecisionThatMatchesNoIntervalIsAnErrorNamingIt) {
   Reviewed r = reviewed();
   RepairOptions o;
