@@ -15,9 +15,20 @@ quick=0
 
 if ((quick)); then scripts/install-deps.sh; else scripts/install-deps.sh --fuzz; fi
 
+# The Python module and its pytest suite are built for the first python3 that has numpy and pytest (Debian's
+# python3-numpy, python3-pytest): a python3 earlier on PATH without them (pyenv's, a virtual environment)
+# would otherwise get the module and skip its tests.
+python_args=()
+for py in python3 /usr/bin/python3; do
+  if command -v "$py" >/dev/null && "$py" -c "import numpy, pytest" 2>/dev/null; then
+    python_args=(-DPython3_EXECUTABLE="$(command -v "$py")")
+    break
+  fi
+done
+
 echo "== 1/3 release build and tests"
 cmake -S . -B build -G Ninja -DCMAKE_BUILD_TYPE=Release -DKINREPAIR_BUILD_TESTS=ON -DKINREPAIR_BUILD_BENCH=ON \
-  -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
+  -DKINREPAIR_DATA_DIR="$data_dir" "${python_args[@]}" >/dev/null
 cmake --build build -j"$jobs"
 ctest --test-dir build --output-on-failure -j"$jobs"
 ((quick)) && exit 0
