@@ -51,6 +51,11 @@ cmake --build build-asan -j"$jobs"
 heavy='^(CalibrateReal|CliCalibrate|CliSolve)[.]|^SolveTake[.]RobustColdStart|^CalibFromMarkers[.]RealTake|^[A-Za-z0-9_]*Slow[.]'
 heavy+='|^CliRoles[.]RepairChangesMarkersOnly$|^CliBadInput[.]InventedTracksAreReportedAndRefusedOnRequest$'
 heavy+='|^CliEval[.]BadArgumentsAreClearErrors$'
+# Likewise tests of what the CLI prints (progress, --quiet, --verbose: 17-32 s each here) and the batch
+# cases whose time is their child repairs (the batch's own code runs here in its other cases).
+heavy+='|^CliOutput[.](QuietLeavesStderrEmpty|VerboseEvalListsEveryRun|VerboseShowsStageTimings)$'
+heavy+='|^ProgressHooks[.]EvaluateCountsSeedsTimesMethods$'
+heavy+='|^CliBatch[.](redo_what_changed|gltf|slurm_scripts|index_sorts_in_chromium)$'
 ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1:halt_on_error=1 \
   ctest --test-dir build-asan --output-on-failure -j"$jobs" -E "$heavy"
 
