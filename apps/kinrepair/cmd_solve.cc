@@ -3,6 +3,7 @@
 #include <cstdio>
 
 #include <fmt/format.h>
+#include <fmt/ranges.h>
 
 #include <nlohmann/json.hpp>
 
@@ -202,8 +203,10 @@ void add_solve_command(CLI::App& app) {
     if (!args->json.empty()) outputs.add(args->json, dump_json(stats, 1) + "\n");
     outputs.commit();
     detail(fmt::format("solve: statistics, comparison and writing {:.2f} s", since(t0)));
-    status("wrote " + (args->output.empty() ? args->gltf : args->gltf.empty() ? args->output
-                                                                               : args->output + " and " + args->gltf));
+    std::vector<std::string> written;
+    for (const std::string* path : {&args->output, &args->gltf})
+      if (!path->empty()) written.push_back(*path);
+    status(fmt::format("wrote {}", fmt::join(written, " and ")));
   });
 }
 

@@ -53,6 +53,25 @@ std::string number(double v) { return fmt::format("{}", v); }
 
 long get_long(const nlohmann::json& j, const char* key) { return j.at(key).get<long>(); }
 
+// The session's totals over its takes (the JSON's "totals", the page's first line).
+struct SummaryTotals {
+  long done = 0, failed = 0, pending = 0, frames = 0, filled = 0;
+  double seconds = 0;
+};
+
+SummaryTotals summary_totals(const std::vector<BatchSummaryRow>& rows) {
+  SummaryTotals t;
+  for (const BatchSummaryRow& r : rows) {
+    t.done += r.status == "done";
+    t.failed += r.status == "failed";
+    t.pending += r.status == "pending";
+    t.frames += r.frames;
+    t.filled += r.samples_filled;
+    t.seconds += r.seconds;
+  }
+  return t;
+}
+
 }  // namespace
 
 void read_report_figures(const std::string& json_text, const std::string& where, BatchSummaryRow& row) {
@@ -104,16 +123,8 @@ std::string summary_json(const std::vector<BatchSummaryRow>& rows) {
   nlohmann::json j;
   j["format"] = "kinrepair-batch-summary";
   j["version"] = 1;
-  long done = 0, failed = 0, pending = 0, frames = 0, filled = 0;
-  double seconds = 0;
   nlohmann::json takes = nlohmann::json::array();
   for (const BatchSummaryRow& r : rows) {
-    done += r.status == "done";
-    failed += r.status == "failed";
-    pending += r.status == "pending";
-    frames += r.frames;
-    filled += r.samples_filled;
-    seconds += r.seconds;
     nlohmann::json t;
     t["name"] = r.name;
     t["input"] = r.input;
@@ -135,8 +146,10 @@ std::string summary_json(const std::vector<BatchSummaryRow>& rows) {
     }
     takes.push_back(std::move(t));
   }
-  j["totals"] = {{"takes", rows.size()}, {"done", done},           {"failed", failed},  {"pending", pending},
-                 {"frames", frames},     {"samples_filled", filled}, {"seconds", seconds}};
+  const SummaryTotals tot = summary_totals(rows);
+  j["totals"] = {{"takes", rows.size()}, {"done", tot.done},           {"failed", tot.failed},
+                 {"pending", tot.pending}, {"frames", tot.frames},     {"samples_filled", tot.filled},
+                 {"seconds", tot.seconds}};
   j["takes"] = std::move(takes);
   return dump_json(j, 2) + "\n";
 }
@@ -159,15 +172,7 @@ std::string summary_csv(const std::vector<BatchSummaryRow>& rows) {
 }
 
 std::string summary_html(const std::vector<BatchSummaryRow>& rows, const std::string& title) {
-  long done = 0, failed = 0, pending = 0, frames = 0;
-  double seconds = 0;
-  for (const BatchSummaryRow& r : rows) {
-    done += r.status == "done";
-    failed += r.status == "failed";
-    pending += r.status == "pending";
-    frames += r.frames;
-    seconds += r.seconds;
-  }
+  const SummaryTotals tot = summary_totals(rows);
   std::string h;
   h += "<!DOCTYPE html>\n<html lang=\"en\"><head><meta charset=\"utf-8\"><title>" + html_escape(title) + "</title>\n";
   h += "<style>body{font:14px system-ui,sans-serif;margin:1.5em;color:#222}table{border-collapse:collapse}"
@@ -176,7 +181,7 @@ std::string summary_html(const std::vector<BatchSummaryRow>& rows, const std::st
        "svg text{font:12px system-ui,sans-serif}</style></head><body>\n";
   h += "<h1>" + html_escape(title) + "</h1>\n";
   h += fmt::format("<p>{} takes: {} done, {} failed, {} pending; {} frames repaired in {:.1f} s of repair time.</p>\n",
-                   rows.size(), done, failed, pending, frames, seconds);
+                   rows.size(), tot.done, tot.failed, tot.pending, tot.frames, tot.seconds);
 
   // The worst takes first: the share of their samples the repair filled (failed takes in red).
   const std::vector<const BatchSummaryRow*> worst = worst_first(rows);

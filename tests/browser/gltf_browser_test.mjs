@@ -13,11 +13,11 @@
 //      and checks that the stick figure is a SkinnedMesh bound to every joint and the markers are there.
 // Exit 77 = skipped (no browser, no validator, no data).
 import { execFileSync } from 'node:child_process';
-import { existsSync, mkdtempSync, readFileSync, rmSync } from 'node:fs';
+import { existsSync, readFileSync, rmSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath } from 'node:url';
-import { tmpdir } from 'node:os';
+import { launchChromium } from './chromium.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const root = resolve(here, '..', '..');
@@ -177,14 +177,7 @@ window.show = async (url, time) => {
 window.ready = true;
 </script></body></html>`;
 
-const profile = mkdtempSync(join(tmpdir(), 'kr-chromium-'));
-const browser = await playwright.chromium.launchPersistentContext(profile, {
-  executablePath: chromium,
-  headless: true,
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-    '--disable-background-networking', '--disable-component-update', '--disable-sync',
-    '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-});
+const { browser, profile } = await launchChromium(playwright, chromium);
 try {
   const page = browser.pages()[0] || (await browser.newPage());
   const errors = [];

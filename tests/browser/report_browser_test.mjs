@@ -12,11 +12,11 @@
 // to `kinrepair repair --decisions`, whose output must be the input on that interval and the plain
 // repair everywhere else. Saves a screenshot. Exit 77 = skipped (no browser).
 import { execFileSync } from 'node:child_process';
-import { existsSync, mkdirSync, mkdtempSync, readFileSync, rmSync, statSync, copyFileSync } from 'node:fs';
+import { existsSync, mkdirSync, readFileSync, rmSync, statSync, copyFileSync } from 'node:fs';
 import { createRequire } from 'node:module';
 import { dirname, join, resolve } from 'node:path';
 import { fileURLToPath, pathToFileURL } from 'node:url';
-import { tmpdir } from 'node:os';
+import { launchChromium } from './chromium.mjs';
 
 const here = dirname(fileURLToPath(import.meta.url));
 const root = resolve(here, '..', '..');
@@ -97,15 +97,7 @@ facts.large_report_mb = statSync(bigHtml).size / 1e6;
 check(facts.large_report_mb < 30, `20,000 x 100 report is under 30 MB (${facts.large_report_mb.toFixed(1)} MB)`);
 
 // 3. The browser.
-const profile = mkdtempSync(join(tmpdir(), 'kr-chromium-'));
-const browser = await playwright.chromium.launchPersistentContext(profile, {
-  executablePath: chromium,
-  headless: true,
-  viewport: { width: 1440, height: 1000 },
-  args: ['--headless', '--no-sandbox', '--disable-gpu', '--disable-quic', '--no-first-run',
-    '--disable-background-networking', '--disable-component-update', '--disable-sync',
-    '--use-angle=swiftshader', '--enable-unsafe-swiftshader'],
-});
+const { browser, profile } = await launchChromium(playwright, chromium, { viewport: { width: 1440, height: 1000 } });
 try {
   const page = browser.pages()[0] || (await browser.newPage());
   const errors = [];
