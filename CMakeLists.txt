@@ -24,6 +24,7 @@ option(KINREPAIR_BUILD_FUZZERS "Build libFuzzer targets (needs clang)" OFF)
 option(KINREPAIR_SANITIZE "Build everything with AddressSanitizer + UndefinedBehaviorSanitizer" OFF)
 option(KINREPAIR_BUILD_PYTHON "Build the Python module kinrepair when pybind11 and Python's headers are found (python/)"
        ${KINREPAIR_TOP_LEVEL})
+option(KINREPAIR_UNITY_LIBRARY "Compile the library as a unity build (faster clean builds; CI)" OFF)
 option(KINREPAIR_BUILD_TRAINER "Build the neural trainer kinrepair-train (needs LibTorch; tools/train)" OFF)
 # The one setting through which tests and benchmarks find the shared real data.
 set(KINREPAIR_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH
@@ -66,6 +67,20 @@ add_custom_command(
   DEPENDS ${KINREPAIR_TEMPLATE_FILES} ${PROJECT_SOURCE_DIR}/cmake/embed_templates.cmake
   COMMENT "Embedding marker-set templates")
 add_library(kinrepair STATIC ${KINREPAIR_SOURCES} ${KINREPAIR_TEMPLATES_CC})
+# The library as a unity build (batches of 16 sources): Eigen's and Ceres' headers are compiled once
+# per batch instead of once per file (the sanitizer build's library: 488 -> 313 s of CPU).
+# scripts/test.sh turns it on for its sanitizer build only: the release build, whose outputs the docs
+# quote, is compiled file by file as a developer's is (batched, two files' same-named helpers could
+# meet as overloads rather than clash). The sources whose file-local helpers share a name with another
+# file's are kept out of the batches (a new clash shows up as a "redefinition" error).
+if(KINREPAIR_UNITY_LIBRARY)
+  set_target_properties(kinrepair PROPERTIES UNITY_BUILD ON UNITY_BUILD_BATCH_SIZE 16)
+endif()
+set_source_files_properties(
+  ${PROJECT_SOURCE_DIR}/src/calibrate/from_motion.cc ${PROJECT_SOURCE_DIR}/src/io/bvh.cc
+  ${PROJECT_SOURCE_DIR}/src/neural/training_data.cc ${PROJECT_SOURCE_DIR}/src/repair/evidence.cc
+  ${PROJECT_SOURCE_DIR}/src/io/c3d_write.cc
+  PROPERTIES SKIP_UNITY_BUILD_INCLUSION ON)
 add_library(kinrepair::kinrepair ALIAS kinrepair)  # the same name as the installed package's target
 target_include_directories(kinrepair
   PUBLIC $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/include> $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>

@@ -46,7 +46,7 @@ trap 'rm -rf "$WORK"' EXIT
   --skeleton "$DATA/motions/cmu/131/131.asf" --frames 100000 -o "$WORK/clusters-131_02.c3d"
 
 # Every method but the neural ones, whose shipped model knows the cmu41 markers only.
-NOT_NEURAL=original,ordinary-solve,linear,spline,quintic,pattern,rigid,pca,polynomial,reference-robust,kinematic-robust,kinematic-robust-quintic
+NOT_NEURAL=original,ordinary-solve,linear,spline,quintic,pattern,rigid,pca,polynomial,local,reference-robust,kinematic-robust,kinematic-robust-quintic
 Q="$DATA/c3d/c3dorg-sample26"
 # name | take | subject (a file, or "auto": the automatic subject of the clean take) | profile | seeds | extra | methods
 SUITE=(

@@ -40,7 +40,7 @@ CC=clang CXX=clang++ cmake -S . -B build-asan -G Ninja -DCMAKE_BUILD_TYPE=RelWit
   -DCMAKE_CXX_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
   -DCMAKE_C_FLAGS_RELWITHDEBINFO="-O1 -gline-tables-only -DNDEBUG" \
   -DKINREPAIR_SANITIZE=ON -DKINREPAIR_BUILD_FUZZERS=ON -DKINREPAIR_BUILD_TESTS=ON -DKINREPAIR_BUILD_BENCH=OFF \
-  -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
+  -DKINREPAIR_UNITY_LIBRARY=ON -DKINREPAIR_DATA_DIR="$data_dir" >/dev/null
 cmake --build build-asan -j"$jobs"
 # The whole-take numeric tests (calibration and solves of real 5000-frame takes) run ~30x slower
 # under the sanitizers and add no parser coverage; they ran in step 1, and the solver and

@@ -187,15 +187,24 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
   // and the elbow, as the rest of the take placed it).
   constexpr int kCandidates = 4;
   const FillMethod methods[kCandidates] = {FillMethod::kPattern, FillMethod::kRigid, FillMethod::kSpline, FillMethod::kLocal};
+  // Interpolations (the pattern fill, the spline) err less on a shorter span than on the interval; the
+  // fills from the marker's neighbours hardly do: only they are tried on the shorter spans.
+  const bool from_neighbours[kCandidates] = {false, true, false, true};
   double err_bridge = 0, err_fill[kCandidates] = {0, 0, 0, 0};
   int count = 0, fill_count[kCandidates] = {0, 0, 0, 0};
   std::vector<Eigen::Vector3d> skinned(static_cast<std::size_t>(m));
+  // Spans as long as the interval; where none fits beside it (a short take, other gaps nearby), spans as
+  // long as its first / last half, quarter, ... (limb_check_min_validation_frames), as the donor check.
+  int span = length;
+  for (;;) {
   for (int side = 0; side < 2; ++side) {
-    const int a = validation_span_start(unmarked, c, iv.first, iv.last, side, options.limb_check_search);
+    // The interval's frames the span stands for: its first `span` frames before it, its last after it.
+    const int from = side == 0 ? 0 : length - span;
+    const int a = validation_span_start(unmarked, c, iv.first + from, iv.first + from + span - 1, side, options.limb_check_search);
     if (a < 0) continue;
-    const int b = a + length - 1;
+    const int b = a + span - 1;
     // The bridge on [a, b]: the reference's poses from a - 1 to b + 1 with the hidden markers unused inside.
-    JointTrajectory window(length + 2, nj);
+    JointTrajectory window(span + 2, nj);
     for (int f = a - 1; f <= b + 1; ++f) reference.get_frame(f, window.whole_frame(f - a + 1));
     std::vector<std::uint8_t> used(static_cast<std::size_t>(window.num_frames()) * m, 0);
     for (int f = a - 1; f <= b + 1; ++f)
@@ -203,7 +212,7 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
         const int col = take_column[q];
         const bool inside = f >= a && f <= b;
         used[static_cast<std::size_t>(f - a + 1) * m + q] =
-            col >= 0 && unmarked.valid(f, col) && !(inside && hidden[static_cast<std::size_t>(f - a) * m + q]);
+            col >= 0 && unmarked.valid(f, col) && !(inside && hidden[static_cast<std::size_t>(f - a + from) * m + q]);
       }
     interpolate_unobserved_joints(subject, used, window);
     auto rebuilt_k = [&](int f) {
@@ -213,17 +222,21 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
     const Eigen::Vector3d p0 = rebuilt_k(a - 1) - unmarked.position(a - 1, c);
     const Eigen::Vector3d p1 = rebuilt_k(b + 1) - unmarked.position(b + 1, c);
     for (int f = a; f <= b; ++f) {
-      const Eigen::Vector3d est = rebuilt_k(f) - hermite(BlendKind::kCubic, f - a + 1, length + 1, p0, Eigen::Vector3d::Zero(),
+      const Eigen::Vector3d est = rebuilt_k(f) - hermite(BlendKind::kCubic, f - a + 1, span + 1, p0, Eigen::Vector3d::Zero(),
                                                         p1, Eigen::Vector3d::Zero());
       err_bridge += (est - unmarked.position(f, c)).norm();
     }
-    count += length;
+    count += span;
     for (int t = 0; t < kCandidates; ++t) {
+      if (span < length && !from_neighbours[t]) continue;
       const SpanFill trial = fill_span(unmarked, c, a, b, methods[t], fo);
       if (!trial.filled) continue;
       for (int f = a; f <= b; ++f) err_fill[t] += (trial.positions[f - a] - unmarked.position(f, c)).norm();
-      fill_count[t] += length;
+      fill_count[t] += span;
     }
+  }
+  if (count > 0 || options.limb_check_min_validation_frames <= 0 || span / 2 < options.limb_check_min_validation_frames) break;
+  span /= 2;
   }
   if (count == 0) return false;
   // PCA from every marker in view, on the same spans (validation_span_start) with the occlusion replayed.

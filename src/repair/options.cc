@@ -96,6 +96,7 @@ void validate_fill(const IntervalFillOptions& f, const Checker& c) {
   c.at_least_zero("limb_check_factor", f.limb_check_factor);
   c.at_least_zero("limb_check_max_s", f.limb_check_max_s);
   c.at_least("limb_check_search", f.limb_check_search, 0);
+  c.at_least("limb_check_min_validation_frames", f.limb_check_min_validation_frames, 0);
   c.at_least_zero("limb_check_hidden_root_factor", f.limb_check_hidden_root_factor);
   c.at_least_zero("limb_check_any_view_max_s", f.limb_check_any_view_max_s);
   c.at_least_zero("limb_check_pca_factor", f.limb_check_pca_factor);

@@ -75,6 +75,7 @@ std::vector<Setting> repair_settings(const RepairOptions& options, const RepairR
           {"limb_check_factor", f.limb_check_factor},
           {"limb_check_max_s", f.limb_check_max_s},
           {"limb_check_search", f.limb_check_search},
+          {"limb_check_min_validation_frames", f.limb_check_min_validation_frames},
           {"limb_check_hidden_root_factor", f.limb_check_hidden_root_factor},
           {"limb_check_any_view_max_s", f.limb_check_any_view_max_s},
           {"limb_check_pca_factor", f.limb_check_pca_factor},

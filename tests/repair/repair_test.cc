@@ -975,6 +975,7 @@ TEST(RepairTake, ClearErrorsForTakesItCannotWorkOn) {
   expect_refused([](IntervalFillOptions& f) { f.donor_check_max_spread_m = -0.01; });
   expect_refused([](IntervalFillOptions& f) { f.donor_check_min_validation_frames = -1; });
   expect_refused([](IntervalFillOptions& f) { f.limb_check_pca_factor = -1; });
+  expect_refused([](IntervalFillOptions& f) { f.limb_check_min_validation_frames = -1; });
   expect_refused([](IntervalFillOptions& f) { f.pose_offset_ridge = -1; });
   expect_refused([](IntervalFillOptions& f) { f.pose_offset_reach = -1; });
   expect_refused([](IntervalFillOptions& f) { f.body_fit_min_markers = -1; });
@@ -1744,6 +1745,40 @@ TEST(RepairTake, AWholeLegOutOfViewIsBridgedAndTheLimbCheckActsOnlyThere) {
     ++replaced;
   }
   EXPECT_EQ(replaced, static_cast<int>(leg.size()));
+}
+
+TEST(RepairTake, TheLimbCheckValidatesALongGapOfAShortTakeOnShorterSpans) {
+  // A 240-frame wrist gap in a 480-frame take: no span as long as the gap fits on either side of it
+  // (150 frames before, 89 after). The limb check then tries spans as long as its first and last halves
+  // (limb_check_min_validation_frames), with only the fills from the marker's neighbours, which err
+  // about as much on a short span as on a long one; an interpolation (spline, pattern) would look better
+  // there than it is. With a factor that takes any such fill, the gap gets one; with only full-length
+  // spans it keeps the kinematic fill.
+  SyntheticTake s = synthetic_take(480);
+  MarkerTake broken = s.clean;
+  const int wrist = broken.find_marker("RWRA");
+  ASSERT_GE(wrist, 0);
+  for (int f = 150; f < 390; ++f) broken.set_valid(f, wrist, false);
+  RepairOptions opt;
+  opt.run.num_threads = 2;
+  opt.final_solve = false;
+  opt.fill.donor_check_m = 0;
+  opt.fill.limb_check_factor = 1e9;
+  auto wrist_fill = [&](const RepairOptions& o) {
+    const RepairResult r = repair_take(s.subject, broken, o);
+    for (const auto& iv : r.intervals)
+      if (iv.marker == wrist && iv.first <= 150 && iv.last >= 389) return iv.fill;
+    return std::string("none");
+  };
+  const std::string shorter = wrist_fill(opt);
+  EXPECT_TRUE(shorter == "rigid" || shorter == "local") << shorter;
+  opt.fill.limb_check_min_validation_frames = 0;
+  EXPECT_EQ(wrist_fill(opt), "kinematic-cubic");
+  // Shorter spans down to the bar only: the halves (120 frames) are under a bar of 121.
+  opt.fill.limb_check_min_validation_frames = 121;
+  EXPECT_EQ(wrist_fill(opt), "kinematic-cubic");
+  opt.fill.limb_check_min_validation_frames = 120;
+  EXPECT_NE(wrist_fill(opt), "kinematic-cubic");
 }
 
 TEST(RepairMethods, TheHarnessRowsNeedASubjectAndNameThemselves) {

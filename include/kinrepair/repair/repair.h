@@ -174,6 +174,10 @@ struct IntervalFillOptions {
   // ones when the marker has another gap there (validation_span_start); on the suite 0 -> 2 took 135_02's
   // medium gaps from 3.26 to 3.02 cm (docs/notes/repair-experiments.md).
   int limb_check_search = 2;
+  // Where no span as long as the interval fits beside it, spans of half, a quarter, ... of its length
+  // down to this many frames, for the fills from the marker's neighbours (rigid, local) and the bridge;
+  // 0 = only full-length spans. docs/notes/repair-experiments.md.
+  int limb_check_min_validation_frames = 20;
   // When the root also had fewer of its own markers in view than the trunk prior needs
   // (RobustSolveOptions::prior_trunk_min_markers) for at least half of the interval, the bridge's
   // validation error counts this many times: the reference guessed the pelvis inside the interval but saw
