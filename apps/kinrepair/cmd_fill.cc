@@ -73,14 +73,14 @@ void add_fill_command(CLI::App& app) {
   auto args = std::make_shared<Args>();
   CLI::App* sub = app.add_subcommand("fill", "Fill marker gaps with a marker-level method (linear, spline, ...)");
   sub->add_option("take", args->take, "Labelled marker take (.c3d, .trc)")->required();
-  sub->add_option("--method", args->method, "linear, spline, quintic, pattern, rigid, pca or polynomial")->required();
+  sub->add_option("--method", args->method, "linear, spline, quintic, pattern, rigid, pca, polynomial or local")->required();
   sub->add_option("-o,--output", args->output, "Filled take to write (.c3d or .trc; never the input)")->required();
   auto* gap = sub->add_option("--max-gap", args->max_gap, "Leave gaps longer than this many frames (0: any)")
                   ->check(CLI::NonNegativeNumber);
   auto* gap_s = sub->add_option("--max-gap-seconds", args->max_gap_seconds, "The same in seconds (rounded to frames)")
                     ->check(CLI::NonNegativeNumber);
   gap->excludes(gap_s);
-  sub->add_option("--donors", args->donors, "pattern/rigid: donor labels to choose from, comma-separated");
+  sub->add_option("--donors", args->donors, "pattern/rigid/local: donor labels to choose from, comma-separated");
   sub->add_flag("--fill-edges", args->fill_edges, "Also fill gaps at the first/last frame (see docs/fill.md)");
   sub->add_option("--json", args->json, "Report JSON to write (every gap: marker, frames, filled, why not)");
   sub->footer(
