@@ -195,6 +195,17 @@ void add_relabelled_intervals(const RepairState& s, RepairResult& result) {
       iv.evidence = kEvidenceSwap;
       iv.confidence = 0.9;
       for (int g = f; g <= e; ++g) iv.frames_missing += !s.input.valid(g, c);
+      // The other labels whose input samples these are (bit for bit: a sample given back is moved, not
+      // recomputed).
+      std::vector<std::uint8_t> partner(static_cast<std::size_t>(s.input.num_markers()), 0);
+      for (int g = f; g <= e; ++g) {
+        if (!result.repaired.valid(g, c)) continue;
+        const Eigen::Vector3d& p = result.repaired.position(g, c);
+        for (int q = 0; q < s.input.num_markers(); ++q)
+          if (q != c && s.input.valid(g, q) && s.input.position(g, q) == p) partner[static_cast<std::size_t>(q)] = 1;
+      }
+      for (int q = 0; q < s.input.num_markers(); ++q)
+        if (partner[static_cast<std::size_t>(q)]) iv.partners.push_back(q);
       result.intervals.push_back(iv);
       f = e + 1;
     }

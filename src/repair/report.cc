@@ -151,6 +151,11 @@ std::string repair_report_json(const RepairResult& result, const MarkerTake& inp
                           {"frames_missing", iv.frames_missing},
                           {"confidence", iv.confidence},
                           {"evidence", evidence_names(iv.evidence)}};
+    if (!iv.partners.empty()) {
+      nlohmann::json partners = nlohmann::json::array();
+      for (int q : iv.partners) partners.push_back(input.labels[q]);
+      o["partners"] = std::move(partners);
+    }
     if (!options.decisions.empty())
       if (const IntervalDecision* d = decision_of(iv)) o["decision"] = decision_name(d->decision);
     return o;

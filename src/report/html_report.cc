@@ -250,6 +250,7 @@ std::string format_html_report(const ReportInput& input) {
                                  string_field(iv, "fill", "unknown"));
           if (const auto c = iv.find("confidence"); c != iv.end() && c->is_number()) o["confidence"] = *c;
           if (const auto e = iv.find("evidence"); e != iv.end() && e->is_array()) o["evidence"] = *e;
+          if (const auto p = iv.find("partners"); p != iv.end() && p->is_array()) o["partners"] = *p;
           if (const auto d = iv.find("decision"); d != iv.end() && (*d == "accept" || *d == "reject")) o["decision"] = *d;
           if (std::string(key) == "left_intervals") o["left"] = string_field(iv, "why", "left");
           intervals.push_back(std::move(o));

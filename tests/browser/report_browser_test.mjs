@@ -190,6 +190,27 @@ try {
   check(cmp.interval_is_input && cmp.rest_is_plain && cmp.differing > 0 && cmp.differing_outside === 0,
     `the rejected interval is the input's samples and the output differs from the plain repair exactly there (${JSON.stringify(cmp)})`);
 
+  // One half of a label swap rejected: the other half is shown as left with it (the repair leaves both),
+  // and undoing the rejection clears it. The review take's swaps are relabelled by the repair.
+  const relabelledIvs = reviewMeta.intervals.filter((iv) => iv.reason === 'relabelled' && Array.isArray(iv.partners) && iv.partners.length);
+  const reciprocal = (a) => reviewMeta.intervals.find((b) => b !== a && b.reason === 'relabelled' && a.partners.includes(b.label) &&
+    Array.isArray(b.partners) && b.partners.includes(a.label) && b.first <= a.last && b.last >= a.first);
+  const half = relabelledIvs.find((iv) => reciprocal(iv));
+  check(!!half, `the review take has a swap relabelled both ways, each half naming the other (${relabelledIvs.map((iv) => `${iv.label} ${iv.first}-${iv.last}: ${iv.partners.join(',')}`).join('; ') || 'no relabelled interval'})`);
+  if (half) {
+    const idx = (iv) => iv.index ?? reviewMeta.intervals.indexOf(iv);
+    const other = reciprocal(half);
+    {
+      const halfSel = `tr.kr-interval[data-index="${idx(half)}"]`, otherSel = `tr.kr-interval[data-index="${idx(other)}"]`;
+      check(!(await page.$eval(otherSel, (r) => r.classList.contains('kr-partner-rejected'))), 'no partner mark before a rejection');
+      await page.click(`${halfSel} button[data-action="reject"]`);
+      check(await page.$eval(otherSel, (r) => r.classList.contains('kr-partner-rejected') && r.title.includes('other half of the swap')),
+        `rejecting ${half.label} ${half.first}-${half.last} marks ${other.label} as left with it`);
+      await page.click(`${halfSel} button[data-action="reject"]`);
+      check(!(await page.$eval(otherSel, (r) => r.classList.contains('kr-partner-rejected'))), 'undoing the rejection clears the mark');
+    }
+  }
+
   // The large take opens and plays.
   t0 = Date.now();
   await page.goto(pathToFileURL(bigHtml).href);

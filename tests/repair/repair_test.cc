@@ -672,9 +672,14 @@ TEST(RepairTake, ASwapOfTwoDistantMarkersIsGivenBackNotFilled) {
   bool relabelled = false;
   for (const auto& iv : r.intervals)
     if (iv.reason == IntervalReason::kRelabelled && (iv.marker == head || iv.marker == toe) && iv.first <= 230 &&
-        230 <= iv.last)
+        230 <= iv.last) {
       relabelled = true;
+      // Each half names the other label of the swap, whose input samples it holds.
+      EXPECT_EQ(iv.partners, std::vector<int>{iv.marker == head ? toe : head}) << broken.labels[iv.marker];
+    }
   EXPECT_TRUE(relabelled);
+  for (const auto& iv : r.intervals)
+    if (iv.reason != IntervalReason::kRelabelled) EXPECT_TRUE(iv.partners.empty());
   for (int f = 200; f < 260; ++f) {
     EXPECT_LT((r.repaired.position(f, head) - s.clean.position(f, head)).norm(), 1e-9);
     EXPECT_LT((r.repaired.position(f, toe) - s.clean.position(f, toe)).norm(), 1e-9);

@@ -242,9 +242,27 @@ function start() {
     saveBtn.disabled = !review.canSave;
   }
 
+  // A relabelled interval the repair leaves as it was because a relabelled interval of one of its
+  // partners (the other labels of the swap) over the same frames is rejected: that sample goes back to
+  // the other label only with this one.
+  function rejectedPartner(iv) {
+    if (!Array.isArray(iv.partners) || !iv.partners.length || review.get(iv) === 'reject') return null;
+    for (const p of iv.partners) {
+      const m = report.markers.findIndex((mk) => mk.label === p);
+      if (m < 0) continue;
+      const other = report.markers[m].intervals.find((x) => x.first <= iv.last && x.last >= iv.first &&
+        Array.isArray(x.partners) && x.partners.includes(iv.label) && review.get(x) === 'reject');
+      if (other) return other;
+    }
+    return null;
+  }
+
   // One row's look from its decision (rows are updated in place: no re-render per click).
   function styleRow(tr, iv) {
     const d = review.get(iv);
+    const partner = rejectedPartner(iv);
+    tr.classList.toggle('kr-partner-rejected', !!partner);
+    tr.title = partner ? `Left as it was in the input with ${partner.label} ${partner.first + firstFrame}–${partner.last + firstFrame}, the other half of the swap, which is rejected` : '';
     tr.classList.toggle('kr-rejected', d === 'reject');
     tr.classList.toggle('kr-accepted', d === 'accept');
     tr.dataset.decision = d || '';
@@ -306,6 +324,12 @@ function start() {
     if (b) {
       review.set(iv, review.get(iv) === b.dataset.action ? null : b.dataset.action);
       styleRow(tr, iv);
+      // The other halves of a swap change with it.
+      if (Array.isArray(iv.partners) && iv.partners.length)
+        for (const row of ivList.querySelectorAll('tr.kr-interval')) {
+          const other = report.intervals[Number(row.dataset.index)];
+          if (other !== iv && iv.partners.includes(other.label)) styleRow(row, other);
+        }
       updateReviewCount();
       return;
     }

@@ -347,6 +347,10 @@ struct RepairInterval {
   // "Evidence and confidence"); RepairOptions::min_confidence leaves weaker intervals as they were.
   double confidence = 1.0;
   std::uint32_t evidence = 0;  // EvidenceKind bits: what in the take showed the samples wrong
+  // A relabelled interval (reason kRelabelled): the take columns whose input samples it holds, in
+  // column order (the other labels of the swap). Leaving one half of a swap as it was leaves the
+  // other half too (RepairOptions::decisions); the report names them so that a reviewer sees it.
+  std::vector<int> partners;
 };
 
 // Why an interval of the repair was left as it was in the input (RepairResult::left_intervals).
