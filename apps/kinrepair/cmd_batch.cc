@@ -27,6 +27,7 @@
 
 #include "commands.h"
 #include "kinrepair/batch/hash.h"
+#include "kinrepair/neural/model.h"
 #include "kinrepair/batch/manifest.h"
 #include "kinrepair/batch/state.h"
 #include "kinrepair/batch/summary.h"
@@ -123,6 +124,21 @@ std::string take_key(const BatchTake& t, const BatchArgs& a) {
   h.add(std::to_string(a.repair_options.size()));
   for (const std::string& o : a.repair_options) h.add(o);
   if (a.gltf) h.add("--gltf");  // (only then: the keys of runs without it are those of earlier versions)
+  // The neural reference reads the shipped model file, which can be retrained without a new version:
+  // its bytes count when the repair may use it (--reference neural or auto).
+  for (std::size_t i = 0; i < a.repair_options.size(); ++i) {
+    const std::string& o = a.repair_options[i];
+    const std::string value = o.rfind("--reference=", 0) == 0 ? o.substr(12)
+                              : o == "--reference" && i + 1 < a.repair_options.size() ? a.repair_options[i + 1]
+                                                                                      : "";
+    const bool neural = value == "neural" || value == "auto";
+    if (!neural) continue;
+    const fs::path model = default_model_path("cmu41");
+    std::error_code ec;
+    if (fs::is_regular_file(model, ec)) h.add_file(model.string());
+    else h.add("no model file");
+    break;
+  }
   return h.hex();
 }
 

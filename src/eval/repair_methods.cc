@@ -3,6 +3,8 @@
 
 #include <filesystem>
 #include <memory>
+#include <mutex>
+#include <string>
 
 #include "kinrepair/core/error.h"
 #include "kinrepair/neural/neural_reference.h"
@@ -11,10 +13,32 @@
 namespace kinrepair {
 namespace {
 
+// The shipped neural model, read the first time a neural row repairs a take (not when the rows are
+// listed: every command lists them, and a damaged model file must not stop those that never use it).
+class LazyNeuralReference {
+ public:
+  std::shared_ptr<const KinematicReference> get() const {
+    std::call_once(once_, [this] {
+      try {
+        reference_ = std::make_shared<const NeuralReference>(NeuralReference::with_default_model("cmu41"));
+      } catch (const Error& e) {
+        error_ = e.what();
+      }
+    });
+    if (!reference_) throw Error("the neural reference's model: " + error_);
+    return reference_;
+  }
+
+ private:
+  mutable std::once_flag once_;
+  mutable std::shared_ptr<const KinematicReference> reference_;
+  mutable std::string error_;
+};
+
 class PipelineMethod : public RepairMethod {
  public:
-  PipelineMethod(std::string name, BlendKind blend, std::shared_ptr<const KinematicReference> reference = nullptr)
-      : name_(std::move(name)), reference_(std::move(reference)) {
+  PipelineMethod(std::string name, BlendKind blend, std::shared_ptr<const LazyNeuralReference> neural = nullptr)
+      : name_(std::move(name)), neural_(std::move(neural)) {
     options_.fill.blend = blend;
   }
   std::string name() const override { return name_; }
@@ -23,13 +47,14 @@ class PipelineMethod : public RepairMethod {
     RepairOptions o = options_;
     o.run.num_threads = context.num_threads;
     o.final_solve = false;  // the harness solves the repaired markers itself
-    return repair_take(*context.subject, corrupted, o, reference_.get()).repaired;
+    const std::shared_ptr<const KinematicReference> reference = neural_ ? neural_->get() : nullptr;
+    return repair_take(*context.subject, corrupted, o, reference.get()).repaired;
   }
 
  private:
   std::string name_;
   RepairOptions options_;
-  std::shared_ptr<const KinematicReference> reference_;  // null: the robust solve
+  std::shared_ptr<const LazyNeuralReference> neural_;  // null: the robust solve
 };
 
 }  // namespace
@@ -41,7 +66,7 @@ std::vector<RepairMethodPtr> make_repair_methods() {
   out.push_back(std::make_unique<PipelineMethod>("kinematic-robust-quintic", BlendKind::kQuintic));
   // The neural reference's rows when the shipped cmu41 model is there (models/, KINREPAIR_MODEL_DIR).
   if (std::filesystem::exists(default_model_path("cmu41"))) {
-    auto neural = std::make_shared<const NeuralReference>(NeuralReference::with_default_model("cmu41"));
+    auto neural = std::make_shared<const LazyNeuralReference>();
     out.push_back(std::make_unique<PipelineMethod>("reference-neural", BlendKind::kNone, neural));
     out.push_back(std::make_unique<PipelineMethod>("kinematic-neural", BlendKind::kCubic, neural));
   }

@@ -126,6 +126,36 @@ def case_redo_what_changed():
           "batch output differs from kinrepair repair's")
 
 
+def case_neural_model_in_key():
+    """With --reference neural the model file's bytes are in the key: a retrained (here: cut) model
+    file repairs the take again, where the same bytes leave it up to date."""
+    takes = fresh("takes")
+    synth_takes(takes, [("walk1", 60, 1)])
+    models = fresh("models")
+    shipped = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "..", "models", "cmu41.krnn")
+    shutil.copyfile(shipped, os.path.join(models, "cmu41.krnn"))
+    env = dict(os.environ, KINREPAIR_MODEL_DIR=models)
+    out = os.path.join(WORK, CASE, "out")
+    shutil.rmtree(out, ignore_errors=True)
+    args = [CLI, "batch", takes, "--out-dir", out, "--subject", shared_subject(), "--", "--reference", "neural"]
+    run(args, expect=0, env=env)
+    # The same bytes written again (a new modification time): up to date.
+    shutil.copyfile(shipped, os.path.join(models, "cmu41.krnn"))
+    p = run(args, expect=0, env=env)
+    check("batch: 1 takes: 0 repaired, 1 up to date" in p.stderr, "same model, not up to date: " + p.stderr)
+    # Other bytes: the take again (and the repair fails on the cut file, recorded as failed).
+    with open(os.path.join(models, "cmu41.krnn"), "r+b") as f:
+        f.truncate(1000)
+    p = run(args, expect=1, env=env)
+    check("0 repaired, 0 up to date, 1 failed" in p.stderr, "a changed model file did not rerun: " + p.stderr)
+    # A damaged model is a clear error of the commands that use it (it once aborted every command).
+    p = run([CLI, "repair", os.path.join(takes, "walk1.c3d"), "-o", os.path.join(models, "r.c3d"), "--subject",
+             shared_subject(), "--reference", "neural"], expect=1, env=env)
+    check("--reference neural:" in p.stderr and "cmu41.krnn" in p.stderr and "terminate" not in p.stderr, p.stderr)
+    check(not os.path.exists(os.path.join(models, "r.c3d")), "a failed repair wrote its output")
+    run([CLI, "-q", "info", os.path.join(takes, "walk1.c3d")], expect=0, env=env)
+
+
 def case_gltf():
     """--gltf: each take's .glb as `kinrepair repair --gltf` writes it, in the records and the key."""
     takes = fresh("takes")
@@ -360,6 +390,7 @@ CASES = {
     "setup": case_setup,
     "resume_skip_fail_retry": case_resume_skip_fail_retry,
     "redo_what_changed": case_redo_what_changed,
+    "neural_model_in_key": case_neural_model_in_key,
     "gltf": case_gltf,
     "manifest": case_manifest,
     "bad_input": case_bad_input,
