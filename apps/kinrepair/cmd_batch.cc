@@ -8,6 +8,7 @@
 // and the others carried on; the session summary; and the job scripts of a Slurm cluster run.
 #include <fcntl.h>
 #include <signal.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -240,10 +241,51 @@ ChildResult run_repair(const std::string& exe, const std::vector<std::string>& a
   return r;
 }
 
-enum class Outcome { kDone, kSkipped, kFailed, kSkippedFailed, kInterrupted };
+enum class Outcome { kDone, kSkipped, kFailed, kSkippedFailed, kInterrupted, kBusy };
+
+// A take's lock, DIR/.kinrepair-batch/NAME.lock, held (flock) while a batch looks at the take and
+// repairs it: two batches on one output folder (a second run started by mistake, a Slurm array
+// resubmitted while its tasks still run) never repair the same take at once. The kernel drops the lock
+// when the holder exits, however it ends; the file itself stays (empty).
+class TakeLock {
+ public:
+  explicit TakeLock(const fs::path& path) {
+    fd_ = ::open(path.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw Error(fmt::format("{}: cannot open the take's lock: {}", path.string(), std::strerror(errno)));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) == 0) {
+      held_ = true;
+    } else if (errno != EWOULDBLOCK) {
+      const int err = errno;
+      ::close(fd_);
+      fd_ = -1;
+      throw Error(fmt::format("{}: cannot lock the take: {}", path.string(), std::strerror(err)));
+    }
+  }
+  TakeLock(const TakeLock&) = delete;
+  TakeLock& operator=(const TakeLock&) = delete;
+  ~TakeLock() {
+    if (fd_ >= 0) ::close(fd_);  // releases the lock
+  }
+  bool held() const { return held_; }
+
+ private:
+  int fd_ = -1;
+  bool held_ = false;
+};
 
 Outcome run_take(const BatchArgs& a, const std::string& exe, const fs::path& out_dir, const BatchTake& t,
                  const std::string& key, int threads, std::mutex& print) {
+  const fs::path state = batch_state_dir(out_dir);
+  std::error_code ec;
+  fs::create_directories((state / t.name).parent_path(), ec);
+  if (ec) throw Error(fmt::format("{}: cannot create the folder: {}", state.string(), ec.message()));
+  const TakeLock take_lock(state / (t.name + ".lock"));
+  if (!take_lock.held()) {
+    std::lock_guard guard(print);
+    note(fmt::format("{}: being repaired by another batch on {}, skipped", t.path.string(), out_dir.string()));
+    return Outcome::kBusy;
+  }
+  // Read once the lock is held: the other batch may have just finished the take.
   const std::optional<BatchRecord> record = read_batch_record(out_dir, t.name);
   if (record) {
     if (batch_outputs_complete(out_dir, *record, key)) {
@@ -258,12 +300,8 @@ Outcome run_take(const BatchArgs& a, const std::string& exe, const fs::path& out
     }
   }
   const TakeFiles files = take_files(out_dir, t);
-  std::error_code ec;
   fs::create_directories(files.dir, ec);
   if (ec) throw Error(fmt::format("{}: cannot create the folder: {}", files.dir.string(), ec.message()));
-  const fs::path state = batch_state_dir(out_dir);
-  fs::create_directories((state / t.name).parent_path(), ec);
-  if (ec) throw Error(fmt::format("{}: cannot create the folder: {}", state.string(), ec.message()));
   std::vector<std::string> args = {"repair", fs::absolute(t.path).lexically_normal().string()};
   for (const std::string& s : subject_options(t, a)) args.push_back(s);
   // Outputs named relative to the take's folder (the child's working folder): its report names them
@@ -540,7 +578,7 @@ void run_batch(BatchArgs& a) {
   const int jobs = std::max(1, std::min<int>(a.jobs > 0 ? a.jobs : hw, static_cast<int>(takes.size())));
   const int threads = a.threads > 0 ? a.threads : std::max(1, hw / jobs);
   std::atomic<std::size_t> next{0};
-  std::atomic<int> done{0}, skipped{0}, failed{0}, interrupted{0};
+  std::atomic<int> done{0}, skipped{0}, failed{0}, interrupted{0}, busy{0};
   std::mutex print;
   std::optional<ProgressDisplay> bar;
   bar.emplace("batch", static_cast<std::int64_t>(takes.size()), "takes");
@@ -566,6 +604,7 @@ void run_batch(BatchArgs& a) {
         case Outcome::kDone: ++done; break;
         case Outcome::kSkipped: ++skipped; break;
         case Outcome::kInterrupted: ++interrupted; break;
+        case Outcome::kBusy: ++busy; break;
         default: ++failed;
       }
       bar->progress().advance();
@@ -577,11 +616,16 @@ void run_batch(BatchArgs& a) {
   bar->finish();
   bar.reset();
   if (!a.no_summary) write_summary(out_dir, takes, keys, unreadable, title);
-  status(fmt::format("batch: {} takes: {} repaired, {} up to date, {} failed{}{}", takes.size(), done.load(),
+  status(fmt::format("batch: {} takes: {} repaired, {} up to date, {} failed{}{}{}", takes.size(), done.load(),
                      skipped.load(), failed.load(),
                      interrupted > 0 ? fmt::format(", {} interrupted", interrupted.load()) : "",
+                     busy > 0 ? fmt::format(", {} left to another batch", busy.load()) : "",
                      a.no_summary ? "" : fmt::format("; summary in {}", (out_dir / "index.html").string())));
   if (interrupted > 0) throw Error(fmt::format("batch: {} takes were interrupted; run again to finish", interrupted.load()));
+  if (busy > 0)
+    throw Error(fmt::format("batch: {} takes were being repaired by another batch on {}; run again once it has finished "
+                            "to have every take and a complete summary",
+                            busy.load(), out_dir.string()));
   if (failed > 0) throw Error(fmt::format("batch: {} of {} takes failed (summary.csv says why)", failed.load(), takes.size()));
 }
 

@@ -12,7 +12,8 @@ add_test(NAME CliBatch.setup
          COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/batch_cli_test.py setup
                  $<TARGET_FILE:kinrepair-cli> ${CMAKE_CURRENT_BINARY_DIR}/work)
 set_tests_properties(CliBatch.setup PROPERTIES FIXTURES_SETUP batch_subject TIMEOUT 120)
-foreach(case resume_skip_fail_retry redo_what_changed neural_model_in_key gltf manifest bad_input slurm_scripts
+foreach(case resume_skip_fail_retry redo_what_changed neural_model_in_key another_batch_holds_a_take gltf manifest
+             bad_input slurm_scripts
              index_sorts_in_chromium)
   add_test(NAME CliBatch.${case}
            COMMAND ${Python3_EXECUTABLE} ${CMAKE_CURRENT_SOURCE_DIR}/batch_cli_test.py ${case}

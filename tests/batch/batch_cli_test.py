@@ -156,6 +156,32 @@ def case_neural_model_in_key():
     run([CLI, "-q", "info", os.path.join(takes, "walk1.c3d")], expect=0, env=env)
 
 
+def case_another_batch_holds_a_take():
+    """A take whose lock another batch holds (here: this test, with flock like a batch) is left to it:
+    the rest repaired, that take neither repaired nor recorded, the batch says so and exits non-zero;
+    once the lock is free the next run repairs just that take."""
+    import fcntl
+    takes = fresh("takes")
+    synth_takes(takes, [("walk1", 60, 1), ("walk2", 70, 2)])
+    out = os.path.join(WORK, CASE, "out")
+    shutil.rmtree(out, ignore_errors=True)
+    state = os.path.join(out, ".kinrepair-batch")
+    os.makedirs(state)
+    with open(os.path.join(state, "walk1.lock"), "w") as held:
+        fcntl.flock(held, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        p = batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=1)
+        check("walk1.c3d: being repaired by another batch" in p.stderr, "the held take is not named: " + p.stderr)
+        check("1 repaired, 0 up to date, 0 failed, 1 left to another batch" in p.stderr, p.stderr)
+        check("run again once it has finished" in p.stderr, p.stderr)
+        check(not os.path.exists(os.path.join(out, "walk1.c3d")), "the held take was repaired")
+        check(not os.path.exists(os.path.join(state, "walk1.record.json")), "the held take was recorded")
+        check(os.path.exists(os.path.join(out, "walk2.c3d")), "the other take was not repaired")
+    p = batch(takes, "--out-dir", out, "--subject", shared_subject(), expect=0)
+    check("batch: 2 takes: 1 repaired, 1 up to date, 0 failed" in p.stderr, p.stderr)
+    check_summary(out, ["walk1", "walk2"])
+    no_partial_files(out)
+
+
 def case_gltf():
     """--gltf: each take's .glb as `kinrepair repair --gltf` writes it, in the records and the key."""
     takes = fresh("takes")
@@ -391,6 +417,7 @@ CASES = {
     "resume_skip_fail_retry": case_resume_skip_fail_retry,
     "redo_what_changed": case_redo_what_changed,
     "neural_model_in_key": case_neural_model_in_key,
+    "another_batch_holds_a_take": case_another_batch_holds_a_take,
     "gltf": case_gltf,
     "manifest": case_manifest,
     "bad_input": case_bad_input,
