@@ -121,8 +121,9 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
 // two observed poses (interpolate_unobserved_joints). That bridge, the pattern / rigid / local fills from
 // the markers still in view, the marker's own spline and the PCA fill are tried on equally long spans before
 // and after (the nearest where the marker was seen, up to limb_check_search lengths out), with the same
-// markers hidden; the best fill replaces the kinematic one when it validates clearly better there
-// (PCA: limb_check_pca_factor). Returns true when it did.
+// markers hidden (where no such span fits, shorter ones for the fills from neighbours:
+// limb_check_min_validation_frames); the best fill replaces the kinematic one when it validates clearly
+// better there (PCA: limb_check_pca_factor). Returns true when it did.
 // The limb check's PCA candidate decomposes the frames within this many interval lengths plus frames of
 // it (as the robust reference's hidden-marker fills do, RobustSolveOptions::hidden_fill_pca_window_*).
 constexpr int kPcaWindowLengths = 4;
@@ -197,46 +198,46 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
   // long as its first / last half, quarter, ... (limb_check_min_validation_frames), as the donor check.
   int span = length;
   for (;;) {
-  for (int side = 0; side < 2; ++side) {
-    // The interval's frames the span stands for: its first `span` frames before it, its last after it.
-    const int from = side == 0 ? 0 : length - span;
-    const int a = validation_span_start(unmarked, c, iv.first + from, iv.first + from + span - 1, side, options.limb_check_search);
-    if (a < 0) continue;
-    const int b = a + span - 1;
-    // The bridge on [a, b]: the reference's poses from a - 1 to b + 1 with the hidden markers unused inside.
-    JointTrajectory window(span + 2, nj);
-    for (int f = a - 1; f <= b + 1; ++f) reference.get_frame(f, window.whole_frame(f - a + 1));
-    std::vector<std::uint8_t> used(static_cast<std::size_t>(window.num_frames()) * m, 0);
-    for (int f = a - 1; f <= b + 1; ++f)
-      for (int q = 0; q < m; ++q) {
-        const int col = take_column[q];
-        const bool inside = f >= a && f <= b;
-        used[static_cast<std::size_t>(f - a + 1) * m + q] =
-            col >= 0 && unmarked.valid(f, col) && !(inside && hidden[static_cast<std::size_t>(f - a + from) * m + q]);
+    for (int side = 0; side < 2; ++side) {
+      // The interval's frames the span stands for: its first `span` frames before it, its last after it.
+      const int from = side == 0 ? 0 : length - span;
+      const int a = validation_span_start(unmarked, c, iv.first + from, iv.first + from + span - 1, side, options.limb_check_search);
+      if (a < 0) continue;
+      const int b = a + span - 1;
+      // The bridge on [a, b]: the reference's poses from a - 1 to b + 1 with the hidden markers unused inside.
+      JointTrajectory window(span + 2, nj);
+      for (int f = a - 1; f <= b + 1; ++f) reference.get_frame(f, window.whole_frame(f - a + 1));
+      std::vector<std::uint8_t> used(static_cast<std::size_t>(window.num_frames()) * m, 0);
+      for (int f = a - 1; f <= b + 1; ++f)
+        for (int q = 0; q < m; ++q) {
+          const int col = take_column[q];
+          const bool inside = f >= a && f <= b;
+          used[static_cast<std::size_t>(f - a + 1) * m + q] =
+              col >= 0 && unmarked.valid(f, col) && !(inside && hidden[static_cast<std::size_t>(f - a + from) * m + q]);
+        }
+      interpolate_unobserved_joints(subject, used, window);
+      auto rebuilt_k = [&](int f) {
+        skin_markers(subject, window.whole_frame(f - a + 1), skinned.data());
+        return skinned[k];
+      };
+      const Eigen::Vector3d p0 = rebuilt_k(a - 1) - unmarked.position(a - 1, c);
+      const Eigen::Vector3d p1 = rebuilt_k(b + 1) - unmarked.position(b + 1, c);
+      for (int f = a; f <= b; ++f) {
+        const Eigen::Vector3d est = rebuilt_k(f) - hermite(BlendKind::kCubic, f - a + 1, span + 1, p0, Eigen::Vector3d::Zero(),
+                                                          p1, Eigen::Vector3d::Zero());
+        err_bridge += (est - unmarked.position(f, c)).norm();
       }
-    interpolate_unobserved_joints(subject, used, window);
-    auto rebuilt_k = [&](int f) {
-      skin_markers(subject, window.whole_frame(f - a + 1), skinned.data());
-      return skinned[k];
-    };
-    const Eigen::Vector3d p0 = rebuilt_k(a - 1) - unmarked.position(a - 1, c);
-    const Eigen::Vector3d p1 = rebuilt_k(b + 1) - unmarked.position(b + 1, c);
-    for (int f = a; f <= b; ++f) {
-      const Eigen::Vector3d est = rebuilt_k(f) - hermite(BlendKind::kCubic, f - a + 1, span + 1, p0, Eigen::Vector3d::Zero(),
-                                                        p1, Eigen::Vector3d::Zero());
-      err_bridge += (est - unmarked.position(f, c)).norm();
+      count += span;
+      for (int t = 0; t < kCandidates; ++t) {
+        if (span < length && !from_neighbours[t]) continue;
+        const SpanFill trial = fill_span(unmarked, c, a, b, methods[t], fo);
+        if (!trial.filled) continue;
+        for (int f = a; f <= b; ++f) err_fill[t] += (trial.positions[f - a] - unmarked.position(f, c)).norm();
+        fill_count[t] += span;
+      }
     }
-    count += span;
-    for (int t = 0; t < kCandidates; ++t) {
-      if (span < length && !from_neighbours[t]) continue;
-      const SpanFill trial = fill_span(unmarked, c, a, b, methods[t], fo);
-      if (!trial.filled) continue;
-      for (int f = a; f <= b; ++f) err_fill[t] += (trial.positions[f - a] - unmarked.position(f, c)).norm();
-      fill_count[t] += span;
-    }
-  }
-  if (count > 0 || options.limb_check_min_validation_frames <= 0 || span / 2 < options.limb_check_min_validation_frames) break;
-  span /= 2;
+    if (count > 0 || options.limb_check_min_validation_frames <= 0 || span / 2 < options.limb_check_min_validation_frames) break;
+    span /= 2;
   }
   if (count == 0) return false;
   // PCA from every marker in view, on the same spans (validation_span_start) with the occlusion replayed.
