@@ -130,7 +130,7 @@ constexpr int kPcaWindowLengths = 4;
 constexpr int kPcaWindowFrames = 120;
 
 bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv, const IntervalFillOptions& options,
-                           MarkerTake& out) {
+                           MarkerTake& out, BridgeValidation* bridge) {
   const Subject& subject = in.subject;
   const JointTrajectory& reference = in.reference;
   const MarkerTake& unmarked = in.unmarked;
@@ -251,6 +251,7 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
   // With the pelvis out of view too the reference guessed the root inside the interval, but it saw it
   // on the spans beside it: there the bridge validates better than it was made.
   if (2 * root_hidden_frames >= length) err_bridge *= options.limb_check_hidden_root_factor;
+  if (bridge != nullptr) *bridge = {err_bridge, span};
   int best = -1;
   double best_error = options.limb_check_factor * err_bridge;
   for (int t = 0; t < kCandidates; ++t) {
@@ -272,6 +273,66 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
   for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
   iv.fill = fill_method_name(methods[best]);
   return true;
+}
+
+bool check_filled_neighbours(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
+                             const BridgeValidation& bridge, const IntervalFillOptions& options, MarkerTake& filled,
+                             MarkerTake& out) {
+  const int n = unmarked.num_frames();
+  const int c = iv.marker;
+  const int length = iv.last - iv.first + 1;
+  if (bridge.error_m < 0 || bridge.span <= 0 || bridge.span > length) return false;
+  // The marker's own column as seen (its other intervals out), its neighbours as filled.
+  for (int f = 0; f < n; ++f) {
+    if (unmarked.valid(f, c))
+      filled.set(f, c, unmarked.position(f, c));
+    else
+      filled.set_valid(f, c, false);
+  }
+  FillOptions fo;
+  fo.donor_window_frames = options.donor_window_frames;
+  // Neighbours in view for most of the interval only: where they were filled too (a trunk whose markers
+  // were all hidden together), the local fill would carry their fills' error, and on the spans beside the
+  // interval their fills came from a reference that saw the marker itself, so it validates far too well.
+  for (int q : candidates) {
+    if (q == c) continue;
+    int seen = 0;
+    for (int f = iv.first; f <= iv.last; ++f) seen += unmarked.valid(f, q);
+    if (seen >= options.filled_neighbours_min_seen * length) fo.donors.push_back(q);
+  }
+  double error = 0;
+  long count = 0;
+  // The spans the bridge was validated on: its length, before and after (validation_span_start).
+  const int span = bridge.span;
+  for (int side = 0; side < 2; ++side) {
+    const int from = side == 0 ? 0 : length - span;
+    const int a = validation_span_start(filled, c, iv.first + from, iv.first + from + span - 1, side, options.limb_check_search);
+    if (a < 0) continue;
+    const SpanFill trial = fill_span(filled, c, a, a + span - 1, FillMethod::kLocal, fo);
+    if (!trial.filled) {
+      count = 0;
+      break;
+    }
+    for (int f = a; f < a + span; ++f) error += (trial.positions[f - a] - filled.position(f, c)).norm();
+    count += span;
+  }
+  bool replaced = false;
+  if (count > 0 && error / count < options.filled_neighbours_factor * bridge.error_m) {
+    const SpanFill fill = fill_span(filled, c, iv.first, iv.last, FillMethod::kLocal, fo);
+    if (fill.filled) {
+      for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
+      iv.fill = fill_method_name(FillMethod::kLocal);
+      replaced = true;
+    }
+  }
+  // Given back as `out` holds the column now.
+  for (int f = 0; f < n; ++f) {
+    if (out.valid(f, c))
+      filled.set(f, c, out.position(f, c));
+    else
+      filled.set_valid(f, c, false);
+  }
+  return replaced;
 }
 
 }  // namespace kinrepair

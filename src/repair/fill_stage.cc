@@ -148,6 +148,7 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
   std::vector<RigidTransform> pose(static_cast<std::size_t>(skeleton.num_joints()));
   int current = -1;
   std::size_t kept_at = 0;
+  std::vector<BridgeValidation> bridges(intervals.size());
   for (std::size_t i = 0; i < intervals.size(); ++i) {
     RepairInterval& iv = intervals[i];
     if (!first_pass && !refilled(iv)) {
@@ -195,7 +196,14 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
         iv.fill == blend_name(o.blend))
       check_unobserved_limb({s.subject, s.ref.globals, checks->unmarked(), s.match.take_column, checks->root_markers,
                              s.reference.traits().guessed_root_below},
-                            k, iv, o, out);
+                            k, iv, o, out, &bridges[i]);
+  }
+  if (checks == nullptr || o.filled_neighbours_factor <= 0 || o.blend == BlendKind::kNone) return;
+  MarkerTake filled = out;
+  for (std::size_t i = 0; i < intervals.size(); ++i) {
+    RepairInterval& iv = intervals[i];
+    if (iv.reason != IntervalReason::kMissing || iv.fill != blend_name(o.blend)) continue;
+    check_filled_neighbours(checks->unmarked(), checks->layout_columns, iv, bridges[i], o, filled, out);
   }
 }
 

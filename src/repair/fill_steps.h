@@ -118,8 +118,25 @@ struct LimbCheckInputs {
 // against the pattern, rigid, spline and PCA fills on spans beside the interval, and the best one
 // replaces the kinematic fill in `out` (iv.fill says which) when it validates clearly better. Returns
 // true when it replaced the fill.
+// `bridge` (optional) receives the bridge's validation: its mean error on the spans and their length
+// (error -1 when no span was validated), which the neighbours' check after the pass compares against.
+struct BridgeValidation {
+  double error_m = -1.0;
+  int span = 0;
+};
 bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv, const IntervalFillOptions& options,
-                           MarkerTake& out);
+                           MarkerTake& out, BridgeValidation* bridge = nullptr);
+
+// The filled neighbours' check (IntervalFillOptions::filled_neighbours_factor), after a fill pass: a
+// missing interval still filled by the kinematic blend, whose bridge the limb check validated
+// (`bridge`), gets the local fill from its neighbours as `out` now holds them (their own gaps filled),
+// validated on spans as long as the bridge's, with the marker's own samples from `unmarked`. It
+// replaces the blend when its error there is below filled_neighbours_factor times the bridge's.
+// `filled` is a copy of `out` the check may change and gives back as it was (one per pass). Returns true
+// when it replaced the fill.
+bool check_filled_neighbours(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
+                             const BridgeValidation& bridge, const IntervalFillOptions& options, MarkerTake& filled,
+                             MarkerTake& out);
 
 // The distance constraint (IntervalFillOptions::distance_constraint_max_spread_m): each sample of `out`
 // filled by a kinematic blend in `intervals` (not seen in `unmarked`) pulled towards the distances its

@@ -80,6 +80,8 @@ std::vector<Setting> repair_settings(const RepairOptions& options, const RepairR
           {"limb_check_any_view_max_s", f.limb_check_any_view_max_s},
           {"limb_check_pca_factor", f.limb_check_pca_factor},
           {"limb_check_pca_max_s", f.limb_check_pca_max_s},
+          {"filled_neighbours_factor", f.filled_neighbours_factor},
+          {"filled_neighbours_min_seen", f.filled_neighbours_min_seen},
           {"pose_offset_ridge", f.pose_offset_ridge},
           {"pose_offset_reach", f.pose_offset_reach},
           {"body_fit_min_markers", f.body_fit_min_markers},

@@ -15,6 +15,7 @@
 #include "kinrepair/repair/reference.h"
 #include "kinrepair/repair/repair.h"
 #include "kinrepair/eval/repair_methods.h"
+#include "kinrepair/fill/fill.h"
 #include "kinrepair/subject/skinning.h"
 #include "repair/fill_steps.h"
 #include "repair/reference_steps.h"
@@ -1784,6 +1785,92 @@ TEST(RepairTake, TheLimbCheckValidatesALongGapOfAShortTakeOnShorterSpans) {
   EXPECT_EQ(wrist_fill(opt), "kinematic-cubic");
   opt.fill.limb_check_min_validation_frames = 120;
   EXPECT_NE(wrist_fill(opt), "kinematic-cubic");
+}
+
+TEST(RepairTake, TheFilledNeighboursCheckUsesANeighbourThatWasOutOfViewAtTimes) {
+  // A rigid body of four markers turning and moving: A, B, S and the target T. T is missing for frames
+  // 150-249 and S for 190-219 inside that, where `out` holds S as the repair filled it (here: exactly).
+  // The limb check's fills from markers in view throughout have only A and B there, too few for a frame;
+  // the filled neighbours' check takes S as filled, validates the local fill on the bridge's 100-frame
+  // spans (under 1 mm against the bridge's 1 cm) and puts T back on the body, where `out` had it 3 cm off.
+  const int n = 500;
+  const std::vector<Eigen::Vector3d> body = {{0, 0, 0}, {0.2, 0, 0}, {0.05, 0.02, 0.3}, {0.15, 0.08, 0.01}};
+  MarkerTake truth(n, 4);
+  truth.rate = 100;
+  truth.labels = {"A", "B", "S", "T"};
+  for (int f = 0; f < n; ++f) {
+    const double t = f / 100.0;
+    const Eigen::Matrix3d r = (Eigen::AngleAxisd(0.8 * std::sin(1.3 * t), Eigen::Vector3d::UnitZ()) *
+                               Eigen::AngleAxisd(0.4 * std::sin(2.1 * t), Eigen::Vector3d::UnitX()))
+                                  .toRotationMatrix();
+    const Eigen::Vector3d p(0.5 * t, 0.1 * std::sin(t), 0.05 * std::cos(3 * t));
+    for (int k = 0; k < 4; ++k) truth.set(f, k, r * body[static_cast<std::size_t>(k)] + p);
+    truth.position(f, 3).x() += 0.0005 * std::sin(0.7 * f);  // skin wobble: the body is not exactly rigid
+  }
+  const int target = 3, s_col = 2;
+  MarkerTake unmarked = truth;
+  for (int f = 150; f <= 249; ++f) unmarked.set_valid(f, target, false);
+  for (int f = 190; f <= 219; ++f) unmarked.set_valid(f, s_col, false);
+  MarkerTake out = truth;
+  for (int f = 150; f <= 249; ++f) out.position(f, target) += Eigen::Vector3d(0, 0, 0.03);
+  const std::vector<int> columns = {0, 1, 2, 3};
+  RepairInterval iv;
+  iv.marker = target;
+  iv.first = 150;
+  iv.last = 249;
+  iv.reason = IntervalReason::kMissing;
+  iv.fill = "kinematic-cubic";
+  const BridgeValidation bridge{0.01, 100};
+  IntervalFillOptions o;
+
+  // The limb check's own candidates cannot use S: none of them fills (fewer than 3 neighbours in view).
+  FillOptions in_view;
+  in_view.donors = {0, 1};
+  EXPECT_FALSE(fill_span(unmarked, target, 150, 249, FillMethod::kLocal, in_view).filled);
+
+  MarkerTake filled = out, replaced_out = out;
+  RepairInterval replaced = iv;
+  EXPECT_TRUE(check_filled_neighbours(unmarked, columns, replaced, bridge, o, filled, replaced_out));
+  EXPECT_EQ(replaced.fill, "local");
+  for (int f = 150; f <= 249; ++f) EXPECT_LT((replaced_out.position(f, target) - truth.position(f, target)).norm(), 1e-3) << f;
+  // `filled` is given back as `out` now holds it, every sample valid.
+  for (int f = 0; f < n; ++f)
+    for (int k = 0; k < 4; ++k) {
+      ASSERT_TRUE(filled.valid(f, k));
+      EXPECT_EQ(filled.position(f, k), replaced_out.position(f, k));
+    }
+
+  // A bridge that validated better than the local fill (its error times the factor under the wobble's
+  // 0.3 mm) keeps the blend.
+  IntervalFillOptions strict = o;
+  strict.filled_neighbours_factor = 0.01;
+  MarkerTake kept_out = out, kept_filled = out;
+  RepairInterval kept = iv;
+  EXPECT_FALSE(check_filled_neighbours(unmarked, columns, kept, bridge, strict, kept_filled, kept_out));
+  EXPECT_EQ(kept.fill, "kinematic-cubic");
+  EXPECT_EQ(kept_out.position(200, target), out.position(200, target));
+  // S out of view for 30 of the interval's 100 frames: a bar of 0.71 leaves it out, and with only A and B
+  // there is no frame; 0.7 takes it.
+  IntervalFillOptions seen_bar = o;
+  seen_bar.filled_neighbours_min_seen = 0.71;
+  kept_out = out, kept_filled = out, kept = iv;
+  EXPECT_FALSE(check_filled_neighbours(unmarked, columns, kept, bridge, seen_bar, kept_filled, kept_out));
+  seen_bar.filled_neighbours_min_seen = 0.7;
+  kept_out = out, kept_filled = out, kept = iv;
+  EXPECT_TRUE(check_filled_neighbours(unmarked, columns, kept, bridge, seen_bar, kept_filled, kept_out));
+  // No bridge validation (the limb check validated nothing): nothing to compare with.
+  kept_out = out, kept_filled = out, kept = iv;
+  EXPECT_FALSE(check_filled_neighbours(unmarked, columns, kept, BridgeValidation{}, o, kept_filled, kept_out));
+
+  // Out-of-range options are refused with their name.
+  RepairOptions bad;
+  bad.fill.filled_neighbours_min_seen = 1.5;
+  try {
+    bad.validate();
+    ADD_FAILURE() << "no error";
+  } catch (const Error& e) {
+    EXPECT_NE(std::string(e.what()).find("filled_neighbours_min_seen"), std::string::npos) << e.what();
+  }
 }
 
 TEST(RepairMethods, TheHarnessRowsNeedASubjectAndNameThemselves) {

@@ -203,6 +203,20 @@ struct IntervalFillOptions {
   // was most of the check's time, and it won no longer interval on the suite (the gaps profile's 135_02
   // repair 4.05 -> 3.41 s, every figure the same).
   double limb_check_pca_max_s = 1.0;
+  // The filled neighbours' check, after each fill pass: a missing interval that the limb check validated
+  // and left to the kinematic blend gets the local fill (FillOptions::local_*) from its neighbours as the
+  // pass filled them (a foot marker's frame may then hold a shank marker that was itself out of view at
+  // times, which the limb check's fills from markers in view throughout cannot use), validated on the
+  // bridge's spans (check_filled_neighbours). When its error there is below this factor times the
+  // bridge's, it replaces the blend (RepairInterval::fill "local"). Above 1 because the bridge validates
+  // better than it fills: on spans beside the interval the reference saw the marker's surroundings. On
+  // the peers' gaps takes 1.0 / 1.5 / 2.0 gave 135_02 1.09 / 1.01 / 1.01 cm (1.25 without), HDM05 0.87 was
+  // 0.85 at 1.5 only (docs/notes/repair-experiments.md). 0 = off.
+  double filled_neighbours_factor = 1.5;
+  // Only neighbours in view (unmarked) for at least this fraction of the interval's frames serve it.
+  // Without this bar HDM05's trunk markers, all hidden together, were filled from each other's fills:
+  // 0.87 -> 0.95 cm.
+  double filled_neighbours_min_seen = 0.5;
   // The border offsets D = X̂ - X are blended in the frame of the marker's main joint as the reference
   // poses it, not in lab axes: an offset that comes from the bone (the subject's marker placement, a
   // twist) turns with the limb through the interval. On the suite it took 135_02 from 1.789 to 1.721 cm
