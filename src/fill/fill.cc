@@ -25,6 +25,8 @@ void check_options(const MarkerTake& take, const FillOptions& o) {
     require(d >= 0 && d < take.num_markers(), "donor index " + std::to_string(d) + " is outside the take's " +
                                                   std::to_string(take.num_markers()) + " markers");
   require(o.donor_window_frames >= 1, "donor_window_frames must be >= 1");
+  require(o.local_donor_rank.empty() || o.local_donor_rank.size() == o.donors.size(),
+          "local_donor_rank must be empty or hold one rank per donor");
   require(o.rigid_auto_donors >= 3, "rigid_auto_donors must be >= 3");
   require(o.rigid_min_spread >= 0, "rigid_min_spread must be >= 0");
   require(o.spline_border_frames >= 1, "spline_border_frames must be >= 1");

@@ -46,8 +46,13 @@ LocalFrame local_frame(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const
 GapResult fill_local(const MarkerTake& take, const GapJob& job, const FillOptions& options) {
   GapResult r;
   const int n = take.num_frames(), target = job.marker;
-  // Neighbours valid over the gap and its borders, steadiest (distance to the target) first.
+  // Neighbours valid over the gap and its borders, by local_donor_rank, then steadiest (distance to the
+  // target) first.
   std::vector<std::pair<double, int>> pool;
+  std::vector<int> rank_of(static_cast<std::size_t>(take.num_markers()), 0);
+  if (!options.local_donor_rank.empty())
+    for (std::size_t i = 0; i < options.donors.size() && i < options.local_donor_rank.size(); ++i)
+      rank_of[static_cast<std::size_t>(options.donors[i])] = options.local_donor_rank[i];
   {
     std::vector<int> ids = options.donors;
     if (ids.empty())
@@ -63,7 +68,10 @@ GapResult fill_local(const MarkerTake& take, const GapJob& job, const FillOption
       const double s = distance_spread(take, target, d, job, options.donor_window_frames);
       if (std::isfinite(s)) pool.push_back({s, d});
     }
-    std::stable_sort(pool.begin(), pool.end(), [](const auto& a, const auto& b) { return a.first < b.first; });
+    std::stable_sort(pool.begin(), pool.end(), [&rank_of](const auto& a, const auto& b) {
+      const int ra = rank_of[static_cast<std::size_t>(a.second)], rb = rank_of[static_cast<std::size_t>(b.second)];
+      return ra != rb ? ra < rb : a.first < b.first;
+    });
   }
   const int ref = job.has_before ? job.first - 1 : job.last + 1;
   // Three anchors that span a frame at the border, then the feature markers.

@@ -277,7 +277,7 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
 
 bool check_filled_neighbours(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
                              const BridgeValidation& bridge, const IntervalFillOptions& options, MarkerTake& filled,
-                             MarkerTake& out) {
+                             MarkerTake& out, const NeighbourBones* bones) {
   const int n = unmarked.num_frames();
   const int c = iv.marker;
   const int length = iv.last - iv.first + 1;
@@ -298,7 +298,9 @@ bool check_filled_neighbours(const MarkerTake& unmarked, const std::vector<int>&
     if (q == c) continue;
     int seen = 0;
     for (int f = iv.first; f <= iv.last; ++f) seen += unmarked.valid(f, q);
-    if (seen >= options.filled_neighbours_min_seen * length) fo.donors.push_back(q);
+    if (seen < options.filled_neighbours_min_seen * length) continue;
+    fo.donors.push_back(q);
+    if (bones != nullptr) fo.local_donor_rank.push_back(bones->rank(c, q));
   }
   double error = 0;
   long count = 0;

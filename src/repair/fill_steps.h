@@ -134,9 +134,22 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
 // replaces the blend when its error there is below filled_neighbours_factor times the bridge's.
 // `filled` is a copy of `out` the check may change and gives back as it was (one per pass). Returns true
 // when it replaced the fill.
+// `bones` (optional): the local fill takes neighbours on the marker's own bone first, then those on
+// the bones next to it (FillOptions::local_donor_rank).
+struct NeighbourBones {
+  const std::vector<int>& joint_of_column;  // each take column's main joint (-1: off the layout)
+  const Skeleton& skeleton;
+  // 0: on column a's bone, 1: on its parent's or a child's bone, 2: elsewhere.
+  int rank(int a, int b) const {
+    const int ja = joint_of_column[static_cast<std::size_t>(a)], jb = joint_of_column[static_cast<std::size_t>(b)];
+    if (ja < 0 || jb < 0) return 2;
+    if (ja == jb) return 0;
+    return skeleton.joint(ja).parent == jb || skeleton.joint(jb).parent == ja ? 1 : 2;
+  }
+};
 bool check_filled_neighbours(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
                              const BridgeValidation& bridge, const IntervalFillOptions& options, MarkerTake& filled,
-                             MarkerTake& out);
+                             MarkerTake& out, const NeighbourBones* bones = nullptr);
 
 // The distance constraint (IntervalFillOptions::distance_constraint_max_spread_m): each sample of `out`
 // filled by a kinematic blend in `intervals` (not seen in `unmarked`) pulled towards the distances its

@@ -191,6 +191,38 @@ TEST(Fill, LocalFollowsAMarkerThatSlidesWithAnotherOnTheBody) {
   EXPECT_GT(max_error(rigid, truth, 0, 150, 269), 0.01);
 }
 
+TEST(Fill, LocalTakesNeighboursByRankBeforeSteadiness) {
+  // Marker 4 keeps a constant distance to marker 2 in the 60 frames either side of its gap (the window
+  // the steadiness is measured in) and goes its own way everywhere else: by steadiness alone it is the
+  // first of the frame's markers and the fill follows it off the body (by 6 mm here). Ranked below the cluster's own
+  // markers (FillOptions::local_donor_rank, as the repair ranks a marker's own bone first) it is only a
+  // feature, and the cluster places the marker exactly.
+  const Trajectory cluster = rigid_cluster();
+  const Trajectory truth = [&cluster](int f, int m) -> Eigen::Vector3d {
+    if (m != 4) return cluster(f, m);
+    const bool beside_gap = (f >= 40 && f < 100) || (f > 219 && f <= 279);
+    if (beside_gap) return cluster(f, 2) + Eigen::Vector3d(0.3, 0, 0);
+    return Eigen::Vector3d(std::sin(0.05 * f), 1.0 + std::cos(0.03 * f), 0.5 * std::sin(0.02 * f));
+  };
+  MarkerTake t = make_take(400, 5, truth);
+  remove(t, 2, 100, 219);
+  FillOptions steadiest;
+  steadiest.donors = {0, 1, 3, 4};
+  const SpanFill by_spread = fill_span(t, 2, 100, 219, FillMethod::kLocal, steadiest);
+  ASSERT_TRUE(by_spread.filled) << by_spread.why_not;
+  double worst = 0;
+  for (int f = 100; f <= 219; ++f) worst = std::max(worst, (by_spread.positions[f - 100] - truth(f, 2)).norm());
+  EXPECT_GT(worst, 0.003);  // mm off where the cluster alone is exact
+  FillOptions ranked = steadiest;
+  ranked.local_donor_rank = {0, 0, 0, 2};
+  const SpanFill by_rank = fill_span(t, 2, 100, 219, FillMethod::kLocal, ranked);
+  ASSERT_TRUE(by_rank.filled) << by_rank.why_not;
+  for (int f = 100; f <= 219; ++f) EXPECT_LT((by_rank.positions[f - 100] - truth(f, 2)).norm(), 1e-6) << f;
+  FillOptions mismatched = steadiest;
+  mismatched.local_donor_rank = {0, 1};
+  EXPECT_THROW(fill_gaps(t, FillMethod::kLocal, mismatched), Error);
+}
+
 TEST(Fill, LocalSaysWhyItCannotFill) {
   const Trajectory truth = rigid_cluster();
   {

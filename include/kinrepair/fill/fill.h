@@ -80,6 +80,11 @@ struct FillOptions {
   int local_feature_markers = 3;
   double local_ridge = 1e-3;
   int local_window_frames = 0;
+  // local: a rank per entry of `donors` (empty: none): neighbours are taken by rank first, steadiness
+  // second. The repair ranks a marker's own bone first and the bones next to it second, so that a few
+  // bad samples beside a gap (which can make a neighbour across a joint look steadier than one on the
+  // same bone) do not choose the frame.
+  std::vector<int> local_donor_rank;
 };
 
 // One gap of one marker and what happened to it.
