@@ -91,6 +91,7 @@ struct RepairArgs {
   std::string subject, template_name, output, out_dir, bvh, json, report, solve, solve_skeleton, blend = "cubic";
   std::string gltf;              // --gltf: the final solve and the repaired markers as glTF binary (one take)
   bool gltf_no_markers = false;  // --gltf-no-markers
+  bool gltf_each = false;        // --gltf-each: DIR/<take>.glb beside the other outputs of --out-dir
   // The robust solve by default: the shipped neural model (a first one, trained 48 min on 2 CPU threads)
   // is behind it on every row of the evaluation suite (docs/neural.md); auto becomes the default when
   // a model beats it.
@@ -370,13 +371,16 @@ void add_repair_command(CLI::App& app) {
   autos->excludes(subj);
   autos->excludes(tmpl);
   auto* out = sub->add_option("-o,--output", a->output, "Repaired C3D to write (one take)");
-  auto* dir = sub->add_option("--out-dir", a->out_dir, "Folder for DIR/<take>.c3d, .bvh and .json (many takes)");
+  auto* dir = sub->add_option("--out-dir", a->out_dir,
+                              "Folder for DIR/<take>.c3d, .bvh, .json and .html (many takes; .glb with --gltf-each)");
   out->excludes(dir);
   sub->add_option("--bvh", a->bvh, "BVH of the final solve of the repaired markers (one take)");
   sub->add_option("--json", a->json, "Report JSON: every interval and summary figures (one take)");
   sub->add_option("--gltf", a->gltf,
                   "glTF binary (.glb) of the final solve in the lab with the repaired markers (one take; "
                   "docs/skeleton.md)");
+  sub->add_flag("--gltf-each", a->gltf_each,
+                "With --out-dir: also DIR/<take>.glb, the final solve with the repaired markers, for every take");
   sub->add_flag("--gltf-no-markers", a->gltf_no_markers, "Leave the markers out of the .glb");
   sub->add_option("--report", a->report, "Self-contained HTML report: 3D player, timeline, plots (one take)");
   sub->add_option("--solve", a->solve, "Your own solve of the take (.bvh, or .amc with --solve-skeleton) as Y");
@@ -456,7 +460,9 @@ void add_repair_command(CLI::App& app) {
     if (a->takes.size() > 1 && a->out_dir.empty()) throw Error("repair: several takes need --out-dir");
     if (!a->out_dir.empty() && (!a->bvh.empty() || !a->json.empty() || !a->report.empty()))
       throw Error("repair: with --out-dir the .bvh, .json and .html go into the folder; drop --bvh/--json/--report");
-    if (!a->out_dir.empty() && !a->gltf.empty()) throw Error("repair: --gltf belongs to one take (without --out-dir)");
+    if (!a->out_dir.empty() && !a->gltf.empty())
+      throw Error("repair: --gltf belongs to one take (without --out-dir); with --out-dir, --gltf-each writes DIR/<take>.glb");
+    if (a->gltf_each && a->out_dir.empty()) throw Error("repair: --gltf-each goes with --out-dir (one take: --gltf OUT.glb)");
     if (!a->solve.empty() && a->takes.size() > 1) throw Error("repair: --solve belongs to one take");
     if (!a->decisions_path.empty()) {
       // Decisions name one take's intervals: one take per run, and the file read (and its errors said)
@@ -482,6 +488,7 @@ void add_repair_command(CLI::App& app) {
         j.bvh = fs::path(a->out_dir) / (stem.string() + ".bvh");
         j.json = fs::path(a->out_dir) / (stem.string() + ".json");
         j.html = fs::path(a->out_dir) / (stem.string() + ".html");
+        if (a->gltf_each) j.glb = fs::path(a->out_dir) / (stem.string() + ".glb");
       }
       for (const fs::path& o : {j.c3d, j.bvh, j.json, j.html, j.glb})
         if (!o.empty() && same_file(o, t)) throw Error(fmt::format("repair: {} would overwrite the input {}", o.string(), t));

@@ -89,6 +89,25 @@ TEST_F(CliGltf, RepairWritesTheFinalSolveWithTheRepairedMarkers) {
                             quoted(dir_ / "out") + " --gltf " + quoted(glb));
   EXPECT_NE(many.exit_code, 0);
   EXPECT_NE(many.err.find("--gltf belongs to one take"), std::string::npos) << many.err;
+
+  // Many takes into a folder: --gltf-each writes DIR/<take>.glb beside each take's other outputs.
+  const auto second = dir_ / "run.c3d";
+  ASSERT_EQ(run_cli("synth -o " + quoted(second) + " --template cmu41 --frames 90 -q").exit_code, 0);
+  const auto out = dir_ / "out";
+  const auto each = run_cli("repair " + quoted(take_) + " " + quoted(second) + " --template cmu41 --out-dir " +
+                            quoted(out) + " --gltf-each -q");
+  ASSERT_EQ(each.exit_code, 0) << each.err;
+  for (const auto& [stem, frames] : {std::pair<std::string, std::size_t>{"walk", 120}, {"run", 90}}) {
+    for (const char* ext : {".c3d", ".bvh", ".json", ".html"}) EXPECT_TRUE(std::filesystem::exists(out / (stem + ext))) << stem << ext;
+    const tinygltf::Model m = load(out / (stem + ".glb"));
+    EXPECT_EQ(count_named(m, "markers"), 1) << stem;
+    ASSERT_EQ(m.animations.size(), 1u) << stem;
+    EXPECT_EQ(m.accessors[m.animations[0].samplers[0].input].count, frames) << stem;
+  }
+  const auto alone = run_cli("repair " + quoted(take_) + " --template cmu41 -o " + quoted(dir_ / "a.c3d") + " --gltf-each");
+  EXPECT_NE(alone.exit_code, 0);
+  EXPECT_NE(alone.err.find("--gltf-each goes with --out-dir"), std::string::npos) << alone.err;
+  EXPECT_FALSE(std::filesystem::exists(dir_ / "a.c3d"));
 }
 
 TEST_F(CliGltf, ConvertTakesSkeletonsNotMarkers) {
