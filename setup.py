@@ -27,6 +27,8 @@ class CMakeBuild(build_ext):
         out = pathlib.Path(self.get_ext_fullpath(ext.name))
         out.parent.mkdir(parents=True, exist_ok=True)
         shutil.copyfile(built, out)
+        # The type stubs beside the module (PEP 561: a .pyi next to a single-file module).
+        shutil.copyfile(root / "python" / "kinrepair.pyi", out.parent / "kinrepair.pyi")
 
 
 setup(

@@ -7,6 +7,10 @@ set_target_properties(kinrepair_python PROPERTIES OUTPUT_NAME kinrepair
 target_include_directories(kinrepair_python PRIVATE ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(kinrepair_python PRIVATE kinrepair nlohmann_json::nlohmann_json)
 target_compile_options(kinrepair_python PRIVATE -Wall -Wextra)
+# The type stubs (python/kinrepair.pyi, scripts/python-stubs.py) beside the module, where mypy and
+# editors look for them.
+add_custom_command(TARGET kinrepair_python POST_BUILD
+  COMMAND ${CMAKE_COMMAND} -E copy_if_different ${CMAKE_CURRENT_SOURCE_DIR}/kinrepair.pyi ${PROJECT_BINARY_DIR}/python/kinrepair.pyi)
 # The static library is linked into this shared object, so it must be position-independent code. Set on
 # the library alone, not globally (CMAKE_POSITION_INDEPENDENT_CODE) and not as a second PIC copy of it
 # (another full compile of src/): the CLI, tests and benchmarks stay non-PIC executables, and

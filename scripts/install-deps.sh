@@ -32,9 +32,10 @@ install_missing cmake ninja-build g++ pkg-config libeigen3-dev libfmt-dev nlohma
   libxxhash-dev
 [[ "$set_name" == "--demo" ]] && exit 0
 
-# The Python module (python/, built when these are there) and its pytest suite. Matplotlib only makes
+# The Python module (python/, built when these are there) and its pytest suite; mypy checks the type
+# stubs (python/kinrepair.pyi) against code that uses them. Matplotlib only makes
 # docs/images/python-trajectory.png (scripts/python_plot.py); the tests do not need it.
-install_missing pybind11-dev python3-dev python3-numpy python3-pytest
+install_missing pybind11-dev python3-dev python3-numpy python3-pytest python3-mypy
 
 # The tests and benchmarks.
 test_packages=(libgtest-dev libgmock-dev libbenchmark-dev)
