@@ -116,6 +116,37 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
   return true;
 }
 
+std::vector<ObservedSpeed> observed_speeds(const MarkerTake& take) {
+  const int n = take.num_frames(), m = take.num_markers();
+  std::vector<ObservedSpeed> out(static_cast<std::size_t>(m));
+  if (!(take.rate > 0)) return out;
+  for (int f = 1; f < n; ++f)
+    for (int c = 0; c < m; ++c)
+      if (take.valid(f, c) && take.valid(f - 1, c)) {
+        ObservedSpeed& o = out[static_cast<std::size_t>(c)];
+        o.fastest = std::max(o.fastest, (take.position(f, c) - take.position(f - 1, c)).norm() * take.rate);
+        ++o.pairs;
+      }
+  return out;
+}
+
+double fill_speed(const MarkerTake& take, int c, int first, int last, const std::vector<Eigen::Vector3d>& fill) {
+  double fastest = 0;
+  auto at = [&](int f, Eigen::Vector3d& p) {
+    if (f >= first && f <= last) {
+      p = fill[static_cast<std::size_t>(f - first)];
+      return true;
+    }
+    if (f < 0 || f >= take.num_frames() || !take.valid(f, c)) return false;
+    p = take.position(f, c);
+    return true;
+  };
+  Eigen::Vector3d a, b;
+  for (int f = first - 1; f < last + 1; ++f)
+    if (at(f, a) && at(f + 1, b)) fastest = std::max(fastest, (b - a).norm() * take.rate);
+  return fastest;
+}
+
 // Limb check (IntervalFillOptions::limb_check): an interval of a marker whose whole limb was out of view
 // (no marker of its joints or below them seen throughout) has a reference that only bridged the limb's
 // two observed poses (interpolate_unobserved_joints). That bridge, the pattern / rigid / local fills from
@@ -252,6 +283,40 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
   // on the spans beside it: there the bridge validates better than it was made.
   if (2 * root_hidden_frames >= length) err_bridge *= options.limb_check_hidden_root_factor;
   if (bridge != nullptr) *bridge = {err_bridge, span};
+  // A kinematic fill that moves its marker much faster than its bone ever moved where it was seen (an
+  // arm whose swivel only the prior holds, turned over within a few frames) is not kept whatever its
+  // bridge validated: the best candidate that moves plausibly replaces it. Where a later pass fills the
+  // interval again, that candidate stands in for the re-solve (which then finds the arm where it was);
+  // in the last pass it must also have validated within speed_check_max_error_factor of the bridge.
+  // Only where the bone was seen moving for several times the interval's length: a limb seen for a
+  // moment (a whole arm hidden for most of a short take) has not shown how fast it goes.
+  double speed_bar = 0.0;
+  if (in.observed_speed != nullptr && options.speed_check_factor > 0) {
+    const ObservedSpeed& seen = (*in.observed_speed)[static_cast<std::size_t>(c)];
+    if (seen.pairs >= options.speed_check_min_seen_lengths * length) speed_bar = options.speed_check_factor * seen.fastest;
+  }
+  if (speed_bar > 0) {
+    std::vector<Eigen::Vector3d> kinematic(static_cast<std::size_t>(length));
+    for (int f = iv.first; f <= iv.last; ++f) kinematic[static_cast<std::size_t>(f - iv.first)] = out.position(f, c);
+    if (fill_speed(unmarked, c, iv.first, iv.last, kinematic) > speed_bar) {
+      std::vector<std::pair<double, int>> ranked;  // (validation error, candidate; kCandidates: PCA)
+      for (int t = 0; t < kCandidates; ++t)
+        if (fill_count[t] == count) ranked.push_back({err_fill[t] / fill_count[t], t});
+      if (pca_error >= 0) ranked.push_back({pca_error, kCandidates});
+      std::sort(ranked.begin(), ranked.end());
+      for (const auto& [e, t] : ranked) {
+        // For good (no later pass): only a candidate that validated nearly as well as the bridge.
+        if (!in.refilled_later && !(e <= options.speed_check_max_error_factor * err_bridge)) break;
+        const bool is_pca = t == kCandidates;
+        const SpanFill fill = fill_span(unmarked, c, iv.first, iv.last, is_pca ? FillMethod::kPca : methods[t], is_pca ? pca : fo);
+        if (!fill.filled || fill_speed(unmarked, c, iv.first, iv.last, fill.positions) > speed_bar) continue;
+        for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
+        iv.fill = fill_method_name(is_pca ? FillMethod::kPca : methods[t]);
+        if (bridge != nullptr) *bridge = {};  // settled: the neighbours' check leaves it
+        return true;
+      }
+    }
+  }
   int best = -1;
   double best_error = options.limb_check_factor * err_bridge;
   for (int t = 0; t < kCandidates; ++t) {

@@ -4,6 +4,7 @@
 // long intervals again from it (RepairOptions::refill_passes).
 #include <algorithm>
 #include <chrono>
+#include <limits>
 #include <optional>
 
 #include <tbb/parallel_for.h>
@@ -111,6 +112,7 @@ void load_column(const RepairState& s, int k, std::vector<Eigen::Vector3d>& rebu
 // samples `kept_fill` (in interval order).
 template <typename Refilled>
 void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* checks, std::vector<RepairInterval>& intervals, bool first_pass,
+               int refill_from_frames,
                Refilled refilled, const std::vector<Eigen::Vector3d>& kept_fill,
                const std::vector<RepairInterval>& previous_intervals,
                MarkerTake& out) {
@@ -149,6 +151,20 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
   int current = -1;
   std::size_t kept_at = 0;
   std::vector<BridgeValidation> bridges(intervals.size());
+  std::vector<ObservedSpeed> observed;  // per take column (LimbCheckInputs::observed_speed)
+  if (checks != nullptr && o.speed_check_factor > 0) {
+    // Per bone: the fastest any of its markers moved where seen, over all their pairs of frames (a
+    // marker seen only in a slow part of the take moves as fast as its bone mates elsewhere).
+    const std::vector<ObservedSpeed> own = observed_speeds(checks->unmarked());
+    observed.assign(own.size(), ObservedSpeed{});
+    const std::vector<int>& joint = checks->joint_of_column;
+    for (std::size_t a = 0; a < own.size(); ++a)
+      for (std::size_t b = 0; b < own.size(); ++b)
+        if (a == b || (joint[a] >= 0 && joint[a] == joint[b])) {
+          observed[a].fastest = std::max(observed[a].fastest, own[b].fastest);
+          observed[a].pairs += own[b].pairs;
+        }
+  }
   for (std::size_t i = 0; i < intervals.size(); ++i) {
     RepairInterval& iv = intervals[i];
     if (!first_pass && !refilled(iv)) {
@@ -195,7 +211,8 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
     if (o.limb_check_factor > 0 && o.blend != BlendKind::kNone && iv.reason == IntervalReason::kMissing &&
         iv.fill == blend_name(o.blend))
       check_unobserved_limb({s.subject, s.ref.globals, checks->unmarked(), s.match.take_column, checks->root_markers,
-                             s.reference.traits().guessed_root_below},
+                             s.reference.traits().guessed_root_below, observed.empty() ? nullptr : &observed,
+                             iv.last - iv.first + 1 >= refill_from_frames},
                             k, iv, o, out, &bridges[i]);
   }
   if (checks == nullptr || o.filled_neighbours_factor <= 0 || o.blend == BlendKind::kNone) return;
@@ -249,7 +266,9 @@ void fill_intervals(RepairState& s, RepairResult& result) {
     }
     result.repaired = x;
     if (checks && checks->unmarked_is_x) result.repaired.valid_mask() = checks->x_valid;
-    fill_pass(s, x, checks ? &*checks : nullptr, result.intervals, pass == 0, refilled, kept_fill, previous_intervals,
+    // The intervals a later pass fills again (the speed check's stand-ins): none in the last pass.
+    const int refill_from = pass + 1 < passes ? o.refill_min_frames : std::numeric_limits<int>::max();
+    fill_pass(s, x, checks ? &*checks : nullptr, result.intervals, pass == 0, refill_from, refilled, kept_fill, previous_intervals,
               result.repaired);
     // After every pass: the refill pass's reference is solved from the constrained fills.
     if (checks)

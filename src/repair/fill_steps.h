@@ -103,6 +103,16 @@ void align_to_own_body(const MarkerTake& take, const std::vector<int>& take_colu
                        int last, const IntervalFillOptions& o, std::vector<Eigen::Vector3d>& rebuilt_column,
                        std::vector<Eigen::Matrix3d>& rotation_column);
 
+// How fast a marker was seen to move: the largest speed (m/s) between two consecutive valid samples,
+// and over how many such pairs of frames.
+struct ObservedSpeed {
+  double fastest = 0.0;
+  long pairs = 0;
+};
+
+// Per column of `take` (0 for a column never seen twice in a row, or a take without a rate).
+std::vector<ObservedSpeed> observed_speeds(const MarkerTake& take);
+
 // What the limb check reads, the same for every interval of a fill pass.
 struct LimbCheckInputs {
   const Subject& subject;
@@ -111,7 +121,17 @@ struct LimbCheckInputs {
   const std::vector<int>& take_column;  // per layout marker (-1: not in the take)
   const std::vector<int>& root_markers;  // the root's own layout markers
   int root_min_markers = 1;           // ReferenceTraits::guessed_root_below
+  // Per take column, how fast its bone was seen to move (observed_speeds), for
+  // IntervalFillOptions::speed_check_factor; null: no speed check.
+  const std::vector<ObservedSpeed>* observed_speed = nullptr;
+  // A later pass fills this interval again from a reference solved with this pass's fills: a fill the
+  // speed check puts in is a stand-in that keeps that solve off the implausible path.
+  bool refilled_later = false;
 };
+
+// The largest speed (m/s) of a fill of column `c` over frames [first, last] of `take`, from the sample
+// before it to the one after it (those of `take` where valid).
+double fill_speed(const MarkerTake& take, int c, int first, int last, const std::vector<Eigen::Vector3d>& fill);
 
 // Limb check (IntervalFillOptions::limb_check_factor) of one missing interval of layout marker `k`
 // (take column iv.marker) whose limb was out of view: the bridge the reference made is validated

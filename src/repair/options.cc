@@ -103,6 +103,9 @@ void validate_fill(const IntervalFillOptions& f, const Checker& c) {
   c.at_least_zero("limb_check_pca_max_s", f.limb_check_pca_max_s);
   c.finite_at_least_zero("filled_neighbours_factor", f.filled_neighbours_factor);
   c.within("filled_neighbours_min_seen", f.filled_neighbours_min_seen, 0.0, 1.0);
+  c.finite_at_least_zero("speed_check_factor", f.speed_check_factor);
+  c.finite_at_least_zero("speed_check_min_seen_lengths", f.speed_check_min_seen_lengths);
+  c.finite_at_least_zero("speed_check_max_error_factor", f.speed_check_max_error_factor);
   c.finite_at_least_zero("pose_offset_ridge", f.pose_offset_ridge);
   c.at_least("pose_offset_reach", f.pose_offset_reach, 0);
   c.at_least("body_fit_min_markers", f.body_fit_min_markers, 0);

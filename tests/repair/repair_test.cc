@@ -1873,6 +1873,80 @@ TEST(RepairTake, TheFilledNeighboursCheckUsesANeighbourThatWasOutOfViewAtTimes) 
   }
 }
 
+TEST(RepairTake, TheLimbCheckReplacesAFillThatMovesFasterThanItsMarkerWasSeen) {
+  // A 60-frame wrist gap whose kinematic fill in `out` zigzags by 5 cm a frame (12 m/s at 120 Hz), as a
+  // reference that turned an arm over would: the exact subject's bridge validates perfectly beside the
+  // interval, so without the speed bar the fill stays. With it, where a later pass fills the interval
+  // again, the best candidate that moves no faster than 1.5 times the wrist ever moved where seen
+  // stands in, and lies on the true path; in the last pass it must also validate within 2 times the
+  // bridge, which no marker-level fill does against an exact bridge: the fill stays.
+  SyntheticTake s = synthetic_take(480);
+  const JointTrajectory reference = joint_trajectory(s.subject.skeleton, s.motion);
+  const MarkerTake& clean = s.clean;
+  const int wrist = clean.find_marker("RWRA");
+  ASSERT_GE(wrist, 0);
+  std::vector<int> take_column;
+  for (const auto& marker : s.subject.layout.markers) take_column.push_back(clean.find_marker(marker.label));
+  MarkerTake unmarked = clean, out = clean;
+  for (int f = 200; f <= 259; ++f) {
+    unmarked.set_valid(f, wrist, false);
+    out.position(f, wrist) += Eigen::Vector3d(0, 0, f % 2 == 0 ? 0.05 : -0.05);
+  }
+  const std::vector<ObservedSpeed> observed = observed_speeds(unmarked);
+  const double fastest = observed[static_cast<std::size_t>(wrist)].fastest;
+  ASSERT_GT(fastest, 0.1);
+  ASSERT_LT(fastest, 5.0);
+  std::vector<Eigen::Vector3d> zigzag;
+  for (int f = 200; f <= 259; ++f) zigzag.push_back(out.position(f, wrist));
+  EXPECT_GT(fill_speed(unmarked, wrist, 200, 259, zigzag), 10.0);
+  const std::vector<int> no_root;
+  const LimbCheckInputs in{s.subject, reference, unmarked, take_column, no_root, 0, &observed, true};
+  RepairInterval iv;
+  iv.marker = wrist;
+  iv.first = 200;
+  iv.last = 259;
+  iv.reason = IntervalReason::kMissing;
+  iv.fill = "kinematic-cubic";
+  const int k = static_cast<int>(std::find(take_column.begin(), take_column.end(), wrist) - take_column.begin());
+
+  IntervalFillOptions off;
+  off.speed_check_factor = 0;
+  RepairInterval kept = iv;
+  MarkerTake kept_out = out;
+  EXPECT_FALSE(check_unobserved_limb(in, k, kept, off, kept_out));
+  EXPECT_EQ(kept.fill, "kinematic-cubic");
+  EXPECT_EQ(kept_out.position(230, wrist), out.position(230, wrist));
+
+  IntervalFillOptions o;
+  RepairInterval replaced = iv;
+  MarkerTake replaced_out = out;
+  BridgeValidation bridge{0.5, 60};
+  EXPECT_TRUE(check_unobserved_limb(in, k, replaced, o, replaced_out, &bridge));
+  EXPECT_NE(replaced.fill, "kinematic-cubic");
+  EXPECT_LT(bridge.error_m, 0);  // settled: the filled neighbours' check leaves it
+  std::vector<Eigen::Vector3d> fill;
+  double worst = 0;
+  for (int f = 200; f <= 259; ++f) {
+    fill.push_back(replaced_out.position(f, wrist));
+    worst = std::max(worst, (replaced_out.position(f, wrist) - clean.position(f, wrist)).norm());
+  }
+  EXPECT_LE(fill_speed(unmarked, wrist, 200, 259, fill), o.speed_check_factor * fastest);
+  EXPECT_LT(worst, 0.02) << replaced.fill;
+  // A bone seen for fewer pairs of frames than speed_check_min_seen_lengths times the interval: no bar.
+  IntervalFillOptions unseen = o;
+  unseen.speed_check_min_seen_lengths = 1e6;
+  RepairInterval unchecked = iv;
+  MarkerTake unchecked_out = out;
+  EXPECT_FALSE(check_unobserved_limb(in, k, unchecked, unseen, unchecked_out));
+  // The last pass: the candidates validate worse than twice the exact bridge's ~0.
+  const LimbCheckInputs last{s.subject, reference, unmarked, take_column, no_root, 0, &observed, false};
+  RepairInterval final_kept = iv;
+  MarkerTake final_out = out;
+  EXPECT_FALSE(check_unobserved_limb(last, k, final_kept, o, final_out));
+  EXPECT_EQ(final_kept.fill, "kinematic-cubic");
+  EXPECT_EQ(final_out.position(230, wrist), out.position(230, wrist));
+}
+
 TEST(RepairMethods, TheHarnessRowsNeedASubjectAndNameThemselves) {
   const auto methods = make_repair_methods();
   ASSERT_GE(methods.size(), 2u);

@@ -217,6 +217,23 @@ struct IntervalFillOptions {
   // Without this bar HDM05's trunk markers, all hidden together, were filled from each other's fills:
   // 0.87 -> 0.95 cm.
   double filled_neighbours_min_seen = 0.5;
+  // The limb check's speed bar: a kinematic fill whose marker moves faster than this many times the
+  // fastest any marker of its bone moved where seen in the take is replaced by the best-validating
+  // candidate that stays under the bar, whatever the bridge validated (an arm whose swivel only the
+  // prior holds, turned over within a few frames: 2-4 times its bone's fastest on 135_02). On the
+  // peers' gaps takes 135_02 went 0.98 -> 0.88 cm at 1.5 and 1.75; 1.25 also took a trunk marker that
+  // truly moved 1.3 times its seen fastest (1.04), 2.0 missed a forearm at 1.9 times (1.01); 01_01 and
+  // HDM05 did not move (docs/notes/repair-experiments.md). 0 = off.
+  double speed_check_factor = 1.5;
+  // ... only where the bone's markers were seen moving over at least this many times the interval's
+  // frames (pairs of consecutive frames, summed over its markers): an arm seen for a moment has not shown
+  // how fast it goes (Plug-in Gait's arm hidden for 200 of 315 frames: 2.52 -> 2.89 cm without this).
+  double speed_check_min_seen_lengths = 4.0;
+  // ... and in the last pass (nothing fills the interval again) only a candidate whose validation error
+  // is at most this many times the bridge's replaces it: on 135_02 the candidates beside a turned-over
+  // arm validated at 3-13 cm against the bridge's 1-3 cm, and such a fill kept for good (with
+  // --gaps-only, where the re-solve did not put the arm back) took the gaps from 1.01 to 1.29 cm.
+  double speed_check_max_error_factor = 2.0;
   // The border offsets D = X̂ - X are blended in the frame of the marker's main joint as the reference
   // poses it, not in lab axes: an offset that comes from the bone (the subject's marker placement, a
   // twist) turns with the limb through the interval. On the suite it took 135_02 from 1.789 to 1.721 cm
