@@ -60,6 +60,22 @@ double donor_spread(const MarkerTake& take, const std::vector<int>& donors, int 
   return spread;
 }
 
+// Column c of `to` set to `from`'s: positions where valid there, invalid elsewhere.
+void copy_column(const MarkerTake& from, MarkerTake& to, int c) {
+  for (int f = 0; f < from.num_frames(); ++f) {
+    if (from.valid(f, c))
+      to.set(f, c, from.position(f, c));
+    else
+      to.set_valid(f, c, false);
+  }
+}
+
+// A check's fill of the interval written into `out`, and named in the interval.
+void put_fill(const SpanFill& fill, FillMethod method, RepairInterval& iv, MarkerTake& out) {
+  for (int f = iv.first; f <= iv.last; ++f) out.set(f, iv.marker, fill.positions[static_cast<std::size_t>(f - iv.first)]);
+  iv.fill = fill_method_name(method);
+}
+
 }  // namespace
 
 bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
@@ -111,8 +127,7 @@ bool check_fill_against_donors(const MarkerTake& unmarked, const std::vector<int
     error = before >= 0 && after >= 0 ? 0.5 * (before + after) : std::max(before, after);
   }
   if (error < 0 || 3 * error >= deviation) return false;
-  for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, rigid.positions[f - iv.first]);
-  iv.fill = fill_method_name(FillMethod::kRigid);
+  put_fill(rigid, FillMethod::kRigid, iv, out);
   return true;
 }
 
@@ -310,8 +325,7 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
         const bool is_pca = t == kCandidates;
         const SpanFill fill = fill_span(unmarked, c, iv.first, iv.last, is_pca ? FillMethod::kPca : methods[t], is_pca ? pca : fo);
         if (!fill.filled || fill_speed(unmarked, c, iv.first, iv.last, fill.positions) > speed_bar) continue;
-        for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
-        iv.fill = fill_method_name(is_pca ? FillMethod::kPca : methods[t]);
+        put_fill(fill, is_pca ? FillMethod::kPca : methods[t], iv, out);
         if (bridge != nullptr) *bridge = {};  // settled: the neighbours' check leaves it
         return true;
       }
@@ -327,33 +341,25 @@ bool check_unobserved_limb(const LimbCheckInputs& in, int k, RepairInterval& iv,
   if (pca_error >= 0 && pca_error < options.limb_check_pca_factor * best_error) {
     const SpanFill fill = fill_span(unmarked, c, iv.first, iv.last, FillMethod::kPca, pca);
     if (fill.filled) {
-      for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
-      iv.fill = fill_method_name(FillMethod::kPca);
+      put_fill(fill, FillMethod::kPca, iv, out);
       return true;
     }
   }
   if (best < 0) return false;
   const SpanFill fill = fill_span(unmarked, c, iv.first, iv.last, methods[best], fo);
   if (!fill.filled) return false;
-  for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
-  iv.fill = fill_method_name(methods[best]);
+  put_fill(fill, methods[best], iv, out);
   return true;
 }
 
 bool check_filled_neighbours(const MarkerTake& unmarked, const std::vector<int>& candidates, RepairInterval& iv,
                              const BridgeValidation& bridge, const IntervalFillOptions& options, MarkerTake& filled,
                              MarkerTake& out, const NeighbourBones* bones) {
-  const int n = unmarked.num_frames();
   const int c = iv.marker;
   const int length = iv.last - iv.first + 1;
   if (bridge.error_m < 0 || bridge.span <= 0 || bridge.span > length) return false;
   // The marker's own column as seen (its other intervals out), its neighbours as filled.
-  for (int f = 0; f < n; ++f) {
-    if (unmarked.valid(f, c))
-      filled.set(f, c, unmarked.position(f, c));
-    else
-      filled.set_valid(f, c, false);
-  }
+  copy_column(unmarked, filled, c);
   FillOptions fo;
   fo.donor_window_frames = options.donor_window_frames;
   // Neighbours in view for most of the interval only: where they were filled too (a trunk whose markers
@@ -387,18 +393,12 @@ bool check_filled_neighbours(const MarkerTake& unmarked, const std::vector<int>&
   if (count > 0 && error / count < options.filled_neighbours_factor * bridge.error_m) {
     const SpanFill fill = fill_span(filled, c, iv.first, iv.last, FillMethod::kLocal, fo);
     if (fill.filled) {
-      for (int f = iv.first; f <= iv.last; ++f) out.set(f, c, fill.positions[f - iv.first]);
-      iv.fill = fill_method_name(FillMethod::kLocal);
+      put_fill(fill, FillMethod::kLocal, iv, out);
       replaced = true;
     }
   }
   // Given back as `out` holds the column now.
-  for (int f = 0; f < n; ++f) {
-    if (out.valid(f, c))
-      filled.set(f, c, out.position(f, c));
-    else
-      filled.set_valid(f, c, false);
-  }
+  copy_column(out, filled, c);
   return replaced;
 }
 

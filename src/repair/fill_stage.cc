@@ -217,10 +217,10 @@ void fill_pass(const RepairState& s, const MarkerTake& x, const CheckInputs* che
   }
   if (checks == nullptr || o.filled_neighbours_factor <= 0 || o.blend == BlendKind::kNone) return;
   MarkerTake filled = out;
+  const NeighbourBones bones{checks->joint_of_column, skeleton};
   for (std::size_t i = 0; i < intervals.size(); ++i) {
     RepairInterval& iv = intervals[i];
     if (iv.reason != IntervalReason::kMissing || iv.fill != blend_name(o.blend)) continue;
-    const NeighbourBones bones{checks->joint_of_column, skeleton};
     check_filled_neighbours(checks->unmarked(), checks->layout_columns, iv, bridges[i], o, filled, out, &bones);
   }
 }
